@@ -1,0 +1,1 @@
+//! The symbolic core: a hash-consed scalar expression DAG.

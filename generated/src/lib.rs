@@ -1,0 +1,3 @@
+//! The filters generated from the specs in `estimator-spec/specs/`, one module per spec.
+//! `no_std`, no allocation, no panicking paths.
+#![no_std]
