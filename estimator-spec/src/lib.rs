@@ -5,3 +5,4 @@
 //! This crate does not depend on the code generator.
 
 pub mod model;
+pub mod eval;
