@@ -42,10 +42,10 @@ impl Estimator {
         ctx.eval_lets(&self.process.lets)?;
         let mut next = x.to_vec();
         for tr in &self.process.transitions {
-            let block = self
-                .states
-                .get(tr.state)
-                .ok_or(EvalError::UnknownIndex { what: "state", index: tr.state })?;
+            let block = self.states.get(tr.state).ok_or(EvalError::UnknownIndex {
+                what: "state",
+                index: tr.state,
+            })?;
             let value = ctx.eval(&tr.value)?;
             if value.shape() != block.ty.shape() {
                 return Err(EvalError::ShapeMismatch {
@@ -56,7 +56,10 @@ impl Estimator {
             }
             let slot = next
                 .get_mut(block.offset..block.offset + block.len())
-                .ok_or(EvalError::UnknownIndex { what: "state offset", index: block.offset })?;
+                .ok_or(EvalError::UnknownIndex {
+                    what: "state offset",
+                    index: block.offset,
+                })?;
             slot.copy_from_slice(value.data());
         }
         Ok(next)
@@ -71,10 +74,10 @@ impl Estimator {
         params: &[T],
         inputs: &[T],
     ) -> Result<Vec<T>, EvalError> {
-        let meas = self
-            .measurements
-            .get(m)
-            .ok_or(EvalError::UnknownIndex { what: "measurement", index: m })?;
+        let meas = self.measurements.get(m).ok_or(EvalError::UnknownIndex {
+            what: "measurement",
+            index: m,
+        })?;
         let mut ctx = Context::new(self, x, params, inputs, None)?;
         ctx.eval_lets(&meas.lets)?;
         let value = ctx.eval(&meas.model)?;

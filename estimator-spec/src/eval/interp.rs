@@ -23,7 +23,11 @@ fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), Ev
     if expected == found {
         Ok(())
     } else {
-        Err(EvalError::Length { what, expected, found })
+        Err(EvalError::Length {
+            what,
+            expected,
+            found,
+        })
     }
 }
 
@@ -31,7 +35,10 @@ fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), Ev
 fn slice<T: Real>(data: &[T], offset: usize, shape: Shape) -> Result<Tensor<T>, EvalError> {
     let part = data
         .get(offset..offset + shape.len())
-        .ok_or(EvalError::UnknownIndex { what: "offset", index: offset })?;
+        .ok_or(EvalError::UnknownIndex {
+            what: "offset",
+            index: offset,
+        })?;
     Tensor::new(shape, part.to_vec())
 }
 
@@ -86,42 +93,55 @@ impl<'a, T: Real> Context<'a, T> {
         match kind {
             ExprKind::Num(v) => Ok(Tensor::scalar(T::from_f64(*v))),
             ExprKind::State(i) => {
-                let b = m.states.get(*i).ok_or(EvalError::UnknownIndex { what: "state", index: *i })?;
+                let b = m.states.get(*i).ok_or(EvalError::UnknownIndex {
+                    what: "state",
+                    index: *i,
+                })?;
                 slice(self.x, b.offset, b.ty.shape())
             }
             ExprKind::Param(i) => {
-                let (p, off) = m
-                    .params
-                    .get(*i)
-                    .zip(self.param_offsets.get(*i))
-                    .ok_or(EvalError::UnknownIndex { what: "parameter", index: *i })?;
+                let (p, off) = m.params.get(*i).zip(self.param_offsets.get(*i)).ok_or(
+                    EvalError::UnknownIndex {
+                        what: "parameter",
+                        index: *i,
+                    },
+                )?;
                 slice(self.params, *off, p.ty.shape())
             }
             ExprKind::Input(i) => {
-                let (inp, off) = m
-                    .inputs
-                    .get(*i)
-                    .zip(self.input_offsets.get(*i))
-                    .ok_or(EvalError::UnknownIndex { what: "input", index: *i })?;
+                let (inp, off) = m.inputs.get(*i).zip(self.input_offsets.get(*i)).ok_or(
+                    EvalError::UnknownIndex {
+                        what: "input",
+                        index: *i,
+                    },
+                )?;
                 slice(self.inputs, *off, inp.ty.shape())
             }
-            ExprKind::Period => self.dt.map(Tensor::scalar).ok_or(EvalError::PeriodUnavailable),
-            ExprKind::Local(i) => self
-                .locals
-                .get(*i)
-                .cloned()
-                .ok_or(EvalError::UnknownIndex { what: "local", index: *i }),
+            ExprKind::Period => self
+                .dt
+                .map(Tensor::scalar)
+                .ok_or(EvalError::PeriodUnavailable),
+            ExprKind::Local(i) => self.locals.get(*i).cloned().ok_or(EvalError::UnknownIndex {
+                what: "local",
+                index: *i,
+            }),
             ExprKind::Neg(a) => Ok(self.eval(a)?.map(|v| -v)),
             ExprKind::Binary(op, a, b) => ops::binary(*op, &self.eval(a)?, &self.eval(b)?),
             ExprKind::Pow(a, n) => Ok(self.eval(a)?.map(|v| v.powi(*n))),
             ExprKind::Index(a, i) => ops::index(&self.eval(a)?, *i),
             ExprKind::Index2(a, i, j) => ops::index2(&self.eval(a)?, *i, *j),
             ExprKind::Literal(items) => {
-                let items = items.iter().map(|e| self.eval(e)).collect::<Result<Vec<_>, _>>()?;
+                let items = items
+                    .iter()
+                    .map(|e| self.eval(e))
+                    .collect::<Result<Vec<_>, _>>()?;
                 ops::literal(items)
             }
             ExprKind::Call(f, args) => {
-                let args = args.iter().map(|e| self.eval(e)).collect::<Result<Vec<_>, _>>()?;
+                let args = args
+                    .iter()
+                    .map(|e| self.eval(e))
+                    .collect::<Result<Vec<_>, _>>()?;
                 ops::call(*f, &args)
             }
         }

@@ -13,7 +13,10 @@ fn operand<T>(op: &'static str, args: &[&Tensor<T>]) -> EvalError
 where
     T: Real,
 {
-    EvalError::Operand { op, shapes: args.iter().map(|t| t.shape()).collect() }
+    EvalError::Operand {
+        op,
+        shapes: args.iter().map(|t| t.shape()).collect(),
+    }
 }
 
 /// `a op b`.
@@ -38,7 +41,12 @@ fn elementwise<T: Real>(
     if a.shape() != b.shape() {
         return Err(operand(op, &[a, b]));
     }
-    let data = a.data().iter().zip(b.data()).map(|(&x, &y)| f(x, y)).collect();
+    let data = a
+        .data()
+        .iter()
+        .zip(b.data())
+        .map(|(&x, &y)| f(x, y))
+        .collect();
     Ok(Tensor::from_parts(a.shape(), data))
 }
 
@@ -51,7 +59,9 @@ fn mul<T: Real>(a: &Tensor<T>, b: &Tensor<T>) -> Result<Tensor<T>, EvalError> {
     }
     let (rows, inner, cols, shape) = match (a.shape(), b.shape()) {
         (Shape::Matrix(r, c), Shape::Vector(n)) if c == n && c > 0 => (r, c, 1, Shape::Vector(r)),
-        (Shape::Matrix(r, c), Shape::Matrix(n, k)) if c == n && c > 0 => (r, c, k, Shape::Matrix(r, k)),
+        (Shape::Matrix(r, c), Shape::Matrix(n, k)) if c == n && c > 0 => {
+            (r, c, k, Shape::Matrix(r, k))
+        }
         _ => return Err(operand("*", &[a, b])),
     };
     let (ad, bd) = (a.data(), b.data());
@@ -70,12 +80,16 @@ fn mul<T: Real>(a: &Tensor<T>, b: &Tensor<T>) -> Result<Tensor<T>, EvalError> {
 
 /// `v[i]` (vector element) or `m[i]` (matrix row).
 pub fn index<T: Real>(v: &Tensor<T>, i: usize) -> Result<Tensor<T>, EvalError> {
-    let out = EvalError::OutOfRange { index: i, shape: v.shape() };
+    let out = EvalError::OutOfRange {
+        index: i,
+        shape: v.shape(),
+    };
     match v.shape() {
         Shape::Vector(n) if i < n => Ok(Tensor::scalar(v.data()[i])),
-        Shape::Matrix(r, c) if i < r => {
-            Ok(Tensor::from_parts(Shape::Vector(c), v.data()[i * c..(i + 1) * c].to_vec()))
-        }
+        Shape::Matrix(r, c) if i < r => Ok(Tensor::from_parts(
+            Shape::Vector(c),
+            v.data()[i * c..(i + 1) * c].to_vec(),
+        )),
         _ => Err(out),
     }
 }
@@ -84,8 +98,14 @@ pub fn index<T: Real>(v: &Tensor<T>, i: usize) -> Result<Tensor<T>, EvalError> {
 pub fn index2<T: Real>(m: &Tensor<T>, i: usize, j: usize) -> Result<Tensor<T>, EvalError> {
     match m.shape() {
         Shape::Matrix(r, c) if i < r && j < c => Ok(Tensor::scalar(m.data()[i * c + j])),
-        Shape::Matrix(r, _) if i < r => Err(EvalError::OutOfRange { index: j, shape: m.shape() }),
-        _ => Err(EvalError::OutOfRange { index: i, shape: m.shape() }),
+        Shape::Matrix(r, _) if i < r => Err(EvalError::OutOfRange {
+            index: j,
+            shape: m.shape(),
+        }),
+        _ => Err(EvalError::OutOfRange {
+            index: i,
+            shape: m.shape(),
+        }),
     }
 }
 
@@ -121,7 +141,9 @@ pub fn call<T: Real>(f: Builtin, args: &[Tensor<T>]) -> Result<Tensor<T>, EvalEr
             _ => Err(bad()),
         },
         (Builtin::Dot, [a, b]) => match (a.shape(), b.shape()) {
-            (Shape::Vector(n), Shape::Vector(m)) if n == m && n > 0 => Ok(Tensor::scalar(dot(a, b))),
+            (Shape::Vector(n), Shape::Vector(m)) if n == m && n > 0 => {
+                Ok(Tensor::scalar(dot(a, b)))
+            }
             _ => Err(bad()),
         },
         (Builtin::Norm, [v]) => match v.shape() {
@@ -161,9 +183,21 @@ fn dcm<T: Real>([q0, q1, q2, q3]: [T; 4]) -> Tensor<T> {
     let two = T::from_f64(2.0);
     let (s0, s1, s2, s3) = (q0 * q0, q1 * q1, q2 * q2, q3 * q3);
     matrix([
-        [s0 + s1 - s2 - s3, two * (q1 * q2 + q0 * q3), two * (q1 * q3 - q0 * q2)],
-        [two * (q1 * q2 - q0 * q3), s0 - s1 + s2 - s3, two * (q2 * q3 + q0 * q1)],
-        [two * (q1 * q3 + q0 * q2), two * (q2 * q3 - q0 * q1), s0 - s1 - s2 + s3],
+        [
+            s0 + s1 - s2 - s3,
+            two * (q1 * q2 + q0 * q3),
+            two * (q1 * q3 - q0 * q2),
+        ],
+        [
+            two * (q1 * q2 - q0 * q3),
+            s0 - s1 + s2 - s3,
+            two * (q2 * q3 + q0 * q1),
+        ],
+        [
+            two * (q1 * q3 + q0 * q2),
+            two * (q2 * q3 - q0 * q1),
+            s0 - s1 - s2 + s3,
+        ],
     ])
 }
 
@@ -191,7 +225,9 @@ fn transpose<T: Real>(m: &Tensor<T>) -> Option<Tensor<T>> {
     match m.shape() {
         Shape::Matrix(r, c) => {
             let d = m.data();
-            let data = (0..c).flat_map(|j| (0..r).map(move |i| d[i * c + j])).collect();
+            let data = (0..c)
+                .flat_map(|j| (0..r).map(move |i| d[i * c + j]))
+                .collect();
             Some(Tensor::from_parts(Shape::Matrix(c, r), data))
         }
         Shape::Vector(n) => Some(Tensor::from_parts(Shape::Matrix(1, n), m.data().to_vec())),

@@ -15,13 +15,20 @@ impl<T: Real> Tensor<T> {
     /// A value of `shape`; fails when `data` does not have `shape.len()` elements.
     pub fn new(shape: Shape, data: Vec<T>) -> Result<Self, EvalError> {
         if data.len() != shape.len() {
-            return Err(EvalError::Length { what: "tensor", expected: shape.len(), found: data.len() });
+            return Err(EvalError::Length {
+                what: "tensor",
+                expected: shape.len(),
+                found: data.len(),
+            });
         }
         Ok(Tensor { shape, data })
     }
 
     pub fn scalar(v: T) -> Self {
-        Tensor { shape: Shape::Scalar, data: vec![v] }
+        Tensor {
+            shape: Shape::Scalar,
+            data: vec![v],
+        }
     }
 
     /// Builds a value whose length is known to match (internal constructors).
@@ -52,6 +59,9 @@ impl<T: Real> Tensor<T> {
 
     /// Applies `f` to every element, keeping the shape.
     pub fn map(&self, f: impl Fn(T) -> T) -> Self {
-        Tensor { shape: self.shape, data: self.data.iter().map(|&v| f(v)).collect() }
+        Tensor {
+            shape: self.shape,
+            data: self.data.iter().map(|&v| f(v)).collect(),
+        }
     }
 }
