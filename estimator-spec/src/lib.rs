@@ -4,5 +4,9 @@
 //!
 //! This crate does not depend on the code generator.
 
+pub mod ast;
+pub mod diag;
 pub mod model;
-pub mod eval;
+pub mod parse;
+
+pub use diag::{Diagnostic, Diagnostics};
