@@ -1,0 +1,84 @@
+//! Numeric evaluation in `f64`, and substitution of symbols by expressions.
+//!
+//! Both walk the sub-graph reachable from the roots in increasing id order (children
+//! before parents), so each shared node is visited once and nothing recurses. A symbol
+//! whose slot is missing from `env` evaluates to `NaN`.
+
+use super::graph::{ExprId, Graph, Node, SymbolId};
+
+impl Graph {
+    /// The value of `e` with symbol `s` bound to `env[s.index()]`.
+    pub fn eval(&self, e: ExprId, env: &[f64]) -> f64 {
+        self.eval_many(&[e], env).first().copied().unwrap_or(f64::NAN)
+    }
+
+    /// The values of several roots in one pass over their shared sub-graph.
+    pub fn eval_many(&self, roots: &[ExprId], env: &[f64]) -> Vec<f64> {
+        let order = self.reachable(roots, |_| true);
+        let mut val = vec![f64::NAN; order.last().map_or(0, |e| e.index() + 1)];
+        for e in order {
+            let v = match self.node(e) {
+                Node::Const(c) => c.get(),
+                Node::Symbol(s) => env.get(s.index()).copied().unwrap_or(f64::NAN),
+                Node::Add { constant, terms } => {
+                    let mut acc = constant.get();
+                    for (b, k) in terms {
+                        acc += k.get() * val[b.index()];
+                    }
+                    acc
+                }
+                Node::Mul { coef, factors } => {
+                    let mut acc = coef.get();
+                    for (b, p) in factors {
+                        acc *= val[b.index()].powi(*p);
+                    }
+                    acc
+                }
+                Node::Func(f, a) => f.apply(val[a.index()]),
+            };
+            val[e.index()] = v;
+        }
+        roots
+            .iter()
+            .map(|r| val.get(r.index()).copied().unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    /// `e` with each symbol of `map` replaced by its expression (simultaneously), rebuilt
+    /// through the smart constructors so the result is canonical.
+    pub fn substitute(&mut self, e: ExprId, map: &[(SymbolId, ExprId)]) -> ExprId {
+        self.substitute_many(&[e], map).first().copied().unwrap_or(e)
+    }
+
+    /// [`Graph::substitute`] for several roots sharing one memo.
+    pub fn substitute_many(&mut self, roots: &[ExprId], map: &[(SymbolId, ExprId)]) -> Vec<ExprId> {
+        let touches = |g: &Graph, n: ExprId| map.iter().any(|&(s, _)| g.depends_on_symbol(n, s));
+        let order = self.reachable(roots, |n| touches(self, n));
+        let mut new: Vec<Option<ExprId>> = vec![None; order.last().map_or(0, |e| e.index() + 1)];
+        let get = |new: &[Option<ExprId>], c: ExprId| new.get(c.index()).copied().flatten().unwrap_or(c);
+        for n in order {
+            let rebuilt = match self.node(n).clone() {
+                Node::Const(_) => n,
+                Node::Symbol(s) => map
+                    .iter()
+                    .rev()
+                    .find(|&&(k, _)| k == s)
+                    .map_or(n, |&(_, v)| v),
+                Node::Add { constant, terms } => {
+                    let t: Vec<_> = terms.iter().map(|&(b, k)| (get(&new, b), k.get())).collect();
+                    self.linear(constant.get(), &t)
+                }
+                Node::Mul { coef, factors } => {
+                    let f: Vec<_> = factors.iter().map(|&(b, p)| (get(&new, b), p)).collect();
+                    self.monomial(coef.get(), f)
+                }
+                Node::Func(f, a) => {
+                    let a = get(&new, a);
+                    self.func(f, a)
+                }
+            };
+            new[n.index()] = Some(rebuilt);
+        }
+        roots.iter().map(|&r| get(&new, r)).collect()
+    }
+}
