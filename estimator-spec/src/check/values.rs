@@ -1,0 +1,132 @@
+//! Constant-valued keys: evaluating a constant expression and fitting its value to
+//! what a key needs (an exact type, one value per element, a positive number...).
+
+use crate::ast;
+use crate::diag::Diagnostic;
+use crate::model::{Shape, Span, Type};
+
+use super::consts::{eval, Value};
+use super::names::Names;
+use super::types::Scope;
+
+/// Types and evaluates a constant expression; reports non-constant parts and
+/// non-finite results.
+pub fn constant(e: &ast::Expr, names: &Names, diags: &mut Vec<Diagnostic>) -> Option<Value> {
+    let scope = Scope {
+        names,
+        locals: &[],
+        broken_locals: &[],
+        constant: true,
+    };
+    let typed = scope.typed(e, diags)?;
+    let Some(value) = eval(&typed) else {
+        diags.push(Diagnostic::new(e.span, "expected a constant expression").label("cannot be evaluated"));
+        return None;
+    };
+    if let Some(i) = value.data.iter().position(|v| !v.is_finite()) {
+        let which = element(value.shape, i);
+        diags.push(
+            Diagnostic::new(e.span, "constant is not finite")
+                .label(format!("{which}evaluates to {}", value.data[i]))
+                .note("expected a finite number (check for a division by zero or a logarithm of a non-positive number)"),
+        );
+        return None;
+    }
+    Some(value)
+}
+
+/// "element 2 " for a non-scalar, "" for a scalar.
+fn element(shape: Shape, i: usize) -> String {
+    if shape == Shape::Scalar {
+        String::new()
+    } else {
+        format!("element {i} ")
+    }
+}
+
+/// The value as exactly `ty` (a quaternion takes 4 values).
+pub fn exact(
+    value: Value,
+    ty: Type,
+    what: &str,
+    span: Span,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<Vec<f64>> {
+    if value.shape == ty.shape() {
+        return Some(value.data);
+    }
+    let (n, found) = (ty.len(), value.shape.len());
+    let d = if n == found {
+        Diagnostic::new(span, format!("wrong shape for {what}"))
+            .label(format!("expected a {ty} value, found {}", value.shape))
+    } else {
+        Diagnostic::new(span, format!("wrong number of elements for {what}"))
+            .label(format!("expected {n} {} ({ty}), found {found}", plural(n, "value")))
+    };
+    diags.push(d);
+    None
+}
+
+/// One value per element of a `shape` (given in that shape or as a flat vector), or a
+/// scalar for all of them.
+pub fn per_element(
+    value: Value,
+    shape: Shape,
+    what: &str,
+    span: Span,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<Vec<f64>> {
+    let n = shape.len();
+    if value.shape == Shape::Scalar {
+        return Some(vec![value.data[0]; n]);
+    }
+    if value.shape == shape || value.shape == Shape::Vector(n) {
+        return Some(value.data);
+    }
+    diags.push(
+        Diagnostic::new(span, format!("wrong number of elements for {what}"))
+            .label(format!(
+                "expected a scalar or {n} {} (one per element), found {}",
+                plural(n, "value"),
+                value.shape
+            )),
+    );
+    None
+}
+
+/// Checks that every value is > 0.
+pub fn positive(values: &[f64], what: &str, span: Span, diags: &mut Vec<Diagnostic>) -> bool {
+    let Some(i) = values.iter().position(|v| *v <= 0.0) else {
+        return true;
+    };
+    let which = if values.len() > 1 {
+        format!("element {i} is ")
+    } else {
+        String::new()
+    };
+    diags.push(
+        Diagnostic::new(span, format!("{what} must be positive"))
+            .label(format!("{which}{}, expected a value > 0", values[i])),
+    );
+    false
+}
+
+/// A positive finite scalar constant.
+pub fn positive_scalar(
+    e: &ast::Expr,
+    what: &str,
+    names: &Names,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<f64> {
+    let value = constant(e, names, diags)?;
+    let v = exact(value, Type::Scalar, what, e.span, diags)?;
+    positive(&v, what, e.span, diags).then(|| v[0])
+}
+
+pub fn plural(n: usize, word: &str) -> String {
+    if n == 1 {
+        word.to_string()
+    } else {
+        format!("{word}s")
+    }
+}
