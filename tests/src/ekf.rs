@@ -38,7 +38,14 @@ impl ReferenceEkf {
         let p = DMatrix::from_diagonal(&DVector::from_vec(model.initial_variance()));
         let params = model.default_params();
         let inputs = vec![0.0; model.input_len()];
-        ReferenceEkf { model, x, p, params, inputs, form: UpdateForm::Joseph }
+        ReferenceEkf {
+            model,
+            x,
+            p,
+            params,
+            inputs,
+            form: UpdateForm::Joseph,
+        }
     }
 
     pub fn state_len(&self) -> usize {

@@ -32,7 +32,11 @@ fn linearize(
         let col = dual_eval(&xd)?;
         xd[j] = Dual64::from_f64(x[j]);
         if col.len() != value.len() {
-            return Err(EvalError::Length { what: "dual result", expected: value.len(), found: col.len() });
+            return Err(EvalError::Length {
+                what: "dual result",
+                expected: value.len(),
+                found: col.len(),
+            });
         }
         for (i, d) in col.iter().enumerate() {
             jacobian[(i, j)] = d.eps;

@@ -9,6 +9,7 @@
 pub mod ekf;
 pub mod jacobian;
 pub mod random;
+pub mod specs;
 pub mod update;
 
 pub use ekf::{ReferenceEkf, UpdateForm};

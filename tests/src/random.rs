@@ -43,7 +43,11 @@ impl RandomCase {
     pub fn new(model: &Estimator, seed: u64) -> Self {
         let mut rng = StdRng::seed_from_u64(seed);
         let n = model.state_len();
-        let sigma: Vec<f64> = model.initial_variance().iter().map(|v| v.max(0.0).sqrt()).collect();
+        let sigma: Vec<f64> = model
+            .initial_variance()
+            .iter()
+            .map(|v| v.max(0.0).sqrt())
+            .collect();
         let mut x = DVector::from_vec(model.initial_state());
         for block in &model.states {
             let range = block.offset..block.offset + block.len();
@@ -67,7 +71,12 @@ impl RandomCase {
             .map(|v| v + 0.05 * unit(&mut rng) * v.abs().max(0.1))
             .collect();
         let inputs = (0..model.input_len()).map(|_| unit(&mut rng)).collect();
-        RandomCase { x, p, params, inputs }
+        RandomCase {
+            x,
+            p,
+            params,
+            inputs,
+        }
     }
 }
 

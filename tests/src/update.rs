@@ -45,7 +45,9 @@ impl fmt::Display for Reject {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Reject::NotFinite => write!(f, "measured value is not finite"),
-            Reject::BadInnovationVariance => write!(f, "innovation variance not finite or not positive"),
+            Reject::BadInnovationVariance => {
+                write!(f, "innovation variance not finite or not positive")
+            }
             Reject::Gated { nu, s } => write!(f, "innovation {nu} gated (s = {s})"),
             Reject::Dimension(what) => write!(f, "{what}"),
             Reject::Eval(e) => write!(f, "evaluation failed: {e}"),
@@ -67,7 +69,13 @@ impl ReferenceEkf {
         if meas >= self.model.measurements.len() {
             return Err(Reject::Dimension(format!("no measurement {meas}")));
         }
-        Ok(measurement_jacobian(&self.model, meas, self.x.as_slice(), &self.params, &self.inputs)?)
+        Ok(measurement_jacobian(
+            &self.model,
+            meas,
+            self.x.as_slice(),
+            &self.params,
+            &self.inputs,
+        )?)
     }
 
     /// Fuses row `row` of measurement `meas` with value `y`, variance `r` and optional gate.
@@ -84,7 +92,9 @@ impl ReferenceEkf {
         }
         let lin = self.linearize_measurement(meas)?;
         if row >= lin.value.len() {
-            return Err(Reject::Dimension(format!("measurement {meas} has no row {row}")));
+            return Err(Reject::Dimension(format!(
+                "measurement {meas} has no row {row}"
+            )));
         }
         let h = lin.jacobian.rows(row, 1).into_owned();
         let ph = &self.p * h.transpose();
@@ -140,7 +150,9 @@ impl ReferenceEkf {
         let lin = self.linearize_measurement(meas)?;
         let m = lin.value.len();
         if ys.len() != m || r.shape() != (m, m) {
-            return Err(Reject::Dimension(format!("measurement {meas} has {m} rows")));
+            return Err(Reject::Dimension(format!(
+                "measurement {meas} has {m} rows"
+            )));
         }
         let h = &lin.jacobian;
         let s = h * &self.p * h.transpose() + r;

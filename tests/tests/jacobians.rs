@@ -1,0 +1,195 @@
+//! Dual-number Jacobians against central finite differences and against the closed form
+//! of the tracking model's process Jacobian; prediction with and without noise.
+
+mod common;
+
+use common::*;
+use estimator_spec::model::Estimator;
+use estimator_tests::{measurement_jacobian, process_jacobian, RandomCase, ReferenceEkf};
+use nalgebra::DMatrix;
+
+/// Central differences of `f` at `x`, step `h_j = 1e-5 · max(1, |x_j|)`.
+fn central_difference(x: &[f64], f: impl Fn(&[f64]) -> Vec<f64>) -> DMatrix<f64> {
+    let rows = f(x).len();
+    let mut jac = DMatrix::zeros(rows, x.len());
+    for j in 0..x.len() {
+        let h = 1e-5 * x[j].abs().max(1.0);
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += h;
+        xm[j] -= h;
+        let (fp, fm) = (f(&xp), f(&xm));
+        for i in 0..rows {
+            jac[(i, j)] = (fp[i] - fm[i]) / (xp[j] - xm[j]);
+        }
+    }
+    jac
+}
+
+// Tolerance of the finite-difference comparisons: the central difference has truncation
+// error h²/6·|f'''| ≲ 1e-10·|f'''| and rounding error ≈ eps·|f|/h ≲ 1e-10 for the O(10)
+// values of these models, so 1e-6 leaves a wide margin while still catching any wrong
+// entry (the smallest non-zero entries are dt/2·|q_i| ~ 1e-3).
+const FD_TOL: f64 = 1e-6;
+
+#[test]
+fn process_jacobian_matches_central_differences() {
+    let m = tracking();
+    for seed in SEEDS {
+        let case = RandomCase::new(&m, seed);
+        let (p, u) = (&case.params, &case.inputs);
+        let dual = process_jacobian(&m, case.x.as_slice(), p, u, 0.04)
+            .expect("process evaluates")
+            .jacobian;
+        let fd = central_difference(case.x.as_slice(), |x| {
+            m.eval_process(x, p, u, 0.04).expect("evaluates")
+        });
+        let d = max_diff(&dual, &fd);
+        assert!(d < FD_TOL, "seed {seed}: max |F_dual - F_fd| = {d:e}");
+    }
+}
+
+#[test]
+fn measurement_jacobians_match_central_differences() {
+    let m = tracking();
+    for seed in SEEDS {
+        let case = RandomCase::new(&m, seed);
+        let (p, u) = (&case.params, &case.inputs);
+        for (k, meas) in m.measurements.iter().enumerate() {
+            let dual = measurement_jacobian(&m, k, case.x.as_slice(), p, u)
+                .expect("evaluates")
+                .jacobian;
+            let fd = central_difference(case.x.as_slice(), |x| {
+                m.eval_measurement(k, x, p, u).expect("evaluates")
+            });
+            let d = max_diff(&dual, &fd);
+            assert!(
+                d < FD_TOL,
+                "{} seed {seed}: max |H_dual - H_fd| = {d:e}",
+                meas.name
+            );
+        }
+    }
+}
+
+/// F of the tracking process written out: r⁺ = r + dt v, v⁺ = v + dt a, and
+/// q⁺ = q + dt/2 Ω(w) q, so ∂q⁺/∂q = I + dt/2 Ω(w) and ∂q⁺/∂w = dt/2 Ξ(q) with
+/// Ω(w) q = Ξ(q) w; every other block is the identity.
+fn closed_form_f(m: &Estimator, x: &[f64], dt: f64) -> DMatrix<f64> {
+    let n = m.state_len();
+    let o = |name| state_offset(m, name);
+    let mut f = DMatrix::identity(n, n);
+    for i in 0..3 {
+        f[(o("r") + i, o("v") + i)] = dt;
+        f[(o("v") + i, o("a") + i)] = dt;
+    }
+    let [q0, q1, q2, q3] = [0, 1, 2, 3].map(|i| x[o("q") + i]);
+    let [p, q, r] = [0, 1, 2].map(|i| x[o("w") + i]);
+    let omega = [
+        [0.0, -p, -q, -r],
+        [p, 0.0, r, -q],
+        [q, -r, 0.0, p],
+        [r, q, -p, 0.0],
+    ];
+    let xi = [[-q1, -q2, -q3], [q0, -q3, q2], [q3, q0, -q1], [-q2, q1, q0]];
+    for i in 0..4 {
+        for j in 0..4 {
+            f[(o("q") + i, o("q") + j)] += dt / 2.0 * omega[i][j];
+        }
+        for j in 0..3 {
+            f[(o("q") + i, o("w") + j)] = dt / 2.0 * xi[i][j];
+        }
+    }
+    f
+}
+
+#[test]
+fn process_jacobian_equals_the_closed_form() {
+    let m = tracking();
+    for (seed, dt) in SEEDS.iter().zip([0.04, 0.01, 0.1, 0.5, 1.0, 0.04]) {
+        let case = RandomCase::new(&m, *seed);
+        let dual = process_jacobian(&m, case.x.as_slice(), &case.params, &case.inputs, dt)
+            .expect("evaluates")
+            .jacobian;
+        let want = closed_form_f(&m, case.x.as_slice(), dt);
+        // Same products in both, up to the order of a few additions.
+        let d = max_diff(&dual, &want);
+        assert!(d < 1e-14, "seed {seed} dt {dt}: {d:e}");
+    }
+}
+
+/// The tracking model without process noise and without renormalisation.
+fn noiseless(mut m: Estimator) -> Estimator {
+    for b in &mut m.states {
+        b.noise = None;
+        b.renormalize = false;
+    }
+    m
+}
+
+#[test]
+fn noiseless_predict_of_the_linear_part_is_exact() {
+    let m = noiseless(tracking());
+    let (r, v, a) = (
+        state_offset(&m, "r"),
+        state_offset(&m, "v"),
+        state_offset(&m, "a"),
+    );
+    for seed in SEEDS {
+        let dt = 0.04;
+        let mut ekf = ReferenceEkf::random(m.clone(), seed);
+        let (x0, p0) = (ekf.x.clone(), ekf.p.clone());
+        ekf.predict(dt, &[]).expect("predict");
+        for i in 0..3 {
+            assert_eq!(ekf.x[r + i], x0[r + i] + dt * x0[v + i], "r seed {seed}");
+            assert_eq!(ekf.x[v + i], x0[v + i] + dt * x0[a + i], "v seed {seed}");
+            assert_eq!(ekf.x[a + i], x0[a + i], "a seed {seed}");
+        }
+        // The (r, v, a) rows of F do not involve the other states, so the (r, v, a) block
+        // of P⁺ is F_lin P_lin F_linᵀ with F_lin = [[I, dt I, 0], [0, I, dt I], [0, 0, I]].
+        let mut f_lin = DMatrix::<f64>::identity(9, 9);
+        for i in 0..3 {
+            f_lin[(i, 3 + i)] = dt;
+            f_lin[(3 + i, 6 + i)] = dt;
+        }
+        assert_eq!((r, v, a), (0, 3, 6), "tracking lays out r, v, a first");
+        let p_lin = p0.view((0, 0), (9, 9)).into_owned();
+        let want = &f_lin * p_lin * f_lin.transpose();
+        let got = ekf.p.view((0, 0), (9, 9)).into_owned();
+        let d = max_diff(&got, &want);
+        assert!(d <= 1e-13 * max_abs(&want), "seed {seed}: {d:e}");
+    }
+}
+
+#[test]
+fn predict_adds_dt_times_the_noise_density() {
+    let m = tracking();
+    for (seed, dt) in SEEDS.iter().zip([0.04, 0.01, 0.1, 0.5, 1.0, 0.04]) {
+        let mut ekf = ReferenceEkf::random(m.clone(), *seed);
+        let f = closed_form_f(&m, ekf.x.as_slice(), dt);
+        let want_fpf = &f * &ekf.p * f.transpose();
+        ekf.predict(dt, &[]).expect("predict");
+        let added = &ekf.p - want_fpf;
+        // Qc of tracking.est, per block, element by element.
+        let qc = [
+            ("r", 1e-4),
+            ("v", 1e-4),
+            ("a", 1.0),
+            ("q", 1e-6),
+            ("w", 1.0),
+            ("b_g", 1e-8),
+        ];
+        let mut want = DMatrix::zeros(m.state_len(), m.state_len());
+        for (name, density) in qc {
+            let b = m.state(name).expect("block");
+            for i in 0..b.len() {
+                want[(b.offset + i, b.offset + i)] = dt * density;
+            }
+        }
+        // FPFᵀ is recomputed in a different association order: rounding of O(100) entries.
+        let d = max_diff(&added, &want);
+        assert!(d < 1e-11, "seed {seed}: {d:e}");
+        let q = state_offset(&m, "q");
+        let norm = ekf.x.rows(q, 4).norm();
+        assert!((norm - 1.0).abs() < 1e-15, "q renormalised: {norm}");
+    }
+}
