@@ -37,7 +37,15 @@ enum Tree {
 
 fn tree() -> impl Strategy<Value = Tree> {
     let leaf = prop_oneof![
-        prop_oneof![Just(0.0), Just(1.0), Just(-1.0), Just(2.0), Just(0.5), -3.0..3.0f64].prop_map(Tree::C),
+        prop_oneof![
+            Just(0.0),
+            Just(1.0),
+            Just(-1.0),
+            Just(2.0),
+            Just(0.5),
+            -3.0..3.0f64
+        ]
+        .prop_map(Tree::C),
         (0..NSYM).prop_map(Tree::S),
         (0..NSYM).prop_map(Tree::S),
     ];
@@ -163,32 +171,57 @@ impl Num for Mag {
     }
     fn add(&self, o: &Self) -> Self {
         let v = self.v + o.v;
-        Mag { v, m: self.m + o.m + v.abs() }
+        Mag {
+            v,
+            m: self.m + o.m + v.abs(),
+        }
     }
     fn sub(&self, o: &Self) -> Self {
         let v = self.v - o.v;
-        Mag { v, m: self.m + o.m + v.abs() }
+        Mag {
+            v,
+            m: self.m + o.m + v.abs(),
+        }
     }
     fn mul(&self, o: &Self) -> Self {
         let v = self.v * o.v;
-        Mag { v, m: self.m * o.v.abs() + self.v.abs() * o.m + v.abs() }
+        Mag {
+            v,
+            m: self.m * o.v.abs() + self.v.abs() * o.m + v.abs(),
+        }
     }
     fn div(&self, o: &Self) -> Self {
         let v = self.v / o.v;
-        Mag { v, m: (self.m + v.abs() * o.m) / o.v.abs() + v.abs() }
+        Mag {
+            v,
+            m: (self.m + v.abs() * o.m) / o.v.abs() + v.abs(),
+        }
     }
     fn neg(&self) -> Self {
-        Mag { v: -self.v, m: self.m }
+        Mag {
+            v: -self.v,
+            m: self.m,
+        }
     }
     fn powi(&self, n: i32) -> Self {
         let v = self.v.powi(n);
         let k = f64::from(n.unsigned_abs());
-        let dm = if n == 0 { 0.0 } else { k * self.v.powi(n - 1).abs() * self.m };
-        Mag { v, m: dm + k.max(1.0) * v.abs() }
+        let dm = if n == 0 {
+            0.0
+        } else {
+            k * self.v.powi(n - 1).abs() * self.m
+        };
+        Mag {
+            v,
+            m: dm + k.max(1.0) * v.abs(),
+        }
     }
     fn func(&self, f: Func) -> Self {
         let v = f.apply(self.v);
-        Mag { v, m: fprime(f, self.v).abs() * self.m + v.abs() }
+        Mag {
+            v,
+            m: fprime(f, self.v).abs() * self.m + v.abs(),
+        }
     }
 }
 
@@ -201,17 +234,29 @@ struct DualMag {
 
 impl Num for DualMag {
     fn c(v: f64) -> Self {
-        DualMag { re: Mag::c(v), eps: Mag::c(0.0) }
+        DualMag {
+            re: Mag::c(v),
+            eps: Mag::c(0.0),
+        }
     }
     fn add(&self, o: &Self) -> Self {
-        DualMag { re: self.re.add(&o.re), eps: self.eps.add(&o.eps) }
+        DualMag {
+            re: self.re.add(&o.re),
+            eps: self.eps.add(&o.eps),
+        }
     }
     fn sub(&self, o: &Self) -> Self {
-        DualMag { re: self.re.sub(&o.re), eps: self.eps.sub(&o.eps) }
+        DualMag {
+            re: self.re.sub(&o.re),
+            eps: self.eps.sub(&o.eps),
+        }
     }
     fn mul(&self, o: &Self) -> Self {
         let eps = self.eps.mul(&o.re).add(&self.re.mul(&o.eps));
-        DualMag { re: self.re.mul(&o.re), eps }
+        DualMag {
+            re: self.re.mul(&o.re),
+            eps,
+        }
     }
     fn div(&self, o: &Self) -> Self {
         let re = self.re.div(&o.re);
@@ -219,14 +264,19 @@ impl Num for DualMag {
         DualMag { re, eps }
     }
     fn neg(&self) -> Self {
-        DualMag { re: self.re.neg(), eps: self.eps.neg() }
+        DualMag {
+            re: self.re.neg(),
+            eps: self.eps.neg(),
+        }
     }
     fn powi(&self, n: i32) -> Self {
         let re = self.re.powi(n);
         let eps = if n == 0 {
             Mag::c(0.0)
         } else {
-            Mag::c(f64::from(n)).mul(&self.re.powi(n - 1)).mul(&self.eps)
+            Mag::c(f64::from(n))
+                .mul(&self.re.powi(n - 1))
+                .mul(&self.eps)
         };
         DualMag { re, eps }
     }
@@ -240,7 +290,10 @@ impl Num for DualMag {
             Func::Exp => re,
             Func::Ln => Mag::c(1.0).div(&self.re),
         };
-        DualMag { re, eps: d.mul(&self.eps) }
+        DualMag {
+            re,
+            eps: d.mul(&self.eps),
+        }
     }
 }
 
@@ -298,7 +351,9 @@ fn contains(t: &Tree, s: usize) -> bool {
     match t {
         Tree::C(_) => false,
         Tree::S(i) => *i == s,
-        Tree::Add(a, b) | Tree::Sub(a, b) | Tree::Mul(a, b) | Tree::Div(a, b) => contains(a, s) || contains(b, s),
+        Tree::Add(a, b) | Tree::Sub(a, b) | Tree::Mul(a, b) | Tree::Div(a, b) => {
+            contains(a, s) || contains(b, s)
+        }
         Tree::Neg(a) | Tree::Powi(a, _) | Tree::F(_, a) => contains(a, s),
     }
 }
@@ -377,13 +432,22 @@ fn graph_matches_trees_duals_and_programs() {
             let got = g.eval(e, &env);
             let ok = agrees(got, want.v, want.m);
             bump(&tally.values, ok.is_some());
-            prop_assert!(ok != Some(false), "value of {t:?}: graph {} = {got}, tree {}", g.to_infix(e), want.v);
+            prop_assert!(
+                ok != Some(false),
+                "value of {t:?}: graph {} = {got}, tree {}",
+                g.to_infix(e),
+                want.v
+            );
             // Derivatives.
             for (j, &s) in ids.iter().enumerate() {
                 let d = g.diff(e, s);
                 roots.push(d);
                 if !contains(t, j) {
-                    prop_assert!(g.is_zero(d), "d/dx{j} of {t:?} not the zero node: {}", g.to_infix(d));
+                    prop_assert!(
+                        g.is_zero(d),
+                        "d/dx{j} of {t:?} not the zero node: {}",
+                        g.to_infix(d)
+                    );
                 }
                 let seed = |i: usize| Dual64::new(env[i], if i == j { 1.0 } else { 0.0 });
                 let dual = eval_tree::<Dual64>(t, &seed).eps;
@@ -410,7 +474,11 @@ fn graph_matches_trees_duals_and_programs() {
             let m = graph_mag(&g, r, &env, &mut memo).m;
             let ok = agrees(x, y, m);
             bump(&tally.programs, ok.is_some());
-            prop_assert!(ok != Some(false), "program {x} vs graph {y} for {}", g.to_infix(r));
+            prop_assert!(
+                ok != Some(false),
+                "program {x} vs graph {y} for {}",
+                g.to_infix(r)
+            );
         }
         prop_assert_eq!(p.op_count().total(), p.temps.len());
         Ok(())
@@ -418,9 +486,16 @@ fn graph_matches_trees_duals_and_programs() {
     if let Err(e) = result {
         panic!("{e}");
     }
-    for (name, c) in [("values", &tally.values), ("derivatives", &tally.derivs), ("programs", &tally.programs)] {
+    for (name, c) in [
+        ("values", &tally.values),
+        ("derivatives", &tally.derivs),
+        ("programs", &tally.programs),
+    ] {
         let (checked, total) = c.get();
         eprintln!("{name}: {checked} of {total} checked");
-        assert!(checked * 2 > total, "{name}: only {checked} of {total} points were well-conditioned");
+        assert!(
+            checked * 2 > total,
+            "{name}: only {checked} of {total} points were well-conditioned"
+        );
     }
 }

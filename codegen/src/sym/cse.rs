@@ -8,11 +8,15 @@
 //! computed once. Each [`Instr`] is one binary or unary operation, so
 //! [`Program::op_count`] is exactly what an emitter writing one statement per instruction
 //! writes. Lowering rules:
-//! - `c·Π bᵢ^pᵢ`: powers by repeated squaring (`x^3 = x*(x*x)`), the positive powers
-//!   multiplied left to right in canonical order, then the coefficient `c` if it is not
-//!   `±1`, then one division by the product of the negative powers (`x^-2 → 1/(x*x)`,
-//!   1 mul + 1 div); a coefficient `−1` is a negation (or the numerator `-1` when there
-//!   is no other numerator).
+//! - `c·Π bᵢ^pᵢ`: powers by repeated squaring (`x^3 = x*(x*x)`); the positive powers
+//!   multiplied left to right, factors used by more products of the program first (ties
+//!   in canonical order), so common prefixes are shared; then the coefficient `c` if it
+//!   is not `±1`; then one division by the product of the negative powers
+//!   (`x^-2 → 1/(x*x)`, 1 mul + 1 div). A negative power used by two or more products
+//!   (the `1/s` of a Kalman gain) is instead computed once as a reciprocal temp `1/s`
+//!   and multiplied in like a positive factor: one division in all instead of one per
+//!   use. A coefficient `−1` is a negation (or the numerator `-1` when there is no other
+//!   numerator).
 //! - `c + Σ kᵢ bᵢ`: a coefficient `±1` costs nothing, other coefficients multiply; terms
 //!   sharing the same `|k|` are summed first and multiplied once (`2a − 2b → 2*(a − b)`,
 //!   a cheap factoring); negative terms are subtracted, the chain starting at the first
@@ -24,7 +28,7 @@
 use std::fmt;
 use std::hash::{Hash, Hasher};
 
-use super::graph::{ExprId, FxMap, Func, Graph, Node, SymbolId};
+use super::graph::{ExprId, Func, FxMap, Graph, Node, SymbolId};
 use super::ops::OpCount;
 use super::print::fmt_real;
 
@@ -171,7 +175,11 @@ impl Program {
     /// inline single-use temps without changing the operation count.
     pub fn use_counts(&self) -> Vec<usize> {
         let mut uses = vec![0; self.temps.len()];
-        let ops = self.temps.iter().flat_map(|i| i.operands()).chain(self.outputs.iter().copied());
+        let ops = self
+            .temps
+            .iter()
+            .flat_map(|i| i.operands())
+            .chain(self.outputs.iter().copied());
         for o in ops {
             if let Operand::Temp(t) = o {
                 if let Some(u) = uses.get_mut(t as usize) {
@@ -184,8 +192,16 @@ impl Program {
 
     /// One line per temp (`t3 = t1 * x`) then one per output (`out0 = t3`).
     pub fn to_infix_lines(&self, graph: &Graph) -> Vec<String> {
-        let temps = self.temps.iter().enumerate().map(|(i, t)| format!("t{i} = {}", t.to_text(graph)));
-        let outs = self.outputs.iter().enumerate().map(|(i, o)| format!("out{i} = {}", o.to_text(graph)));
+        let temps = self
+            .temps
+            .iter()
+            .enumerate()
+            .map(|(i, t)| format!("t{i} = {}", t.to_text(graph)));
+        let outs = self
+            .outputs
+            .iter()
+            .enumerate()
+            .map(|(i, o)| format!("out{i} = {}", o.to_text(graph)));
         temps.chain(outs).collect()
     }
 }
@@ -209,19 +225,38 @@ pub fn cse(graph: &Graph, roots: &[ExprId]) -> Program {
         numbering: FxMap::default(),
     };
     let order = graph.reachable(roots, |_| true);
+    let mut uses: FxMap<(ExprId, i32), usize> = FxMap::default();
+    for &e in &order {
+        if let Node::Mul { factors, .. } = graph.node(e) {
+            for &f in factors {
+                *uses.entry(f).or_default() += 1;
+            }
+        }
+    }
     let mut ops: Vec<Option<Operand>> = vec![None; order.last().map_or(0, |e| e.index() + 1)];
-    let get = |ops: &[Option<Operand>], e: ExprId| ops.get(e.index()).copied().flatten().unwrap_or(Operand::Const(f64::NAN));
+    let get = |ops: &[Option<Operand>], e: ExprId| {
+        ops.get(e.index())
+            .copied()
+            .flatten()
+            .unwrap_or(Operand::Const(f64::NAN))
+    };
     for e in order {
         let op = match graph.node(e) {
             Node::Const(v) => Operand::Const(v.get()),
             Node::Symbol(s) => Operand::Symbol(*s),
             Node::Func(f, a) => b.emit(Instr::Call(*f, get(&ops, *a))),
             Node::Mul { coef, factors } => {
-                let fs: Vec<(Operand, i32)> = factors.iter().map(|&(x, p)| (get(&ops, x), p)).collect();
+                let fs: Vec<(Operand, i32, usize)> = factors
+                    .iter()
+                    .map(|&(x, p)| (get(&ops, x), p, uses.get(&(x, p)).copied().unwrap_or(0)))
+                    .collect();
                 b.product(coef.get(), &fs)
             }
             Node::Add { constant, terms } => {
-                let ts: Vec<(Operand, f64)> = terms.iter().map(|&(x, k)| (get(&ops, x), k.get())).collect();
+                let ts: Vec<(Operand, f64)> = terms
+                    .iter()
+                    .map(|&(x, k)| (get(&ops, x), k.get()))
+                    .collect();
                 b.sum(constant.get(), &ts)
             }
         };
@@ -280,17 +315,26 @@ impl Builder {
         acc.unwrap_or(Operand::Const(1.0))
     }
 
-    fn product(&mut self, coef: f64, factors: &[(Operand, i32)]) -> Operand {
-        let mut num = Vec::new();
+    /// `coef · Π xᵢ^pᵢ`. Factors come with the number of products in the program that
+    /// use the same `(base, power)`: shared factors go first in the multiplication chain
+    /// (so common prefixes are shared), and a negative power used more than once becomes
+    /// one reciprocal temp that is multiplied in, instead of one division per use.
+    fn product(&mut self, coef: f64, factors: &[(Operand, i32, usize)]) -> Operand {
+        let mut num: Vec<(usize, usize, Operand)> = Vec::new();
         let mut den = Vec::new();
-        for &(x, p) in factors {
+        for (i, &(x, p, uses)) in factors.iter().enumerate() {
             let pw = self.pow(x, p.unsigned_abs());
             if p > 0 {
-                num.push(pw);
+                num.push((uses, i, pw));
+            } else if uses > 1 {
+                let r = self.emit(Instr::Div(Operand::Const(1.0), pw));
+                num.push((uses, i, r));
             } else {
                 den.push(pw);
             }
         }
+        num.sort_by_key(|&(uses, i, _)| (std::cmp::Reverse(uses), i));
+        let mut num: Vec<Operand> = num.into_iter().map(|(_, _, x)| x).collect();
         let negate = coef == -1.0 && !num.is_empty();
         if coef.abs() != 1.0 || num.is_empty() {
             num.push(Operand::Const(coef));
@@ -335,7 +379,10 @@ impl Builder {
                 slots.push(None);
                 continue;
             }
-            match groups.iter().position(|(m, _)| m.to_bits() == k.abs().to_bits()) {
+            match groups
+                .iter()
+                .position(|(m, _)| m.to_bits() == k.abs().to_bits())
+            {
                 Some(g) => {
                     groups[g].1.push((k < 0.0, x));
                     slots.push(None);

@@ -29,7 +29,10 @@ impl Graph {
             let d = self.diff_node(n, wrt);
             self.diff_memo.insert((n, wrt), d);
         }
-        self.diff_memo.get(&(e, wrt)).copied().unwrap_or_else(|| self.constant(f64::NAN))
+        self.diff_memo
+            .get(&(e, wrt))
+            .copied()
+            .unwrap_or_else(|| self.constant(f64::NAN))
     }
 
     /// The derivative of `e` when every child's derivative is already memoised (or zero).

@@ -9,7 +9,10 @@ use super::graph::{ExprId, Graph, Node, SymbolId};
 impl Graph {
     /// The value of `e` with symbol `s` bound to `env[s.index()]`.
     pub fn eval(&self, e: ExprId, env: &[f64]) -> f64 {
-        self.eval_many(&[e], env).first().copied().unwrap_or(f64::NAN)
+        self.eval_many(&[e], env)
+            .first()
+            .copied()
+            .unwrap_or(f64::NAN)
     }
 
     /// The values of several roots in one pass over their shared sub-graph.
@@ -47,7 +50,10 @@ impl Graph {
     /// `e` with each symbol of `map` replaced by its expression (simultaneously), rebuilt
     /// through the smart constructors so the result is canonical.
     pub fn substitute(&mut self, e: ExprId, map: &[(SymbolId, ExprId)]) -> ExprId {
-        self.substitute_many(&[e], map).first().copied().unwrap_or(e)
+        self.substitute_many(&[e], map)
+            .first()
+            .copied()
+            .unwrap_or(e)
     }
 
     /// [`Graph::substitute`] for several roots sharing one memo.
@@ -55,7 +61,8 @@ impl Graph {
         let touches = |g: &Graph, n: ExprId| map.iter().any(|&(s, _)| g.depends_on_symbol(n, s));
         let order = self.reachable(roots, |n| touches(self, n));
         let mut new: Vec<Option<ExprId>> = vec![None; order.last().map_or(0, |e| e.index() + 1)];
-        let get = |new: &[Option<ExprId>], c: ExprId| new.get(c.index()).copied().flatten().unwrap_or(c);
+        let get =
+            |new: &[Option<ExprId>], c: ExprId| new.get(c.index()).copied().flatten().unwrap_or(c);
         for n in order {
             let rebuilt = match self.node(n).clone() {
                 Node::Const(_) => n,
@@ -65,7 +72,10 @@ impl Graph {
                     .find(|&&(k, _)| k == s)
                     .map_or(n, |&(_, v)| v),
                 Node::Add { constant, terms } => {
-                    let t: Vec<_> = terms.iter().map(|&(b, k)| (get(&new, b), k.get())).collect();
+                    let t: Vec<_> = terms
+                        .iter()
+                        .map(|&(b, k)| (get(&new, b), k.get()))
+                        .collect();
                     self.linear(constant.get(), &t)
                 }
                 Node::Mul { coef, factors } => {
