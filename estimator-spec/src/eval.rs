@@ -38,7 +38,7 @@ impl Estimator {
         inputs: &[T],
         dt: T,
     ) -> Result<Vec<T>, EvalError> {
-        let mut ctx = Context::new(self, x, params, inputs, Some(dt))?;
+        let mut ctx = Context::new(self, x, params, inputs, dt)?;
         ctx.eval_lets(&self.process.lets)?;
         let mut next = x.to_vec();
         for tr in &self.process.transitions {
@@ -66,7 +66,8 @@ impl Estimator {
     }
 
     /// The predicted measurement `h(x)` of measurement `m` (an index into
-    /// [`Estimator::measurements`]), one value per row.
+    /// [`Estimator::measurements`]), one value per row. The sample period, if the model
+    /// uses it, has its nominal value [`Period::default`](crate::model::Period).
     pub fn eval_measurement<T: Real>(
         &self,
         m: usize,
@@ -78,7 +79,8 @@ impl Estimator {
             what: "measurement",
             index: m,
         })?;
-        let mut ctx = Context::new(self, x, params, inputs, None)?;
+        let dt = T::from_f64(self.period.default);
+        let mut ctx = Context::new(self, x, params, inputs, dt)?;
         ctx.eval_lets(&meas.lets)?;
         let value = ctx.eval(&meas.model)?;
         if value.shape() != meas.ty.shape() {

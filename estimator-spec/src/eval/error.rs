@@ -16,8 +16,6 @@ pub enum EvalError {
     },
     /// An index into the model (state, parameter, input, local, measurement) is out of range.
     UnknownIndex { what: &'static str, index: usize },
-    /// The period was used where it is not available (measurement models).
-    PeriodUnavailable,
     /// An operator or builtin was applied to operands of unsupported shapes.
     Operand {
         op: &'static str,
@@ -44,9 +42,6 @@ impl fmt::Display for EvalError {
                 write!(f, "{what} vector has {found} elements, expected {expected}")
             }
             EvalError::UnknownIndex { what, index } => write!(f, "unknown {what} index {index}"),
-            EvalError::PeriodUnavailable => {
-                write!(f, "the period is not available in a measurement model")
-            }
             EvalError::Operand { op, shapes } => {
                 let shapes: Vec<String> = shapes.iter().map(ToString::to_string).collect();
                 write!(f, "`{op}` does not apply to ({})", shapes.join(", "))

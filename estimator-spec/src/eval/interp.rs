@@ -13,8 +13,8 @@ pub struct Context<'a, T> {
     inputs: &'a [T],
     param_offsets: Vec<usize>,
     input_offsets: Vec<usize>,
-    /// `None` in measurement models.
-    dt: Option<T>,
+    /// The sample period (its nominal value in measurement models).
+    dt: T,
     /// Values of the `let`s evaluated so far.
     locals: Vec<Tensor<T>>,
 }
@@ -48,7 +48,7 @@ impl<'a, T: Real> Context<'a, T> {
         x: &'a [T],
         params: &'a [T],
         inputs: &'a [T],
-        dt: Option<T>,
+        dt: T,
     ) -> Result<Self, EvalError> {
         check_len("state", model.state_len(), x.len())?;
         check_len("parameter", model.param_len(), params.len())?;
@@ -117,10 +117,7 @@ impl<'a, T: Real> Context<'a, T> {
                 )?;
                 slice(self.inputs, *off, inp.ty.shape())
             }
-            ExprKind::Period => self
-                .dt
-                .map(Tensor::scalar)
-                .ok_or(EvalError::PeriodUnavailable),
+            ExprKind::Period => Ok(Tensor::scalar(self.dt)),
             ExprKind::Local(i) => self.locals.get(*i).cloned().ok_or(EvalError::UnknownIndex {
                 what: "local",
                 index: *i,

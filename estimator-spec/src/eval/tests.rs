@@ -96,7 +96,7 @@ const PARAMS: [f64; 7] = [2.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
 const INPUTS: [f64; 2] = [0.25, -4.0];
 
 fn eval_in(m: &Estimator, e: &Expr) -> Result<Tensor<f64>, EvalError> {
-    Context::new(m, &X, &PARAMS, &INPUTS, Some(0.1))?.eval(e)
+    Context::new(m, &X, &PARAMS, &INPUTS, 0.1)?.eval(e)
 }
 fn eval(e: &Expr) -> Vec<f64> {
     match eval_in(&model(), e) {
@@ -446,10 +446,9 @@ fn measurement_value_and_errors() {
         m.eval_measurement(0, &X, &PARAMS, &INPUTS),
         Ok(vec![-1.5, -3.0])
     );
-    assert_eq!(
-        m.eval_measurement(1, &X, &PARAMS, &INPUTS),
-        Err(EvalError::PeriodUnavailable)
-    );
+    // The period in a measurement model has its nominal value.
+    m.period.default = 0.25;
+    assert_eq!(m.eval_measurement(1, &X, &PARAMS, &INPUTS), Ok(vec![0.25]));
     assert_eq!(
         m.eval_measurement(2, &X, &PARAMS, &INPUTS),
         Err(EvalError::UnknownIndex {
