@@ -193,3 +193,36 @@ fn predict_adds_dt_times_the_noise_density() {
         assert!((norm - 1.0).abs() < 1e-15, "q renormalised: {norm}");
     }
 }
+
+#[test]
+fn a_discrete_variance_is_added_whatever_the_period() {
+    use estimator_spec::model::{NoiseKind, ProcessNoise};
+    let mut m = tracking();
+    let values = vec![0.5, 0.25, 0.125];
+    let w = m
+        .states
+        .iter()
+        .position(|b| b.name == "w")
+        .expect("w block");
+    m.states[w].noise = Some(ProcessNoise {
+        kind: NoiseKind::Variance,
+        values: values.clone(),
+    });
+    let off = m.states[w].offset;
+    for dt in [0.01, 0.04, 1.0] {
+        let q = ReferenceEkf::new(m.clone()).process_noise(dt);
+        for (i, v) in values.iter().enumerate() {
+            assert_eq!(q[(off + i, off + i)], *v, "dt {dt}");
+        }
+        // The density blocks still scale with dt (r: Qc = 1e-4).
+        assert_eq!(q[(0, 0)], dt * 1e-4);
+        let off_diagonal = q
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| k % (m.state_len() + 1) != 0);
+        assert!(
+            off_diagonal.map(|(_, v)| *v).all(|v| v == 0.0),
+            "Qd is diagonal"
+        );
+    }
+}
