@@ -7,7 +7,7 @@ use crate::ast::{self, Body, ExprKind as A, Name, Stmt};
 use crate::diag::Diagnostic;
 use crate::model::{Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
 
-use super::names::{check_free, duplicate, Global, Names};
+use super::names::{check_free, describe_type, duplicate, Global, Names};
 use super::state::{duplicate_key, unknown_key};
 use super::types::{Local, Scope};
 use super::values::{constant, per_element, positive, positive_scalar};
@@ -134,7 +134,7 @@ pub fn process(bodies: &[&Body], names: &Names, diags: &mut Vec<Diagnostic>) -> 
                         diags.push(
                             Diagnostic::new(value.span, format!("wrong shape for the equation of `{}`", key.text))
                                 .label(format!("this is {}", value.shape))
-                                .secondary(key.span, format!("`{}` is {} ({})", key.text, state.1, state.1.shape())),
+                                .secondary(key.span, format!("`{}` is {}", key.text, describe_type(state.1))),
                         );
                         continue;
                     }
@@ -278,7 +278,7 @@ fn checked_model(
         diags.push(
             Diagnostic::new(model.span, format!("wrong shape for the model of `{}`", name.text))
                 .label(format!("this is {}", model.shape))
-                .secondary(name.span, format!("declared {} ({})", ty, ty.shape())),
+                .secondary(name.span, format!("declared {}", describe_type(ty))),
         );
         return None;
     }

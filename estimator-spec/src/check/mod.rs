@@ -17,7 +17,8 @@ use values::{constant, exact, positive_scalar};
 
 /// A declaration seen in the first pass, checked in the second.
 enum Decl<'a> {
-    State(usize, &'a Body),
+    /// Index into the states (`None` for a duplicate, checked but dropped), defaults.
+    State(Option<usize>, StateBlock, &'a Body),
     Param(usize, &'a ast::Expr),
     Measurement(&'a Name, Option<Type>, &'a str, &'a Body),
 }
@@ -72,10 +73,15 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
             }
             ItemKind::State { name, ty, body } => {
                 let ty = names::resolve_type(ty, diags);
-                if declare(&mut names, name, ty, |t| Global::State(states.len(), t), diags) {
-                    if let Some(ty) = ty {
-                        decls.push(Decl::State(states.len(), body));
-                        states.push(default_state(name, ty, doc));
+                let declared =
+                    declare(&mut names, name, ty, |t| Global::State(states.len(), t), diags);
+                if let Some(ty) = ty {
+                    let block = default_state(name, ty, doc);
+                    if declared {
+                        decls.push(Decl::State(Some(states.len()), block.clone(), body));
+                        states.push(block);
+                    } else {
+                        decls.push(Decl::State(None, block, body));
                     }
                 }
             }
@@ -115,9 +121,9 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
             }
             ItemKind::Measurement { name, ty, body } => {
                 let ty = names::resolve_type(ty, diags);
-                if names.declare(name, Global::Measurement, diags) {
-                    decls.push(Decl::Measurement(name, ty, &item.doc, body));
-                }
+                // A duplicate still has its body checked.
+                names.declare(name, Global::Measurement, diags);
+                decls.push(Decl::Measurement(name, ty, &item.doc, body));
             }
         }
     }
@@ -130,7 +136,12 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
     let mut measurements = Vec::new();
     for decl in decls {
         match decl {
-            Decl::State(i, body) => state::state_body(&mut states[i], body, &names, diags),
+            Decl::State(index, mut block, body) => {
+                state::state_body(&mut block, body, &names, diags);
+                if let Some(i) = index {
+                    states[i] = block;
+                }
+            }
             Decl::Param(i, value) => {
                 let p = &mut params[i];
                 if let Some(v) = constant(value, &names, diags)

@@ -190,7 +190,11 @@ fn dim(s: &str) -> Option<usize> {
 
 /// The candidate closest to `name` (edit distance ≤ 2, less than its length), if any.
 pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<String> {
-    let limit = 2.min(name.chars().count().saturating_sub(1));
+    let limit = match name.chars().count() {
+        0 | 1 => return None,
+        2 | 3 => 1,
+        _ => 2,
+    };
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
         let d = distance(name, c);
@@ -214,4 +218,13 @@ fn distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+/// `quat (vec4)` for a quaternion, else the type itself.
+pub fn describe_type(ty: Type) -> String {
+    if ty == Type::Quat {
+        format!("{ty} ({})", ty.shape())
+    } else {
+        ty.to_string()
+    }
 }

@@ -2,6 +2,7 @@
 //! statements ([`split`]), and parses each with `syn` on its own, so that every syntax
 //! error of a file is reported. The result is an [`ast::File`] of what did parse.
 
+mod delims;
 mod expr;
 mod split;
 
@@ -58,7 +59,7 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
             continue;
         }
         let end = chunk.end_span();
-        let parsed = (|input: ParseStream| item(input, index == 0, diags)).parse2(chunk.stream());
+        let parsed = (|input: ParseStream| item(input, index == 0, source, diags)).parse2(chunk.stream());
         match parsed {
             Ok((inner_doc, item)) => {
                 push_doc(&mut file.doc, &inner_doc);
@@ -67,7 +68,7 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
                 }
             }
             Err(e) => {
-                syntax_errors(e, end, diags);
+                syntax_errors(e, end, source, diags);
                 file.broken.push(broken_item(&head));
             }
         }
@@ -85,21 +86,37 @@ fn broken_item(head: &[String]) -> (String, Option<String>) {
 /// Tokenises, blanking out (and reporting) what the lexer cannot read and retrying.
 fn tokenise(source: &str, diags: &mut Vec<Diagnostic>) -> Option<TokenStream> {
     let mut text = source.to_string();
+    let mut repaired = false;
     for _ in 0..MAX_LEX_RETRIES {
         match text.parse::<TokenStream>() {
             Ok(tokens) => return Some(tokens),
             Err(e) => {
+                if !repaired {
+                    repaired = true;
+                    if delims::repair(&mut text, diags) {
+                        continue;
+                    }
+                }
                 let at = sp(e.span());
                 let start = at.start.min(text.len());
                 let Some(c) = text[start..].chars().next() else {
                     diags.push(unreadable(at, source));
                     return None;
                 };
-                let width = c.len_utf8();
+                // An unterminated comment runs to the end of the file, an
+                // unterminated string to the end of its line: blank all of it.
+                let rest = &text[start..];
+                let width = if rest.starts_with("/*") {
+                    rest.len()
+                } else if c == '"' {
+                    rest.find('\n').unwrap_or(rest.len())
+                } else {
+                    c.len_utf8()
+                };
                 diags.push(unreadable(
                     Span {
                         start,
-                        end: start + width,
+                        end: start + c.len_utf8(),
                     },
                     source,
                 ));
@@ -112,27 +129,50 @@ fn tokenise(source: &str, diags: &mut Vec<Diagnostic>) -> Option<TokenStream> {
 
 fn unreadable(at: Span, source: &str) -> Diagnostic {
     let what = source.get(at.start..at.end).unwrap_or("");
-    let message = match what {
-        "\"" => "unterminated string".to_string(),
-        "/" => "unterminated block comment".to_string(),
-        "" => "unexpected end of file".to_string(),
-        w => format!("unexpected character `{}`", w.escape_debug()),
+    let (message, note) = match what {
+        "\"" => ("unterminated string".to_string(), "expected a closing `\"`"),
+        "/" => (
+            "unterminated block comment".to_string(),
+            "expected a closing `*/`",
+        ),
+        "" => ("unexpected end of file".to_string(), ""),
+        w => (
+            format!("unexpected character '{}'", w.escape_debug()),
+            "expected names, numbers, operators `+ - * / ^ = : ; ,` and brackets",
+        ),
     };
-    Diagnostic::new(at, message)
-        .label("cannot be read here")
-        .note("expected names, numbers, operators `+ - * / ^ = : ; ,` and brackets")
+    let d = Diagnostic::new(at, message).label("cannot be read here");
+    if note.is_empty() {
+        d
+    } else {
+        d.note(note)
+    }
 }
 
 /// Converts a `syn` error (possibly several) into diagnostics; errors at the end of the
 /// input (no span) point at `end`.
-fn syntax_errors(e: syn::Error, end: Span, diags: &mut Vec<Diagnostic>) {
+fn syntax_errors(e: syn::Error, end: Span, source: &str, diags: &mut Vec<Diagnostic>) {
     for e in e {
         let at = sp(e.span());
         let message = e.to_string();
+        let message = message
+            .strip_prefix("unexpected end of input, ")
+            .unwrap_or(&message)
+            .to_string();
         let d = if at.start == 0 && at.end == 0 {
-            Diagnostic::new(end, message).label("expected more after this")
+            let label = match message.strip_prefix("expected ") {
+                Some(what) => format!("expected {what} after this"),
+                None => "the statement ends too early".to_string(),
+            };
+            Diagnostic::new(end, message).label(label)
         } else {
-            Diagnostic::new(at, message).label("unexpected here")
+            let found = source.get(at.start..at.end).unwrap_or("");
+            let label = if found.is_empty() || found.chars().count() > 24 || found.contains('\n') {
+                "unexpected here".to_string()
+            } else {
+                format!("found `{found}`")
+            };
+            Diagnostic::new(at, message).label(label)
         };
         diags.push(d);
     }
@@ -188,6 +228,7 @@ fn docs(input: ParseStream, diags: &mut Vec<Diagnostic>) -> syn::Result<(String,
 fn item(
     input: ParseStream,
     first: bool,
+    source: &str,
     diags: &mut Vec<Diagnostic>,
 ) -> syn::Result<(String, Option<Item>)> {
     let docs_start = input.span();
@@ -235,7 +276,7 @@ fn item(
                 input.parse::<Token![;]>()?;
                 Body::default()
             } else if input.peek(syn::token::Brace) {
-                body(input, diags)?
+                body(input, source, diags)?
             } else {
                 return Err(input.error("expected `;` or `{`"));
             };
@@ -253,13 +294,13 @@ fn item(
             input.parse::<Token![;]>()?;
             ItemKind::Input { name, ty }
         }
-        "process" => ItemKind::Process(body(input, diags)?),
+        "process" => ItemKind::Process(body(input, source, diags)?),
         "measurement" => {
             let (name, ty) = typed_name(input, "a measurement name")?;
             ItemKind::Measurement {
                 name,
                 ty,
-                body: body(input, diags)?,
+                body: body(input, source, diags)?,
             }
         }
         other => {
@@ -296,7 +337,7 @@ fn typed_name(input: ParseStream, what: &str) -> syn::Result<(Name, Name)> {
 }
 
 /// A `{ ... }` body: each statement is parsed on its own; errors go to `diags`.
-fn body(input: ParseStream, diags: &mut Vec<Diagnostic>) -> syn::Result<Body> {
+fn body(input: ParseStream, source: &str, diags: &mut Vec<Diagnostic>) -> syn::Result<Body> {
     if !input.peek(syn::token::Brace) {
         return Err(input.error("expected `{`"));
     }
@@ -313,7 +354,7 @@ fn body(input: ParseStream, diags: &mut Vec<Diagnostic>) -> syn::Result<Body> {
             Ok(s) => body.stmts.push(s),
             Err(e) => {
                 broken_stmt(&chunk, &mut body);
-                syntax_errors(e, chunk.end_span(), diags);
+                syntax_errors(e, chunk.end_span(), source, diags);
             }
         }
     }
