@@ -6,7 +6,6 @@
 //! The budgets are loose upper bounds meant to catch quadratic blow-ups in an unoptimised
 //! test build on a slow machine, not benchmarks; the measured times are printed.
 
-
 // Matrix formulas read best with explicit (i, j) indices.
 #![allow(clippy::needless_range_loop)]
 use std::time::{Duration, Instant};

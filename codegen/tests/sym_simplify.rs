@@ -452,3 +452,21 @@ fn infix_text() {
         assert_eq!(g.to_infix(e), *want);
     }
 }
+
+/// Ids from another graph are a caller error, but must not panic: they read as `NaN`.
+#[test]
+fn foreign_ids_do_not_panic() {
+    let mut big = Graph::new();
+    let syms: Vec<_> = (0..20).map(|i| big.symbol(&format!("s{i}"))).collect();
+    let foreign = big.product(&syms);
+    let (mut g, s) = setup();
+    let e = g.sin(foreign);
+    let f = g.add(e, s.x);
+    assert!(g.eval(f, &[1.0, 2.0, 3.0]).is_nan());
+    let x = g.symbol_id(s.x).unwrap();
+    let d = g.diff(f, x);
+    assert_eq!(g.eval(d, &[1.0, 2.0, 3.0]), 1.0);
+    let p = codegen::sym::cse(&g, &[f, foreign]);
+    assert!(p.eval(&[1.0, 2.0, 3.0]).iter().all(|v| v.is_nan()));
+    assert!(!g.to_infix(f).is_empty());
+}

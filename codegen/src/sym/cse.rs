@@ -260,7 +260,9 @@ pub fn cse(graph: &Graph, roots: &[ExprId]) -> Program {
                 b.sum(constant.get(), &ts)
             }
         };
-        ops[e.index()] = Some(op);
+        if let Some(slot) = ops.get_mut(e.index()) {
+            *slot = Some(op);
+        }
     }
     Program {
         outputs: roots.iter().map(|&r| get(&ops, r)).collect(),

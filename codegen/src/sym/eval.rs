@@ -20,24 +20,25 @@ impl Graph {
         let order = self.reachable(roots, |_| true);
         let mut val = vec![f64::NAN; order.last().map_or(0, |e| e.index() + 1)];
         for e in order {
+            let at = |val: &[f64], b: &ExprId| val.get(b.index()).copied().unwrap_or(f64::NAN);
             let v = match self.node(e) {
                 Node::Const(c) => c.get(),
                 Node::Symbol(s) => env.get(s.index()).copied().unwrap_or(f64::NAN),
                 Node::Add { constant, terms } => {
                     let mut acc = constant.get();
                     for (b, k) in terms {
-                        acc += k.get() * val[b.index()];
+                        acc += k.get() * at(&val, b);
                     }
                     acc
                 }
                 Node::Mul { coef, factors } => {
                     let mut acc = coef.get();
                     for (b, p) in factors {
-                        acc *= val[b.index()].powi(*p);
+                        acc *= at(&val, b).powi(*p);
                     }
                     acc
                 }
-                Node::Func(f, a) => f.apply(val[a.index()]),
+                Node::Func(f, a) => f.apply(at(&val, a)),
             };
             val[e.index()] = v;
         }
@@ -87,7 +88,9 @@ impl Graph {
                     self.func(f, a)
                 }
             };
-            new[n.index()] = Some(rebuilt);
+            if let Some(slot) = new.get_mut(n.index()) {
+                *slot = Some(rebuilt);
+            }
         }
         roots.iter().map(|&r| get(&new, r)).collect()
     }

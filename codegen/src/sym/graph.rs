@@ -14,7 +14,7 @@
 //!   constants or products; powers non-zero; coefficient non-zero; never a lone
 //!   `1·x¹`, and never `c·(sum)` (a constant times a sum is distributed into the sum).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
 
@@ -184,6 +184,7 @@ impl Hasher for FxHasher {
 }
 
 pub(crate) type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+pub(crate) type FxSet<K> = HashSet<K, BuildHasherDefault<FxHasher>>;
 
 /// A set of symbols as a bitset (one bit per `SymbolId`).
 pub(crate) type SymSet = Box<[u64]>;
@@ -319,11 +320,11 @@ impl Graph {
                 v[s.index() / 64] = 1 << (s.index() % 64);
                 v.into_boxed_slice()
             }
-            Node::Func(_, a) => self.deps[a.index()].clone(),
+            Node::Func(_, a) => self.deps.get(a.index()).cloned().unwrap_or_default(),
             other => {
                 let mut acc: Vec<u64> = Vec::new();
                 for c in other.children() {
-                    acc = union(&acc, &self.deps[c.index()]);
+                    acc = union(&acc, self.deps.get(c.index()).map_or(&[], |d| &d[..]));
                 }
                 acc.into_boxed_slice()
             }
@@ -339,20 +340,20 @@ impl Graph {
     /// children come before parents. `keep` prunes: a node for which it is false is
     /// neither returned nor descended into.
     pub(crate) fn reachable(&self, roots: &[ExprId], keep: impl Fn(ExprId) -> bool) -> Vec<ExprId> {
-        let mut seen = vec![false; self.nodes.len()];
+        // A hash set, not a dense bitmap: the cost stays proportional to the nodes visited
+        // (a pruned derivative walk touches few nodes of a large graph).
+        let mut seen: FxSet<ExprId> = FxSet::default();
         let mut stack: Vec<ExprId> = Vec::new();
         let mut out = Vec::new();
         for &r in roots {
-            if r.index() < self.nodes.len() && !seen[r.index()] && keep(r) {
-                seen[r.index()] = true;
+            if r.index() < self.nodes.len() && keep(r) && seen.insert(r) {
                 stack.push(r);
             }
         }
         while let Some(e) = stack.pop() {
             out.push(e);
             for c in self.nodes[e.index()].children() {
-                if !seen[c.index()] && keep(c) {
-                    seen[c.index()] = true;
+                if c.index() < self.nodes.len() && keep(c) && seen.insert(c) {
                     stack.push(c);
                 }
             }
