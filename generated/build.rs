@@ -1,5 +1,91 @@
-//! Compiles every spec of `estimator-spec/specs/` into `OUT_DIR` (filled in by the lowering issue).
+//! Compiles every spec of `estimator-spec/specs/` into `OUT_DIR`: one Rust module per spec
+//! and precision (`<name>_f64.rs`, `<name>_f32.rs`), plus `filters.rs` declaring them.
+//! A spec error fails the build with the same diagnostics `estc check` prints.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::{env, fs};
+
+use codegen::emit::{emit_rust, RustOptions};
+use codegen::lower::LoweredFilter;
+use estimator_spec::model::Precision;
 
 fn main() {
+    let manifest =
+        PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let specs_dir = manifest.join("../estimator-spec/specs");
+    let out_dir = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed={}", specs_dir.display());
+
+    let mut specs: Vec<PathBuf> = match fs::read_dir(&specs_dir) {
+        Ok(dir) => dir
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "est"))
+            .collect(),
+        Err(e) => fail(&format!("cannot read {}: {e}", specs_dir.display())),
+    };
+    specs.sort();
+
+    let mut modules: Vec<(String, String, Precision)> = Vec::new();
+    for path in &specs {
+        println!("cargo:rerun-if-changed={}", path.display());
+        let spec = match estimator_spec::load_file(path) {
+            Ok(s) => s,
+            Err(diags) => fail(&diags.render(false)),
+        };
+        let lowered = LoweredFilter::new(&spec);
+        let source_name = format!("estimator-spec/specs/{}", file_name(path));
+        for precision in [Precision::F64, Precision::F32] {
+            let text = emit_rust(
+                &lowered,
+                &RustOptions {
+                    precision,
+                    source_name: source_name.clone(),
+                },
+            );
+            let file = format!("{}_{}.rs", spec.name, precision.as_str());
+            write(&out_dir.join(&file), &text);
+        }
+        let doc = spec.doc.lines().next().unwrap_or("").trim().to_owned();
+        modules.push((spec.name.clone(), doc, spec.precision));
+    }
+    let mut index = String::new();
+    for precision in [Precision::F64, Precision::F32] {
+        let p = precision.as_str();
+        let _ = writeln!(index, "/// Every filter in `{p}`.\npub mod {p} {{");
+        for (name, doc, _) in &modules {
+            let _ = writeln!(
+                index,
+                "    #[doc = {doc:?}]\n    #[allow(non_snake_case, clippy::all, clippy::pedantic)]\n    \
+                 pub mod {name} {{ include!(concat!(env!(\"OUT_DIR\"), \"/{name}_{p}.rs\")); }}"
+            );
+        }
+        let _ = writeln!(index, "}}");
+    }
+    for (name, _, precision) in &modules {
+        let _ = writeln!(index, "pub use {}::{name};", precision.as_str());
+    }
+    write(&out_dir.join("filters.rs"), &index);
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+}
+
+fn write(path: &Path, text: &str) {
+    // Only touch the file when it changes, so unchanged specs do not recompile.
+    if fs::read_to_string(path).is_ok_and(|old| old == text) {
+        return;
+    }
+    if let Err(e) = fs::write(path, text) {
+        fail(&format!("cannot write {}: {e}", path.display()));
+    }
+}
+
+fn fail(message: &str) -> ! {
+    eprintln!("{message}");
+    std::process::exit(1);
 }

@@ -48,6 +48,11 @@ impl Type {
         self.shape().len()
     }
 
+    /// Whether the type has no elements (never, for a checked spec).
+    pub fn is_empty(self) -> bool {
+        self.len() == 0
+    }
+
     /// The shape that expressions of this type have.
     pub fn shape(self) -> Shape {
         match self {

@@ -1,6 +1,135 @@
 //! `estc`: the estimator compiler's command line.
+//!
+//! - `estc check FILE`: validate a spec, print every diagnostic; exit 0 if valid, 1 if not.
+//! - `estc jacobian FILE`: print F and every measurement's H, block by block.
+//! - `estc gen FILE [--precision f32|f64] [-o OUT]`: print or write the generated Rust module.
+//! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 
-fn main() {
-    eprintln!("estc: not yet implemented");
-    std::process::exit(2);
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use codegen::emit::{emit_rust, RustOptions};
+use codegen::lower::LoweredFilter;
+use estimator_spec::model::{Estimator, Precision};
+
+#[derive(Parser)]
+#[command(
+    name = "estc",
+    version,
+    about = "The estimator compiler: Kalman-filter specs to scalar-update Rust"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PrecisionArg {
+    F32,
+    F64,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse and validate a spec; print all diagnostics (exit 1 if any).
+    Check { file: PathBuf },
+    /// Print the process Jacobian F and every measurement Jacobian H, block by block.
+    Jacobian { file: PathBuf },
+    /// Generate the Rust module of a spec.
+    Gen {
+        file: PathBuf,
+        /// Override the spec's scalar precision.
+        #[arg(long, value_enum)]
+        precision: Option<PrecisionArg>,
+        /// Write to this file instead of standard output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Op counts per generated function, against the dense formulation.
+    Ops {
+        file: PathBuf,
+        /// Also break every function down by step.
+        #[arg(long)]
+        steps: bool,
+    },
+}
+
+fn load(file: &Path) -> Result<Estimator, ExitCode> {
+    match estimator_spec::load_file(file) {
+        Ok(spec) => Ok(spec),
+        Err(diags) => {
+            eprint!("{}", diags.render(std::io::stderr().is_terminal()));
+            Err(ExitCode::from(1))
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), ExitCode> {
+    match cli.command {
+        Command::Check { file } => {
+            let spec = load(&file)?;
+            println!(
+                "{}: ok — estimator `{}`, {} states, {} measurement rows",
+                file.display(),
+                spec.name,
+                spec.state_len(),
+                spec.row_count()
+            );
+        }
+        Command::Jacobian { file } => {
+            let spec = load(&file)?;
+            print!("{}", codegen::report::jacobian_text(&spec));
+        }
+        Command::Gen {
+            file,
+            precision,
+            output,
+        } => {
+            let spec = load(&file)?;
+            let precision = match precision {
+                Some(PrecisionArg::F32) => Precision::F32,
+                Some(PrecisionArg::F64) => Precision::F64,
+                None => spec.precision,
+            };
+            let lowered = LoweredFilter::new(&spec);
+            let source_name = file.file_name().map_or_else(
+                || file.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            let text = emit_rust(
+                &lowered,
+                &RustOptions {
+                    precision,
+                    source_name,
+                },
+            );
+            match output {
+                Some(path) => {
+                    if let Err(e) = std::fs::write(&path, text) {
+                        eprintln!("error: cannot write {}: {e}", path.display());
+                        return Err(ExitCode::from(2));
+                    }
+                }
+                None => print!("{text}"),
+            }
+        }
+        Command::Ops { file, steps } => {
+            let spec = load(&file)?;
+            let lowered = LoweredFilter::new(&spec);
+            print!("{}", codegen::report::ops_text(&lowered));
+            if steps {
+                print!("{}", codegen::report::steps_text(&lowered));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(code) => code,
+    }
 }

@@ -1,0 +1,274 @@
+//! Lowering: a checked spec, elaborated onto the DAG, becomes the filter's programs — the
+//! covariance structure, one `predict` and one update per scalar measurement row — as
+//! ordered steps of CSE'd straight-line code plus the structured rank-one correction.
+//! Emitters walk these programs; op counts are computed from them.
+
+mod predict;
+pub mod structure;
+mod update;
+
+use estimator_spec::model::Estimator;
+
+use crate::elaborate::{SparseRow, SymbolicModel};
+use crate::sym::{ExprId, OpCount, Program, SymbolId};
+
+pub use structure::CovarianceStructure;
+
+/// Where a step's output goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// A named local, a symbol that later steps read.
+    Local(SymbolId),
+    /// The new value of state element `i`.
+    State(usize),
+    /// The new value of packed covariance slot `k`.
+    Cov(usize),
+}
+
+/// One block of straight-line code: a CSE'd program whose outputs are bound to targets.
+#[derive(Clone, Debug)]
+pub struct Step {
+    /// What the step computes, for comments (`"F entries"`, `"u = P Hᵀ"`).
+    pub label: &'static str,
+    pub program: Program,
+    pub targets: Vec<Target>,
+}
+
+/// A quaternion block renormalised after predict and update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Renormalize {
+    /// Offset of the block's first element.
+    pub offset: usize,
+    pub len: usize,
+}
+
+/// The prediction `x ← f(x)`, `P ← F P Fᵀ + Qd`.
+#[derive(Clone, Debug)]
+pub struct PredictFn {
+    pub steps: Vec<Step>,
+    /// State elements whose value changes (the others keep theirs).
+    pub moved_states: Vec<usize>,
+    pub renormalize: Vec<Renormalize>,
+}
+
+/// One scalar measurement row's update.
+#[derive(Clone, Debug)]
+pub struct RowFn {
+    /// `gyro_x`, `gps_pos_0`, `baro` (measurement name, `_`, row name).
+    pub name: String,
+    pub measurement: usize,
+    pub row: usize,
+    /// Global row index over all measurements.
+    pub index: usize,
+    /// Steps computing `h`, the non-constant H entries, `u = P Hᵀ` and `s = H u + r`.
+    pub steps: Vec<Step>,
+    /// The local holding `h(x)`.
+    pub h: SymbolId,
+    /// The local holding the innovation variance `s` (the noise variance included).
+    pub s: SymbolId,
+    /// `(state, local)`: the non-zero entries of `u = P Hᵀ`.
+    pub u: Vec<(usize, SymbolId)>,
+    /// `(slot, a, b)`: packed slot of P and the positions in `u` of its row and column,
+    /// for every stored entry the rank-one correction touches.
+    pub rank_one: Vec<(usize, usize, usize)>,
+    /// Columns of the state where this row's H is non-zero.
+    pub h_support: Vec<usize>,
+    pub renormalize: Vec<Renormalize>,
+}
+
+/// Op counts of a function, split the way peers and reviewers need them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FunctionOps {
+    /// The filter arithmetic proper.
+    pub core: OpCount,
+    /// Quaternion renormalisation.
+    pub renormalize: OpCount,
+    /// Rejection checks (finiteness, positivity, gate).
+    pub checks: OpCount,
+}
+
+/// Everything the emitters need for one spec.
+pub struct LoweredFilter {
+    pub spec: Estimator,
+    pub model: SymbolicModel,
+    pub covariance: CovarianceStructure,
+    /// The symbols of the packed covariance slots, in slot order.
+    pub cov_symbols: Vec<ExprId>,
+    /// Per measurement, the symbols of the runtime noise variances (one per row).
+    pub variance_params: Vec<Vec<ExprId>>,
+    /// Per state element, the runtime process-noise symbol (None: no noise).
+    pub noise_params: Vec<Option<ExprId>>,
+    /// Symbols with an index below this are module-wide (model, covariance, noises); the
+    /// others are locals of one generated function.
+    pub global_symbols: usize,
+    pub predict: PredictFn,
+    pub rows: Vec<RowFn>,
+}
+
+impl LoweredFilter {
+    /// Lowers a checked spec.
+    pub fn new(spec: &Estimator) -> Self {
+        let mut model = SymbolicModel::new(spec);
+        let f_rows: Vec<SparseRow> = model.process_jacobian();
+        let h_rows: Vec<Vec<SparseRow>> = (0..spec.measurements.len())
+            .map(|m| model.measurement_jacobian(m))
+            .collect();
+        let support = |row: &SparseRow| row.iter().map(|&(c, _)| c).collect::<Vec<_>>();
+        let f_support: Vec<Vec<usize>> = f_rows.iter().map(support).collect();
+        let h_support: Vec<Vec<usize>> = h_rows.iter().flatten().map(support).collect();
+        let n = spec.state_len();
+        let covariance = CovarianceStructure::analyse(n, &f_support, &h_support);
+        let cov_symbols = covariance
+            .entries
+            .iter()
+            .map(|&(i, j)| model.graph.symbol(&format!("P{i}_{j}")))
+            .collect();
+
+        let mut noise_params = vec![None; n];
+        for block in &spec.states {
+            if block.noise.is_some() {
+                for i in 0..block.len() {
+                    let name = format!("q_{}", block.element_name(i));
+                    noise_params[block.offset + i] = Some(model.graph.symbol(&name));
+                }
+            }
+        }
+        let variance_params = spec
+            .measurements
+            .iter()
+            .map(|m| {
+                m.rows
+                    .iter()
+                    .map(|r| {
+                        let name = if r.is_empty() {
+                            format!("r_{}", m.name)
+                        } else {
+                            format!("r_{}_{}", m.name, r)
+                        };
+                        model.graph.symbol(&name)
+                    })
+                    .collect()
+            })
+            .collect();
+        let renormalize: Vec<Renormalize> = spec
+            .states
+            .iter()
+            .filter(|s| s.renormalize)
+            .map(|s| Renormalize {
+                offset: s.offset,
+                len: s.len(),
+            })
+            .collect();
+
+        let global_symbols = model.graph.symbol_count();
+        let mut lowered = LoweredFilter {
+            spec: spec.clone(),
+            model,
+            covariance,
+            cov_symbols,
+            variance_params,
+            noise_params,
+            global_symbols,
+            predict: PredictFn {
+                steps: Vec::new(),
+                moved_states: Vec::new(),
+                renormalize: renormalize.clone(),
+            },
+            rows: Vec::new(),
+        };
+        lowered.predict = predict::lower(&mut lowered, &f_rows, renormalize.clone());
+        let mut index = 0;
+        for (m, rows) in h_rows.iter().enumerate() {
+            for (r, h_row) in rows.iter().enumerate() {
+                let row = update::lower(&mut lowered, m, r, index, h_row, renormalize.clone());
+                lowered.rows.push(row);
+                index += 1;
+            }
+        }
+        lowered
+    }
+
+    /// The covariance entry (i, j) as an expression: its slot's symbol, or zero.
+    pub(crate) fn cov(&mut self, i: usize, j: usize) -> ExprId {
+        match self.covariance.slot(i, j) {
+            Some(k) => self.cov_symbols[k],
+            None => self.model.graph.zero(),
+        }
+    }
+
+    /// Op counts of `predict`.
+    pub fn predict_ops(&self) -> FunctionOps {
+        FunctionOps {
+            core: steps_ops(&self.predict.steps),
+            renormalize: renormalize_ops(&self.predict.renormalize),
+            checks: OpCount::default(),
+        }
+    }
+
+    /// Op counts of one update row.
+    pub fn row_ops(&self, row: &RowFn) -> FunctionOps {
+        let n_u = row.u.len();
+        let mut core = steps_ops(&row.steps);
+        // ν = y − h; 1/s; ν/s; x += u·(ν/s); k = u/s; P −= u kᵀ.
+        core.add += 1 + n_u + row.rank_one.len();
+        core.div += 1;
+        core.mul += 1 + n_u + n_u + row.rank_one.len();
+        // s ≤ 0 / finiteness are comparisons; the gate costs ν² and γ·s.
+        let checks = OpCount {
+            mul: 2,
+            ..OpCount::default()
+        };
+        FunctionOps {
+            core,
+            renormalize: renormalize_ops(&row.renormalize),
+            checks,
+        }
+    }
+}
+
+impl LoweredFilter {
+    /// A block of states as text: whole state blocks by name, partial ones by element
+    /// (`{r, v, a}`, `{q, w_0}`).
+    pub fn block_label(&self, block: &[usize]) -> String {
+        let mut labels = Vec::new();
+        for s in &self.spec.states {
+            let inside: Vec<usize> = (s.offset..s.offset + s.len())
+                .filter(|i| block.contains(i))
+                .collect();
+            if inside.len() == s.len() {
+                labels.push(s.name.clone());
+            } else {
+                labels.extend(inside.iter().map(|&i| s.element_name(i - s.offset)));
+            }
+        }
+        format!("{{{}}}", labels.join(", "))
+    }
+
+    /// Ops of evaluating `h(x)` and the non-constant entries of H for one row (the first step).
+    pub fn row_h_ops(&self, row: &RowFn) -> OpCount {
+        row.steps
+            .first()
+            .map(|s| s.program.op_count())
+            .unwrap_or_default()
+    }
+}
+
+fn steps_ops(steps: &[Step]) -> OpCount {
+    let mut total = OpCount::default();
+    for s in steps {
+        total += s.program.op_count();
+    }
+    total
+}
+
+/// `q ← q / sqrt(Σ q²)`: n squares, n−1 adds, one sqrt, one division, n products.
+fn renormalize_ops(blocks: &[Renormalize]) -> OpCount {
+    let mut total = OpCount::default();
+    for b in blocks {
+        total.mul += 2 * b.len;
+        total.add += b.len - 1;
+        total.sqrt += 1;
+        total.div += 1;
+    }
+    total
+}
