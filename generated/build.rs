@@ -67,6 +67,16 @@ fn main() {
     for (name, _, precision) in &modules {
         let _ = writeln!(index, "pub use {}::{name};", precision.as_str());
     }
+    // `for_each_filter!(m)` expands `m!(name);` for every spec, for tests and benches.
+    let calls: String = modules
+        .iter()
+        .map(|(name, _, _)| format!(" $m!({name});"))
+        .collect();
+    let _ = writeln!(
+        index,
+        "/// Expands `$m!(name);` once per generated filter (tests and benches iterate with it).\n\
+         #[macro_export]\nmacro_rules! for_each_filter {{ ($m:ident) => {{{calls} }}; }}"
+    );
     write(&out_dir.join("filters.rs"), &index);
 }
 

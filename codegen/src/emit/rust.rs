@@ -68,11 +68,11 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
         Precision::F32 => quote!(f32),
         Precision::F64 => quote!(f64),
     };
-    let n_states = lf.spec.state_len();
-    let n_cov = lf.covariance.stored();
-    let n_rows = lf.rows.len();
-    let n_params = lf.spec.param_len();
-    let n_inputs = lf.spec.input_len();
+    let n_states = Literal::usize_unsuffixed(lf.spec.state_len());
+    let n_cov = Literal::usize_unsuffixed(lf.covariance.stored());
+    let n_rows = Literal::usize_unsuffixed(lf.rows.len());
+    let n_params = Literal::usize_unsuffixed(lf.spec.param_len());
+    let n_inputs = Literal::usize_unsuffixed(lf.spec.input_len());
     let name = &lf.spec.name;
     let doc = doc_attr(&lf.spec.doc);
     let index_consts = e.index_consts();
@@ -395,6 +395,8 @@ impl Emitter<'_> {
     fn inputs_struct(&self) -> TokenStream {
         let mut fields = TokenStream::new();
         let mut flat = Vec::new();
+        let mut set = Vec::new();
+        let mut k = 0usize;
         for u in &self.spec.inputs {
             let name = format_ident!("{}", u.name);
             let doc = doc_attr(&u.doc);
@@ -402,11 +404,16 @@ impl Emitter<'_> {
             if u.ty == Type::Scalar {
                 fields.extend(quote!(#doc pub #name: Scalar,));
                 flat.push(quote!(self.#name));
+                set.push(quote!(#name: v[#k],));
+                k += 1;
             } else {
                 fields.extend(quote!(#doc pub #name: [Scalar; #n],));
+                let items: Vec<TokenStream> = (k..k + n).map(|j| quote!(v[#j])).collect();
+                set.push(quote!(#name: [#(#items),*],));
                 for i in 0..n {
                     flat.push(quote!(self.#name[#i]));
                 }
+                k += n;
             }
         }
         quote! {
@@ -419,6 +426,11 @@ impl Emitter<'_> {
                 /// The inputs flattened in declaration order.
                 pub fn flat(&self) -> [Scalar; N_INPUTS] {
                     [#(#flat),*]
+                }
+                /// Inputs from their flat form (see [`Inputs::flat`]).
+                pub fn from_flat(v: &[Scalar; N_INPUTS]) -> Self {
+                    let _ = v;
+                    Inputs { #(#set)* }
                 }
             }
         }
