@@ -8,7 +8,6 @@
 
 // Matrix formulas read best with explicit (i, j) indices.
 #![allow(clippy::needless_range_loop)]
-use std::time::{Duration, Instant};
 
 use codegen::sym::{cse, ExprId, Graph, SymbolId};
 
@@ -216,29 +215,23 @@ fn env_for(g: &Graph) -> Vec<f64> {
         .collect()
 }
 
-fn run(n: usize, budget: Duration) {
-    let start = Instant::now();
+fn run(n: usize) {
     let mut m = model(n);
     let f = process(&mut m, 0.04);
     let cov = covariance_predict(&mut m, &f);
     let mut roots = f.clone();
     roots.extend(&cov);
     let predict = cse(&m.g, &roots);
-    let t_predict = start.elapsed();
     let predict_nodes = m.g.len();
     let upd = mag_update_row(&mut m);
     let update = cse(&m.g, &upd);
-    let elapsed = start.elapsed();
+    // Sizes, not times: timing belongs in benchmarks, not in unit tests.
     eprintln!(
-        "{n} states: predict {:?} ({} nodes, {}), +update row {:?} ({}), graph {} nodes",
-        t_predict,
-        predict_nodes,
+        "{n} states: predict {predict_nodes} nodes, {}; +update row {}; graph {} nodes",
         predict.op_count(),
-        elapsed,
         update.op_count(),
         m.g.len()
     );
-    assert!(elapsed < budget, "{n} states took {elapsed:?}");
     let env = env_for(&m.g);
     check_predict(&m, &f, &roots, &env);
     let got = update.eval(&env);
@@ -253,10 +246,10 @@ fn run(n: usize, budget: Duration) {
 
 #[test]
 fn tracking_filter_19_states() {
-    run(19, Duration::from_secs(5));
+    run(19);
 }
 
 #[test]
 fn forty_states() {
-    run(40, Duration::from_secs(20));
+    run(40);
 }

@@ -27,6 +27,9 @@ pub(super) fn lower(
             .map(|s| s.program.op_count().total())
             .sum::<usize>()
     };
+    if std::env::var_os("ESTC_DEBUG_PREDICT").is_some() {
+        eprintln!("predict strategies: staged {} expanded {}", cost(&staged), cost(&expanded));
+    }
     if cost(&expanded) < cost(&staged) {
         expanded
     } else {
