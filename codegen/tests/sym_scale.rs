@@ -1,10 +1,8 @@
 //! Scale tests: the tracking filter's symbolic predict (19 states, `P` as 190 symbols,
 //! `F·P·Fᵀ + Q`) and one magnetometer update row, and a 40-state variant, built,
-//! differentiated and CSE'd within a time budget, with the result checked numerically
-//! against a dense evaluation of the same formulas.
-//!
-//! The budgets are loose upper bounds meant to catch quadratic blow-ups in an unoptimised
-//! test build on a slow machine, not benchmarks; the measured times are printed.
+//! differentiated and CSE'd, with the result checked numerically against a dense
+//! evaluation of the same formulas. Graph sizes and op counts are printed; speed is the
+//! benchmarks' business, not a unit test's.
 
 // Matrix formulas read best with explicit (i, j) indices.
 #![allow(clippy::needless_range_loop)]
