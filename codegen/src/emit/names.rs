@@ -52,6 +52,7 @@ fn is_reserved(name: &str) -> bool {
         || numbered("k")
         || numbered("v")
         || numbered("norm")
+        || numbered("inv_norm")
         || name.ends_with("_new")
         || name.ends_with("_unit")
 }

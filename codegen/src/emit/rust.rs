@@ -762,11 +762,14 @@ impl Emitter<'_> {
                 .collect();
             let outs: Vec<Ident> = vals.iter().map(|v| format_ident!("{}_unit", v)).collect();
             let norm = format_ident!("norm{}", b.offset);
+            let inv = format_ident!("inv_norm{}", b.offset);
             out.extend(quote! {
                 let #norm: Scalar = #sqrt(#(#vals * #vals)+*);
+                // A zero or non-finite norm leaves the block as it is.
+                let #inv: Scalar = if #norm > 0.0 && #norm.is_finite() { 1.0 / #norm } else { 1.0 };
             });
             for (v, o) in vals.iter().zip(&outs) {
-                out.extend(quote!(let #o: Scalar = if #norm > 0.0 { #v / #norm } else { #v };));
+                out.extend(quote!(let #o: Scalar = #v * #inv;));
             }
             for (k, o) in outs.into_iter().enumerate() {
                 new_state[b.offset + k] = Some(o);

@@ -28,7 +28,11 @@ pub(super) fn lower(
             .sum::<usize>()
     };
     if std::env::var_os("ESTC_DEBUG_PREDICT").is_some() {
-        eprintln!("predict strategies: staged {} expanded {}", cost(&staged), cost(&expanded));
+        eprintln!(
+            "predict strategies: staged {} expanded {}",
+            cost(&staged),
+            cost(&expanded)
+        );
     }
     if cost(&expanded) < cost(&staged) {
         expanded
