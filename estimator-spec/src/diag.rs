@@ -9,6 +9,9 @@ use codespan_reporting::term::{self, termcolor::Buffer, Config};
 
 use crate::model::Span;
 
+/// At most this many errors of a file are kept (then one saying how many more).
+pub const MAX_DIAGNOSTICS: usize = 100;
+
 /// One error.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Diagnostic {
@@ -51,7 +54,8 @@ impl Diagnostic {
     }
 }
 
-/// All errors of one file, sorted by position.
+/// All errors of one file, sorted by position (at most [`MAX_DIAGNOSTICS`], then one
+/// that counts the rest).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Diagnostics {
     file_name: String,
@@ -71,6 +75,17 @@ impl Diagnostics {
         }
         // Stable: errors at the same place keep the order they were found in.
         items.sort_by_key(|d| d.span.map_or((0, 0), |s| (s.start, s.end)));
+        if items.len() > MAX_DIAGNOSTICS {
+            let more = items.len() - MAX_DIAGNOSTICS;
+            items.truncate(MAX_DIAGNOSTICS);
+            items.push(Diagnostic {
+                message: format!("{more} more errors not shown"),
+                span: None,
+                label: String::new(),
+                secondary: Vec::new(),
+                notes: Vec::new(),
+            });
+        }
         Diagnostics {
             file_name: file_name.to_string(),
             source: source.to_string(),
