@@ -109,30 +109,12 @@ pub struct Body {
 pub enum ItemKind {
     Estimator(Name),
     Precision(Name),
-    Period {
-        name: Name,
-        value: Expr,
-    },
-    State {
-        name: Name,
-        ty: Name,
-        body: Body,
-    },
-    Param {
-        name: Name,
-        ty: Name,
-        value: Expr,
-    },
-    Input {
-        name: Name,
-        ty: Name,
-    },
+    Period { name: Name, value: Expr },
+    State { name: Name, ty: Name, body: Body },
+    Param { name: Name, ty: Name, value: Expr },
+    Input { name: Name, ty: Name },
     Process(Body),
-    Measurement {
-        name: Name,
-        ty: Name,
-        body: Body,
-    },
+    Measurement { name: Name, ty: Name, body: Body },
 }
 
 /// A top-level item with its `///` documentation.

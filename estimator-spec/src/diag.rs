@@ -192,7 +192,14 @@ fn clamp(source: &str, s: Span) -> Span {
 
 /// 1-based line and column (in characters) of a byte offset.
 pub fn line_column(source: &str, offset: usize) -> (usize, usize) {
-    let offset = clamp(source, Span { start: offset, end: offset }).start;
+    let offset = clamp(
+        source,
+        Span {
+            start: offset,
+            end: offset,
+        },
+    )
+    .start;
     let before = &source[..offset];
     let line = before.matches('\n').count() + 1;
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);

@@ -42,7 +42,10 @@ fn each_bad_spec_reports_its_errors() {
         let rendered = diags.render(false);
         assert_eq!(diags.len(), announced(&source), "{name}:\n{rendered}");
         for (message, line, column) in diags.iter() {
-            assert!(line >= 1 && column >= 1, "{name}: `{message}` has no position");
+            assert!(
+                line >= 1 && column >= 1,
+                "{name}: `{message}` has no position"
+            );
         }
         assert_eq!(diags.to_string(), rendered);
         let stem = name.trim_end_matches(".est").to_string();
@@ -85,7 +88,10 @@ fn unreadable_file_is_a_diagnostic() {
     let err = estimator_spec::load_file(Path::new("/nonexistent/spec.est")).unwrap_err();
     assert_eq!(err.len(), 1);
     let (message, line, column) = err.iter().next().unwrap();
-    assert!(message.contains("cannot read `/nonexistent/spec.est`"), "{message}");
+    assert!(
+        message.contains("cannot read `/nonexistent/spec.est`"),
+        "{message}"
+    );
     assert_eq!((line, column), (0, 0));
     assert!(err.render(false).contains("error: cannot read"));
 }

@@ -86,7 +86,11 @@ fn process_and_measurements() {
 #[test]
 fn docs_are_collected() {
     let e = tracking();
-    assert!(e.doc.starts_with("Tracking observer of the report"), "{}", e.doc);
+    assert!(
+        e.doc.starts_with("Tracking observer of the report"),
+        "{}",
+        e.doc
+    );
     assert_eq!(e.doc.lines().count(), 3);
     assert_eq!(e.state("r").unwrap().doc, "Position in NED [m].");
     assert_eq!(

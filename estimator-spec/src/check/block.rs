@@ -84,11 +84,14 @@ fn uses_state(e: &Expr, lets: &[bool]) -> bool {
         ExprKind::State(_) => true,
         ExprKind::Local(i) => lets.get(*i).copied().unwrap_or(false),
         ExprKind::Num(_) | ExprKind::Param(_) | ExprKind::Input(_) | ExprKind::Period => false,
-        ExprKind::Neg(a) | ExprKind::Pow(a, _) | ExprKind::Index(a, _) | ExprKind::Index2(a, _, _) => {
-            uses_state(a, lets)
-        }
+        ExprKind::Neg(a)
+        | ExprKind::Pow(a, _)
+        | ExprKind::Index(a, _)
+        | ExprKind::Index2(a, _, _) => uses_state(a, lets),
         ExprKind::Binary(_, a, b) => uses_state(a, lets) || uses_state(b, lets),
-        ExprKind::Literal(items) | ExprKind::Call(_, items) => items.iter().any(|i| uses_state(i, lets)),
+        ExprKind::Literal(items) | ExprKind::Call(_, items) => {
+            items.iter().any(|i| uses_state(i, lets))
+        }
     }
 }
 
@@ -108,7 +111,9 @@ pub fn process(bodies: &[&Body], names: &Names, diags: &mut Vec<Diagnostic>) -> 
         for stmt in &body.stmts {
             match stmt {
                 Stmt::Let { name, value } => lets.define(name, value, diags),
-                Stmt::Assign { key, sub, value, .. } => {
+                Stmt::Assign {
+                    key, sub, value, ..
+                } => {
                     let typed = lets.typed(value, diags);
                     if let Some(sub) = sub {
                         diags.push(
@@ -123,18 +128,27 @@ pub fn process(bodies: &[&Body], names: &Names, diags: &mut Vec<Diagnostic>) -> 
                     };
                     if let Some(first) = seen.insert(state.0, key.span) {
                         diags.push(
-                            Diagnostic::new(key.span, format!("second equation for `{}`", key.text))
-                                .label("a block has at most one equation")
-                                .secondary(first, "first equation here"),
+                            Diagnostic::new(
+                                key.span,
+                                format!("second equation for `{}`", key.text),
+                            )
+                            .label("a block has at most one equation")
+                            .secondary(first, "first equation here"),
                         );
                         continue;
                     }
                     let Some(value) = typed else { continue };
                     if value.shape != state.1.shape() {
                         diags.push(
-                            Diagnostic::new(value.span, format!("wrong shape for the equation of `{}`", key.text))
-                                .label(format!("this is {}", value.shape))
-                                .secondary(key.span, format!("`{}` is {}", key.text, describe_type(state.1))),
+                            Diagnostic::new(
+                                value.span,
+                                format!("wrong shape for the equation of `{}`", key.text),
+                            )
+                            .label(format!("this is {}", value.shape))
+                            .secondary(
+                                key.span,
+                                format!("`{}` is {}", key.text, describe_type(state.1)),
+                            ),
                         );
                         continue;
                     }
@@ -168,9 +182,12 @@ fn equation_target(
         None => format!("there is no state block `{}`", key.text),
     };
     diags.push(
-        Diagnostic::new(key.span, format!("equation for `{}`, which is not a state block", key.text))
-            .label(problem)
-            .note("equations give the next value of a state block: `<state block> = <expression>;`"),
+        Diagnostic::new(
+            key.span,
+            format!("equation for `{}`, which is not a state block", key.text),
+        )
+        .label(problem)
+        .note("equations give the next value of a state block: `<state block> = <expression>;`"),
     );
     None
 }
@@ -194,7 +211,9 @@ pub fn measurement(
                 lets.define(name, value, diags);
                 continue;
             }
-            Stmt::Assign { key, sub, value, .. } => (key, sub, value),
+            Stmt::Assign {
+                key, sub, value, ..
+            } => (key, sub, value),
         };
         if !MEASUREMENT_KEYS.contains(&key.text.as_str()) {
             diags.push(unknown_key(key, "a measurement", &MEASUREMENT_KEYS));
@@ -206,8 +225,11 @@ pub fn measurement(
         }
         if let Some(sub) = sub {
             diags.push(
-                Diagnostic::new(sub.span, format!("unexpected `{}` after `{}`", sub.text, key.text))
-                    .label("expected `=`"),
+                Diagnostic::new(
+                    sub.span,
+                    format!("unexpected `{}` after `{}`", sub.text, key.text),
+                )
+                .label("expected `=`"),
             );
             ok = false;
             continue;
@@ -221,8 +243,11 @@ pub fn measurement(
         ok &= result.is_some();
     }
     let missing = |key: &str, example: &str| {
-        Diagnostic::new(name.span, format!("measurement `{}` has no `{key}`", name.text))
-            .label(format!("expected `{key} = {example};` in this block"))
+        Diagnostic::new(
+            name.span,
+            format!("measurement `{}` has no `{key}`", name.text),
+        )
+        .label(format!("expected `{key} = {example};` in this block"))
     };
     for (key, given, example) in [
         ("model", seen.contains_key("model"), "<expression>"),
@@ -237,8 +262,11 @@ pub fn measurement(
     let rows = match rows {
         Some((rows, span)) if rows.len() != ty.len() => {
             diags.push(
-                Diagnostic::new(span, "wrong number of row names")
-                    .label(format!("expected {} (one per row of {ty}), found {}", ty.len(), rows.len())),
+                Diagnostic::new(span, "wrong number of row names").label(format!(
+                    "expected {} (one per row of {ty}), found {}",
+                    ty.len(),
+                    rows.len()
+                )),
             );
             None
         }
@@ -276,9 +304,12 @@ fn checked_model(
 ) -> Option<Expr> {
     if model.shape != ty.shape() {
         diags.push(
-            Diagnostic::new(model.span, format!("wrong shape for the model of `{}`", name.text))
-                .label(format!("this is {}", model.shape))
-                .secondary(name.span, format!("declared {}", describe_type(ty))),
+            Diagnostic::new(
+                model.span,
+                format!("wrong shape for the model of `{}`", name.text),
+            )
+            .label(format!("this is {}", model.shape))
+            .secondary(name.span, format!("declared {}", describe_type(ty))),
         );
         return None;
     }
@@ -307,8 +338,7 @@ fn row_names(value: &ast::Expr, diags: &mut Vec<Diagnostic>) -> Option<Vec<Name>
     for item in items {
         let A::Name(n) = &item.kind else {
             diags.push(
-                Diagnostic::new(item.span, "expected a row name")
-                    .label("expected an identifier"),
+                Diagnostic::new(item.span, "expected a row name").label("expected an identifier"),
             );
             return None;
         };

@@ -81,7 +81,12 @@ fn binary(op: BinOp, a: Value, b: Value) -> Option<Value> {
     match op {
         BinOp::Add | BinOp::Sub if a.shape == b.shape => {
             let sign = if op == BinOp::Add { 1.0 } else { -1.0 };
-            let data = a.data.iter().zip(&b.data).map(|(x, y)| x + sign * y).collect();
+            let data = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .map(|(x, y)| x + sign * y)
+                .collect();
             Some(Value {
                 shape: a.shape,
                 data,
@@ -100,12 +105,10 @@ fn binary(op: BinOp, a: Value, b: Value) -> Option<Value> {
                 let s = b.get(0)?;
                 Some(a.map(|v| v * s))
             }
-            (Shape::Matrix(n, m), Shape::Vector(k)) if m == k => {
-                Some(Value {
-                    shape: Shape::Vector(n),
-                    data: matmul(&a.data, &b.data, n, m, 1)?,
-                })
-            }
+            (Shape::Matrix(n, m), Shape::Vector(k)) if m == k => Some(Value {
+                shape: Shape::Vector(n),
+                data: matmul(&a.data, &b.data, n, m, 1)?,
+            }),
             (Shape::Matrix(n, m), Shape::Matrix(k, p)) if m == k => Some(Value {
                 shape: Shape::Matrix(n, p),
                 data: matmul(&a.data, &b.data, n, m, p)?,
@@ -139,8 +142,10 @@ fn call(b: Builtin, args: &[Value], shape: Shape) -> Option<Value> {
             vec![x.data.iter().zip(&y.data).map(|(a, b)| a * b).sum()]
         }
         (Builtin::Cross, [x, y]) => {
-            let (a, b): ([f64; 3], [f64; 3]) =
-                (x.data.as_slice().try_into().ok()?, y.data.as_slice().try_into().ok()?);
+            let (a, b): ([f64; 3], [f64; 3]) = (
+                x.data.as_slice().try_into().ok()?,
+                y.data.as_slice().try_into().ok()?,
+            );
             vec![
                 a[1] * b[2] - a[2] * b[1],
                 a[2] * b[0] - a[0] * b[2],

@@ -73,8 +73,13 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
             }
             ItemKind::State { name, ty, body } => {
                 let ty = names::resolve_type(ty, diags);
-                let declared =
-                    declare(&mut names, name, ty, |t| Global::State(states.len(), t), diags);
+                let declared = declare(
+                    &mut names,
+                    name,
+                    ty,
+                    |t| Global::State(states.len(), t),
+                    diags,
+                );
                 if let Some(ty) = ty {
                     let block = default_state(name, ty, doc);
                     if declared {
@@ -87,7 +92,13 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
             }
             ItemKind::Param { name, ty, value } => {
                 let ty = names::resolve_type(ty, diags);
-                if declare(&mut names, name, ty, |t| Global::Param(params.len(), t), diags) {
+                if declare(
+                    &mut names,
+                    name,
+                    ty,
+                    |t| Global::Param(params.len(), t),
+                    diags,
+                ) {
                     if let Some(ty) = ty {
                         decls.push(Decl::Param(params.len(), value));
                         params.push(Param {
@@ -102,7 +113,13 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
             }
             ItemKind::Input { name, ty } => {
                 let ty = names::resolve_type(ty, diags);
-                if declare(&mut names, name, ty, |t| Global::Input(inputs.len(), t), diags) {
+                if declare(
+                    &mut names,
+                    name,
+                    ty,
+                    |t| Global::Input(inputs.len(), t),
+                    diags,
+                ) {
                     if let Some(ty) = ty {
                         inputs.push(Input {
                             name: name.text.clone(),

@@ -24,7 +24,9 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                 );
                 continue;
             }
-            Stmt::Assign { key, sub, value, .. } => (key, sub, value),
+            Stmt::Assign {
+                key, sub, value, ..
+            } => (key, sub, value),
         };
         if !KEYS.contains(&key.text.as_str()) {
             diags.push(unknown_key(key, "a state block", &KEYS));
@@ -37,8 +39,11 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
         if key.text != "noise" {
             if let Some(sub) = sub {
                 diags.push(
-                    Diagnostic::new(sub.span, format!("unexpected `{}` after `{}`", sub.text, key.text))
-                        .label("expected `=`"),
+                    Diagnostic::new(
+                        sub.span,
+                        format!("unexpected `{}` after `{}`", sub.text, key.text),
+                    )
+                    .label("expected `=`"),
                 );
                 continue;
             }
@@ -70,7 +75,9 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                         continue;
                     }
                 };
-                if let Some(values) = per_element_positive(value, block.ty, "the noise", names, diags) {
+                if let Some(values) =
+                    per_element_positive(value, block.ty, "the noise", names, diags)
+                {
                     block.noise = Some(ProcessNoise { kind, values });
                 }
             }
@@ -80,8 +87,11 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                 };
                 if block.ty != Type::Quat {
                     diags.push(
-                        Diagnostic::new(key.span, "`renormalize` only applies to a quaternion block")
-                            .label(format!("`{}` is {}, not quat", block.name, block.ty)),
+                        Diagnostic::new(
+                            key.span,
+                            "`renormalize` only applies to a quaternion block",
+                        )
+                        .label(format!("`{}` is {}, not quat", block.name, block.ty)),
                     );
                     continue;
                 }
@@ -108,7 +118,9 @@ fn boolean(value: &ast::Expr, diags: &mut Vec<Diagnostic>) -> Option<bool> {
         ExprKind::Name(n) if n.text == "true" => Some(true),
         ExprKind::Name(n) if n.text == "false" => Some(false),
         _ => {
-            diags.push(Diagnostic::new(value.span, "expected `true` or `false`").label("not a boolean"));
+            diags.push(
+                Diagnostic::new(value.span, "expected `true` or `false`").label("not a boolean"),
+            );
             None
         }
     }

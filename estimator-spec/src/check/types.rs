@@ -100,8 +100,11 @@ impl Typer<'_, '_> {
                 Global::Broken => return None,
                 Global::Measurement => {
                     return self.error(
-                        Diagnostic::new(n.span, format!("`{}` is a measurement, not a value", n.text))
-                            .label("expected a state, parameter, input, period or `let`"),
+                        Diagnostic::new(
+                            n.span,
+                            format!("`{}` is a measurement, not a value", n.text),
+                        )
+                        .label("expected a state, parameter, input, period or `let`"),
                     )
                 }
             },
@@ -132,10 +135,12 @@ impl Typer<'_, '_> {
                     .label(format!("expected a call like `{}(...)`", b.name())),
             );
         }
-        let mut d = Diagnostic::new(n.span, format!("unknown name `{}`", n.text))
-            .label("not defined");
+        let mut d =
+            Diagnostic::new(n.span, format!("unknown name `{}`", n.text)).label("not defined");
         if scope.constant {
-            d = d.note("constants may use numbers, `pi`, arithmetic, literals and built-in functions");
+            d = d.note(
+                "constants may use numbers, `pi`, arithmetic, literals and built-in functions",
+            );
         } else {
             let candidates = scope
                 .locals
@@ -151,7 +156,14 @@ impl Typer<'_, '_> {
         self.error(d)
     }
 
-    fn binary(&mut self, op: ast::BinOp, op_span: Span, l: Expr, r: Expr, span: Span) -> Option<Expr> {
+    fn binary(
+        &mut self,
+        op: ast::BinOp,
+        op_span: Span,
+        l: Expr,
+        r: Expr,
+        span: Span,
+    ) -> Option<Expr> {
         let (ls, rs) = (l.shape, r.shape);
         let mismatch = |msg: String, label: &str| {
             Diagnostic::new(op_span, msg)
@@ -168,7 +180,11 @@ impl Typer<'_, '_> {
                         "operands must have the same shape",
                     ));
                 }
-                let m = if op == ast::BinOp::Add { BinOp::Add } else { BinOp::Sub };
+                let m = if op == ast::BinOp::Add {
+                    BinOp::Add
+                } else {
+                    BinOp::Sub
+                };
                 (m, ls)
             }
             ast::BinOp::Mul => match product(ls, rs) {
@@ -199,7 +215,7 @@ impl Typer<'_, '_> {
                     .note("`^` raises a scalar to an integer power"),
             );
         }
-        let n = match integer(exponent) {
+        let n = match integer(exponent).or_else(|| self.constant_scalar(exponent)) {
             Some(v) if v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX) => v as i32,
             _ => {
                 return self.error(
@@ -212,16 +228,35 @@ impl Typer<'_, '_> {
         node(M::Pow(Box::new(base), n), Shape::Scalar, span)
     }
 
+    /// The value of a scalar constant expression, reporting nothing.
+    fn constant_scalar(&self, e: &ast::Expr) -> Option<f64> {
+        let scope = Scope {
+            names: self.scope.names,
+            locals: &[],
+            broken_locals: &[],
+            constant: true,
+        };
+        let typed = scope.typed(e, &mut Vec::new())?;
+        let value = super::consts::eval(&typed)?;
+        let v = value.data.first().copied()?;
+        (value.shape == Shape::Scalar).then_some(v)
+    }
+
     fn index(&mut self, inner: Expr, indices: &[ast::IndexArg], span: Span) -> Option<Expr> {
         let shape = inner.shape;
         let out_of_range = |i: &ast::IndexArg, n: usize, what: &str| {
-            Diagnostic::new(i.span, format!("index {} is out of range for {shape}", i.value))
-                .label(format!("expected a {what} index from 0 to {}", n.saturating_sub(1)))
+            Diagnostic::new(
+                i.span,
+                format!("index {} is out of range for {shape}", i.value),
+            )
+            .label(format!(
+                "expected a {what} index from 0 to {}",
+                n.saturating_sub(1)
+            ))
         };
         match (shape, indices) {
             (Shape::Scalar, _) => self.error(
-                Diagnostic::new(inner.span, "cannot index a scalar")
-                    .label("this is a scalar"),
+                Diagnostic::new(inner.span, "cannot index a scalar").label("this is a scalar"),
             ),
             // `m[i][j]`: a row of a matrix indexed again is one element.
             (Shape::Vector(n), [j]) => {
@@ -251,14 +286,20 @@ impl Typer<'_, '_> {
                 if j.value >= c {
                     return self.error(out_of_range(j, c, "column"));
                 }
-                node(M::Index2(Box::new(inner), i.value, j.value), Shape::Scalar, span)
+                node(
+                    M::Index2(Box::new(inner), i.value, j.value),
+                    Shape::Scalar,
+                    span,
+                )
             }
             (_, extra) => {
                 let at = extra.get(1).map_or(span, |i| i.span);
                 self.error(
                     Diagnostic::new(at, format!("too many indices for {shape}"))
                         .label("unexpected index")
-                        .note("a vector takes one index `v[i]`; a matrix `m[i]` (a row) or `m[i, j]`"),
+                        .note(
+                            "a vector takes one index `v[i]`; a matrix `m[i]` (a row) or `m[i, j]`",
+                        ),
                 )
             }
         }
@@ -286,8 +327,15 @@ impl Typer<'_, '_> {
         if args.len() != arity {
             let plural = if arity == 1 { "argument" } else { "arguments" };
             return self.error(
-                Diagnostic::new(span, format!("`{}` takes {arity} {plural}, found {}", b.name(), args.len()))
-                    .label(format!("expected `{signature}`")),
+                Diagnostic::new(
+                    span,
+                    format!(
+                        "`{}` takes {arity} {plural}, found {}",
+                        b.name(),
+                        args.len()
+                    ),
+                )
+                .label(format!("expected `{signature}`")),
             );
         }
         let shapes: Vec<Shape> = args.iter().map(|a| a.shape).collect();
@@ -322,7 +370,9 @@ impl Typer<'_, '_> {
             let (found, expected) = (bad.shape, first);
             return self.error(
                 Diagnostic::new(bad.span, "ragged literal")
-                    .label(format!("this is {found}, expected {expected} like the first element"))
+                    .label(format!(
+                        "this is {found}, expected {expected} like the first element"
+                    ))
                     .secondary(elements[0].span, format!("first element is {expected}")),
             );
         }
@@ -336,7 +386,9 @@ fn product(l: Shape, r: Shape) -> Result<Shape, &'static str> {
         (Shape::Scalar, s) | (s, Shape::Scalar) => Ok(s),
         (Shape::Matrix(n, m), Shape::Vector(k)) if m == k => Ok(Shape::Vector(n)),
         (Shape::Matrix(n, m), Shape::Matrix(k, p)) if m == k => Ok(Shape::Matrix(n, p)),
-        (Shape::Matrix(..), _) => Err("the matrix's column count must equal the right operand's row count"),
+        (Shape::Matrix(..), _) => {
+            Err("the matrix's column count must equal the right operand's row count")
+        }
         (Shape::Vector(_), Shape::Vector(_)) => {
             Err("a product of two vectors is undefined: use dot() or cross()")
         }

@@ -20,7 +20,9 @@ pub fn constant(e: &ast::Expr, names: &Names, diags: &mut Vec<Diagnostic>) -> Op
     };
     let typed = scope.typed(e, diags)?;
     let Some(value) = eval(&typed) else {
-        diags.push(Diagnostic::new(e.span, "expected a constant expression").label("cannot be evaluated"));
+        diags.push(
+            Diagnostic::new(e.span, "expected a constant expression").label("cannot be evaluated"),
+        );
         return None;
     };
     if let Some(i) = value.data.iter().position(|v| !v.is_finite()) {
@@ -60,8 +62,10 @@ pub fn exact(
         Diagnostic::new(span, format!("wrong shape for {what}"))
             .label(format!("expected a {ty} value, found {}", value.shape))
     } else {
-        Diagnostic::new(span, format!("wrong number of elements for {what}"))
-            .label(format!("expected {n} {} ({ty}), found {found}", plural(n, "value")))
+        Diagnostic::new(span, format!("wrong number of elements for {what}")).label(format!(
+            "expected {n} {} ({ty}), found {found}",
+            plural(n, "value")
+        ))
     };
     diags.push(d);
     None
@@ -84,12 +88,11 @@ pub fn per_element(
         return Some(value.data);
     }
     diags.push(
-        Diagnostic::new(span, format!("wrong number of elements for {what}"))
-            .label(format!(
-                "expected a scalar or {n} {} (one per element), found {}",
-                plural(n, "value"),
-                value.shape
-            )),
+        Diagnostic::new(span, format!("wrong number of elements for {what}")).label(format!(
+            "expected a scalar or {n} {} (one per element), found {}",
+            plural(n, "value"),
+            value.shape
+        )),
     );
     None
 }

@@ -112,7 +112,11 @@ fn power(input: ParseStream, depth: usize) -> Result<Expr> {
     let caret = input.parse::<proc_macro2::Punct>()?.span();
     let exponent = unary(input, nested(input, depth)?)?;
     let span = join(base.span, exponent.span);
-    checked(ExprKind::Pow(Box::new(base), Box::new(exponent)), span, caret)
+    checked(
+        ExprKind::Pow(Box::new(base), Box::new(exponent)),
+        span,
+        caret,
+    )
 }
 
 fn postfix(input: ParseStream, depth: usize) -> Result<Expr> {

@@ -52,14 +52,18 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
         let head = chunk.head_names();
         if let Some(at) = split::too_deep(&chunk.tokens, MAX_NESTING) {
             diags.push(
-                Diagnostic::new(at, format!("nested too deeply (more than {MAX_NESTING} levels)"))
-                    .label("this group is too deep"),
+                Diagnostic::new(
+                    at,
+                    format!("nested too deeply (more than {MAX_NESTING} levels)"),
+                )
+                .label("this group is too deep"),
             );
             file.broken.push(broken_item(&head));
             continue;
         }
         let end = chunk.end_span();
-        let parsed = (|input: ParseStream| item(input, index == 0, source, diags)).parse2(chunk.stream());
+        let parsed =
+            (|input: ParseStream| item(input, index == 0, source, diags)).parse2(chunk.stream());
         match parsed {
             Ok((inner_doc, item)) => {
                 push_doc(&mut file.doc, &inner_doc);
@@ -332,7 +336,10 @@ fn name(input: ParseStream, what: &str) -> syn::Result<Name> {
 fn typed_name(input: ParseStream, what: &str) -> syn::Result<(Name, Name)> {
     let n = name(input, what)?;
     input.parse::<Token![:]>()?;
-    let ty = name(input, "a type (`scalar`, `vecN`, `quat`, `matN` or `matNxM`)")?;
+    let ty = name(
+        input,
+        "a type (`scalar`, `vecN`, `quat`, `matN` or `matNxM`)",
+    )?;
     Ok((n, ty))
 }
 
@@ -346,8 +353,7 @@ fn body(input: ParseStream, source: &str, diags: &mut Vec<Diagnostic>) -> syn::R
     for chunk in split::statements(group.stream()) {
         if chunk.terminator.is_none() {
             diags.push(
-                Diagnostic::new(chunk.end_span(), "expected `;`")
-                    .label("expected `;` after this"),
+                Diagnostic::new(chunk.end_span(), "expected `;`").label("expected `;` after this"),
             );
         }
         match (|input: ParseStream| stmt(input, diags)).parse2(chunk.stream()) {
