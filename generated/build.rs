@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::{env, fs};
 
-use codegen::emit::{emit_rust, RustOptions};
+use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
 
@@ -43,6 +43,7 @@ fn main() {
                 &RustOptions {
                     precision,
                     source_name: source_name.clone(),
+                    rank_one: RankOneStyle::DEFAULT,
                 },
             );
             let file = format!("{}_{}.rs", spec.name, precision.as_str());

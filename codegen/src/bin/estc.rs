@@ -2,7 +2,8 @@
 //!
 //! - `estc check FILE`: validate a spec, print every diagnostic; exit 0 if valid, 1 if not.
 //! - `estc jacobian FILE`: print F and every measurement's H, block by block.
-//! - `estc gen FILE [--precision f32|f64] [-o OUT]`: print or write the generated Rust module.
+//! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [-o OUT]`:
+//!   print or write the generated Rust module.
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 
 use std::io::IsTerminal;
@@ -10,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use codegen::emit::{emit_rust, RustOptions};
+use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::{Estimator, Precision};
 
@@ -31,6 +32,13 @@ enum PrecisionArg {
     F64,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum RankOneArg {
+    Unrolled,
+    Looped,
+    Auto,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Parse and validate a spec; print all diagnostics (exit 1 if any).
@@ -46,6 +54,10 @@ enum Command {
         /// Write to this file instead of standard output.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// The rank-one covariance correction: straight-line code, one shared loop
+        /// (smaller flash), or unrolled up to 256 touched entries.
+        #[arg(long, value_enum, default_value = "auto")]
+        rank_one: RankOneArg,
     },
     /// Op counts per generated function, against the dense formulation.
     Ops {
@@ -86,6 +98,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             file,
             precision,
             output,
+            rank_one,
         } => {
             let spec = load(&file)?;
             let precision = match precision {
@@ -103,6 +116,11 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 &RustOptions {
                     precision,
                     source_name,
+                    rank_one: match rank_one {
+                        RankOneArg::Unrolled => RankOneStyle::Unrolled,
+                        RankOneArg::Looped => RankOneStyle::Looped,
+                        RankOneArg::Auto => RankOneStyle::DEFAULT,
+                    },
                 },
             );
             match output {

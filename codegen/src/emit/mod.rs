@@ -4,4 +4,4 @@
 mod names;
 pub mod rust;
 
-pub use rust::{emit as emit_rust, RustOptions};
+pub use rust::{emit as emit_rust, RankOneStyle, RustOptions};

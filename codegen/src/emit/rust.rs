@@ -19,6 +19,31 @@ pub struct RustOptions {
     pub precision: Precision,
     /// The spec file name written in the header.
     pub source_name: String,
+    /// How the rank-one covariance correction of each row is written.
+    pub rank_one: RankOneStyle,
+}
+
+/// Unrolled straight-line code, or one shared loop over the stored triangle (smaller
+/// flash, same arithmetic on the entries it touches).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RankOneStyle {
+    Unrolled,
+    Looped,
+    /// Unrolled when a row touches at most this many stored entries, looped above.
+    Auto(usize),
+}
+
+impl RankOneStyle {
+    /// The default: unrolled up to the 19-state tracking filter's 190 entries.
+    pub const DEFAULT: RankOneStyle = RankOneStyle::Auto(256);
+
+    fn looped(self, touched: usize) -> bool {
+        match self {
+            RankOneStyle::Unrolled => false,
+            RankOneStyle::Looped => true,
+            RankOneStyle::Auto(limit) => touched > limit,
+        }
+    }
 }
 
 /// Emits the module source text (formatted, with its header).
@@ -54,6 +79,7 @@ struct Emitter<'a> {
     lf: &'a LoweredFilter,
     spec: &'a Estimator,
     precision: Precision,
+    rank_one: RankOneStyle,
     namer: Namer,
 }
 
@@ -62,6 +88,7 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
         lf,
         spec: &lf.spec,
         precision: opts.precision,
+        rank_one: opts.rank_one,
         namer: Namer::new(lf),
     };
     let scalar = match opts.precision {
@@ -99,6 +126,8 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
     let vector_fns = e.vector_fns();
     let dispatch = e.dispatch_fn();
     let init = e.init_fn();
+    let masks = e.mask_types();
+    let helpers = e.correction_helpers();
     quote! {
         #doc
         #[doc = #blocks_doc]
@@ -141,7 +170,10 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
             NonPositiveVariance,
             /// The innovation failed the gate `ν² > γ·s`.
             Gate,
+            /// The row is switched off in [`Filter::rows`] (run-time dispatch only).
+            Disabled,
         }
+        #masks
         /// What a fused row reports: the innovation `ν = y − h(x)` and its variance `s`.
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct Innovation {
@@ -154,6 +186,12 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
             pub state: State,
             pub cov: Covariance,
             pub params: Params,
+            /// Inhibited (frozen) states: their gain is forced to zero; the covariance stays
+            /// that of the updated filter with that gain (Joseph form): the frozen×frozen
+            /// block is left as it is, every other entry gets the usual correction.
+            pub inhibit: StateMask,
+            /// Rows that [`Filter::update_row`] and the vector updates fuse.
+            pub rows: RowMask,
         }
         impl Default for Filter {
             fn default() -> Self {
@@ -166,6 +204,7 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
             #(#rows)*
             #vector_fns
             #dispatch
+            #helpers
         }
     }
 }
@@ -481,7 +520,189 @@ impl Emitter<'_> {
                     state: State { x: #x },
                     cov: Covariance { p: #p },
                     params: Params::default(),
+                    inhibit: StateMask::NONE,
+                    rows: RowMask::ALL,
                 }
+            }
+        }
+    }
+
+    fn mask_types(&self) -> TokenStream {
+        let n = self.spec.state_len();
+        let words_s = n.div_ceil(64).max(1);
+        let rows = self.lf.rows.len();
+        let words_r = rows.div_ceil(64).max(1);
+        let full_r: Vec<TokenStream> = (0..words_r)
+            .map(|w| {
+                let bits = (rows - w * 64).min(64);
+                let v = if bits == 64 {
+                    u64::MAX
+                } else {
+                    (1u64 << bits) - 1
+                };
+                let lit = Literal::u64_unsuffixed(v);
+                quote!(#lit)
+            })
+            .collect();
+        let ws = Literal::usize_unsuffixed(words_s);
+        let wr = Literal::usize_unsuffixed(words_r);
+        quote! {
+            /// A set of states (bit i: state i), e.g. the states to inhibit.
+            #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+            pub struct StateMask {
+                pub bits: [u64; #ws],
+            }
+            impl StateMask {
+                /// No state.
+                pub const NONE: StateMask = StateMask { bits: [0; #ws] };
+                pub fn is_empty(&self) -> bool {
+                    self.bits.iter().all(|&w| w == 0)
+                }
+                pub fn contains(&self, i: usize) -> bool {
+                    match self.bits.get(i / 64) {
+                        Some(w) => (w >> (i % 64)) & 1 == 1,
+                        None => false,
+                    }
+                }
+                /// Adds state `i` (ignored when out of range).
+                pub fn insert(&mut self, i: usize) {
+                    if let Some(w) = self.bits.get_mut(i / 64) {
+                        *w |= 1 << (i % 64);
+                    }
+                }
+                pub fn remove(&mut self, i: usize) {
+                    if let Some(w) = self.bits.get_mut(i / 64) {
+                        *w &= !(1 << (i % 64));
+                    }
+                }
+                /// Adds the states `start..start + len` (a whole block: `idx::B_G`, `idx::B_G_LEN`).
+                pub fn insert_range(&mut self, start: usize, len: usize) {
+                    for i in start..start + len {
+                        self.insert(i);
+                    }
+                }
+            }
+            /// A set of measurement rows (see [`Row::index`]).
+            #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+            pub struct RowMask {
+                pub bits: [u64; #wr],
+            }
+            impl Default for RowMask {
+                fn default() -> Self {
+                    RowMask::ALL
+                }
+            }
+            impl RowMask {
+                /// Every row.
+                pub const ALL: RowMask = RowMask { bits: [#(#full_r),*] };
+                /// No row.
+                pub const NONE: RowMask = RowMask { bits: [0; #wr] };
+                pub fn contains(&self, row: Row) -> bool {
+                    let i = row.index();
+                    match self.bits.get(i / 64) {
+                        Some(w) => (w >> (i % 64)) & 1 == 1,
+                        None => false,
+                    }
+                }
+                pub fn insert(&mut self, row: Row) {
+                    let i = row.index();
+                    if let Some(w) = self.bits.get_mut(i / 64) {
+                        *w |= 1 << (i % 64);
+                    }
+                }
+                pub fn remove(&mut self, row: Row) {
+                    let i = row.index();
+                    if let Some(w) = self.bits.get_mut(i / 64) {
+                        *w &= !(1 << (i % 64));
+                    }
+                }
+            }
+            /// A fusion schedule: row `r` is due at tick `t` when `(t + phase[r]) % every[r] == 0`
+            /// (`every[r] == 0`: never). The report's test 9 fuses one accelerometer axis per
+            /// 40 ms tick: `every = 3` and phases 0, 1, 2 on the three accelerometer rows.
+            #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+            pub struct Schedule {
+                pub every: [u32; N_ROWS],
+                pub phase: [u32; N_ROWS],
+            }
+            impl Default for Schedule {
+                fn default() -> Self {
+                    Schedule { every: [1; N_ROWS], phase: [0; N_ROWS] }
+                }
+            }
+            impl Schedule {
+                /// The rows due at `tick`.
+                pub fn due(&self, tick: u64) -> RowMask {
+                    let mut mask = RowMask::NONE;
+                    for ((row, &every), &phase) in Row::ALL.iter().zip(self.every.iter()).zip(self.phase.iter()) {
+                        if every != 0 && (tick + u64::from(phase)) % u64::from(every) == 0 {
+                            mask.insert(*row);
+                        }
+                    }
+                    mask
+                }
+            }
+        }
+    }
+
+    /// The shared correction used with inhibited states (and by looped rows).
+    fn correction_helpers(&mut self) -> TokenStream {
+        let lf = self.lf;
+        let n = self.spec.state_len();
+        // Straight-line renormalisation of every quaternion block of `self.state.x`.
+        let mut renorm = TokenStream::new();
+        let sqrt = self.call(Func::Sqrt);
+        for s in self.spec.states.iter().filter(|s| s.renormalize) {
+            let vals: Vec<Ident> = (0..s.len()).map(|i| format_ident!("e{}", i)).collect();
+            let pat: Vec<TokenStream> = (0..n)
+                .map(|i| {
+                    if i >= s.offset && i < s.offset + s.len() {
+                        let v = &vals[i - s.offset];
+                        quote!(#v)
+                    } else {
+                        quote!(_)
+                    }
+                })
+                .collect();
+            renorm.extend(quote! {
+                {
+                    let [#(#pat),*] = &mut self.state.x;
+                    let norm: Scalar = #sqrt(#(*#vals * *#vals)+*);
+                    if norm > 0.0 && norm.is_finite() {
+                        let inv: Scalar = 1.0 / norm;
+                        #(*#vals *= inv;)*
+                    }
+                }
+            });
+        }
+        let _ = lf;
+        quote! {
+            /// `x += m∘u·ν/s`, `P −= u uᵀ/s` on the stored triangle except the inhibited
+            /// × inhibited block, then quaternion renormalisation. `u` is `P Hᵀ` in full.
+            fn correct_masked(&mut self, u: &[Scalar; N_STATES], nu_over_s: Scalar, inv_s: Scalar) {
+                let inhibit = self.inhibit;
+                for (i, (x, ui)) in self.state.x.iter_mut().zip(u.iter()).enumerate() {
+                    if !inhibit.contains(i) {
+                        *x += *ui * nu_over_s;
+                    }
+                }
+                let mut k = [0.0; N_STATES];
+                for (ki, ui) in k.iter_mut().zip(u.iter()) {
+                    *ki = *ui * inv_s;
+                }
+                for ((p, &r), &c) in self.cov.p.iter_mut().zip(COV_ROW.iter()).zip(COV_COL.iter()) {
+                    if inhibit.contains(r) && inhibit.contains(c) {
+                        continue;
+                    }
+                    if let (Some(ur), Some(kc)) = (u.get(r), k.get(c)) {
+                        *p -= *ur * *kc;
+                    }
+                }
+                self.renormalize();
+            }
+            /// Renormalises every quaternion block of the state (a zero norm is left alone).
+            pub fn renormalize(&mut self) {
+                #renorm
             }
         }
     }
@@ -1028,7 +1249,35 @@ impl Emitter<'_> {
         );
         current.clear();
         let write = self.write_back(&new_state, &new_cov);
-        let ops = Self::ops_doc(&lf.row_ops(row));
+        let u_full: Vec<TokenStream> = (0..n)
+            .map(|a| match row.u.iter().position(|&(b, _)| b == a) {
+                Some(pos) => {
+                    let u = &u_names[pos];
+                    quote!(#u)
+                }
+                None => quote!(0.0),
+            })
+            .collect();
+        let masked = quote!(self.correct_masked(&[#(#u_full),*], nu_over_s, inv_s););
+        let looped = self.rank_one.looped(row.rank_one.len());
+        let tail = if looped {
+            masked
+        } else {
+            quote! {
+                if !self.inhibit.is_empty() {
+                    #masked
+                    return Ok(Innovation { nu, s: #s });
+                }
+                #correction
+                #renorm
+                #write
+            }
+        };
+        let ops = Self::ops_doc(&if looped {
+            lf.row_ops_looped(row)
+        } else {
+            lf.row_ops(row)
+        });
         let doc = format!(
             " Fuses row `{}` of `{}`: H has {} non-zero entries, u = P Hᵀ {}, the rank-one correction touches {} stored entries.",
             if meas.rows[row.row].is_empty() { "-" } else { &meas.rows[row.row] },
@@ -1058,9 +1307,7 @@ impl Emitter<'_> {
                 }
                 let inv_s: Scalar = 1.0 / #s;
                 let nu_over_s: Scalar = nu * inv_s;
-                #correction
-                #renorm
-                #write
+                #tail
                 Ok(Innovation { nu, s: #s })
             }
         }
@@ -1093,11 +1340,13 @@ impl Emitter<'_> {
                 .map(|(k, r)| {
                     let f = format_ident!("update_{}", r.name);
                     let y = format_ident!("y{}", k);
-                    if self.row_needs_inputs(r) {
+                    let v = format_ident!("{}", camel(&r.name));
+                    let call = if self.row_needs_inputs(r) {
                         quote!(self.#f(#y, inputs))
                     } else {
                         quote!(self.#f(#y))
-                    }
+                    };
+                    quote!(if self.rows.contains(Row::#v) { #call } else { Err(Reject::Disabled) })
                 })
                 .collect();
             let ys: Vec<Ident> = (0..n).map(|k| format_ident!("y{}", k)).collect();
@@ -1107,7 +1356,7 @@ impl Emitter<'_> {
                 quote!()
             };
             let doc = format!(
-                " Fuses the {} rows of `{}` in order, one scalar update each.",
+                " Fuses the {} rows of `{}` in order, one scalar update each (rows switched off in [`Filter::rows`] give [`Reject::Disabled`]).",
                 n, meas.name
             );
             out.extend(quote! {
@@ -1144,7 +1393,11 @@ impl Emitter<'_> {
         };
         quote! {
             /// Fuses one scalar row, chosen at run time.
+            /// Rows switched off in [`Filter::rows`] are rejected with [`Reject::Disabled`].
             pub fn update_row(&mut self, row: Row, y: Scalar, #inputs_arg: &Inputs) -> Result<Innovation, Reject> {
+                if !self.rows.contains(row) {
+                    return Err(Reject::Disabled);
+                }
                 match row {
                     #(#arms)*
                 }

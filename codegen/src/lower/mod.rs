@@ -205,14 +205,23 @@ impl LoweredFilter {
         }
     }
 
-    /// Op counts of one update row.
+    /// Op counts of one update row with the unrolled correction.
     pub fn row_ops(&self, row: &RowFn) -> FunctionOps {
-        let n_u = row.u.len();
+        self.row_ops_with(row, row.u.len(), row.rank_one.len())
+    }
+
+    /// Op counts of one update row with the looped correction, which runs over every
+    /// state and every stored entry.
+    pub fn row_ops_looped(&self, row: &RowFn) -> FunctionOps {
+        self.row_ops_with(row, self.spec.state_len(), self.covariance.stored())
+    }
+
+    fn row_ops_with(&self, row: &RowFn, n_u: usize, touched: usize) -> FunctionOps {
         let mut core = steps_ops(&row.steps);
         // ν = y − h; 1/s; ν/s; x += u·(ν/s); k = u/s; P −= u kᵀ.
-        core.add += 1 + n_u + row.rank_one.len();
+        core.add += 1 + n_u + touched;
         core.div += 1;
-        core.mul += 1 + n_u + n_u + row.rank_one.len();
+        core.mul += 1 + n_u + n_u + touched;
         // s ≤ 0 / finiteness are comparisons; the gate costs ν² and γ·s.
         let checks = OpCount {
             mul: 2,
