@@ -28,7 +28,8 @@ impl Tensor {
 pub struct Symbols {
     /// One symbol per state element, in state-vector order.
     pub states: Vec<ExprId>,
-    /// One symbol per parameter element (flat, row-major within each parameter).
+    /// One symbol per parameter element (flat, row-major within each parameter); a
+    /// constant for the elements of fixed parameters.
     pub params: Vec<ExprId>,
     /// One symbol per input element.
     pub inputs: Vec<ExprId>,
@@ -53,6 +54,13 @@ pub type SparseRow = Vec<(usize, ExprId)>;
 impl SymbolicModel {
     /// Elaborates a checked spec.
     pub fn new(spec: &Estimator) -> Self {
+        Self::with_fixed(spec, &[])
+    }
+
+    /// Elaborates a checked spec with some parameters (indices into `spec.params`) fixed
+    /// at their defaults: they become constants, so zero-skipping sees through them
+    /// (an identity gain matrix costs nothing).
+    pub fn with_fixed(spec: &Estimator, fixed: &[usize]) -> Self {
         let mut graph = Graph::new();
         let states = spec
             .states
@@ -63,7 +71,11 @@ impl SymbolicModel {
             .map(|name| graph.symbol(name))
             .collect::<Vec<_>>();
         let mut params = Vec::new();
-        for p in &spec.params {
+        for (k, p) in spec.params.iter().enumerate() {
+            if fixed.contains(&k) {
+                params.extend(p.default.iter().map(|&v| graph.constant(v)));
+                continue;
+            }
             for i in 0..p.ty.len() {
                 let name = if p.ty.len() == 1 {
                     p.name.clone()

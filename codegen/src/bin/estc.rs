@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
-use codegen::lower::LoweredFilter;
+use codegen::lower::{LowerOptions, LoweredFilter};
 use estimator_spec::model::{Estimator, Precision};
 
 #[derive(Parser)]
@@ -58,10 +58,16 @@ enum Command {
         /// (smaller flash), or unrolled up to 256 touched entries.
         #[arg(long, value_enum, default_value = "auto")]
         rank_one: RankOneArg,
+        /// Parameters to fix at their defaults at generation time (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        fix: Vec<String>,
     },
     /// Op counts per generated function, against the dense formulation.
     Ops {
         file: PathBuf,
+        /// Parameters to fix at their defaults at generation time (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        fix: Vec<String>,
         /// Also break every function down by step.
         #[arg(long)]
         steps: bool,
@@ -76,6 +82,13 @@ fn load(file: &Path) -> Result<Estimator, ExitCode> {
             Err(ExitCode::from(1))
         }
     }
+}
+
+fn lower(spec: &Estimator, fixed_params: Vec<String>) -> Result<LoweredFilter, ExitCode> {
+    LoweredFilter::with_options(spec, &LowerOptions { fixed_params }).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    })
 }
 
 fn run(cli: Cli) -> Result<(), ExitCode> {
@@ -99,6 +112,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             precision,
             output,
             rank_one,
+            fix,
         } => {
             let spec = load(&file)?;
             let precision = match precision {
@@ -106,7 +120,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 Some(PrecisionArg::F64) => Precision::F64,
                 None => spec.precision,
             };
-            let lowered = LoweredFilter::new(&spec);
+            let lowered = lower(&spec, fix)?;
             let source_name = file.file_name().map_or_else(
                 || file.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
@@ -133,9 +147,9 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 None => print!("{text}"),
             }
         }
-        Command::Ops { file, steps } => {
+        Command::Ops { file, steps, fix } => {
             let spec = load(&file)?;
-            let lowered = LoweredFilter::new(&spec);
+            let lowered = lower(&spec, fix)?;
             print!("{}", codegen::report::ops_text(&lowered));
             if steps {
                 print!("{}", codegen::report::steps_text(&lowered));

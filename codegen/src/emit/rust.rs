@@ -98,7 +98,30 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
     let n_states = Literal::usize_unsuffixed(lf.spec.state_len());
     let n_cov = Literal::usize_unsuffixed(lf.covariance.stored());
     let n_rows = Literal::usize_unsuffixed(lf.rows.len());
-    let n_params = Literal::usize_unsuffixed(lf.spec.param_len());
+    let n_params = Literal::usize_unsuffixed(
+        lf.spec
+            .params
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !lf.is_fixed(*k))
+            .map(|(_, p)| p.ty.len())
+            .sum(),
+    );
+    let fixed_doc: Vec<String> = lf
+        .fixed_params
+        .iter()
+        .map(|&k| {
+            let p = &lf.spec.params[k];
+            format!(" - `{}` = {:?}", p.name, p.default)
+        })
+        .collect();
+    let fixed_doc = if fixed_doc.is_empty() {
+        quote!()
+    } else {
+        let head =
+            " Parameters fixed at generation time (folded into the code, not in [`Params`]):";
+        quote!(#[doc = #head] #(#[doc = #fixed_doc])*)
+    };
     let n_inputs = Literal::usize_unsuffixed(lf.spec.input_len());
     let name = &lf.spec.name;
     let doc = doc_attr(&lf.spec.doc);
@@ -131,6 +154,7 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
     quote! {
         #doc
         #[doc = #blocks_doc]
+        #fixed_doc
         pub const NAME: &str = #name;
         /// Scalar type of this filter.
         pub type Scalar = #scalar;
@@ -345,7 +369,10 @@ impl Emitter<'_> {
         let mut flat_get = Vec::new();
         let mut flat_set = Vec::new();
         let mut k = 0usize;
-        for p in &self.spec.params {
+        for (index, p) in self.spec.params.iter().enumerate() {
+            if self.lf.is_fixed(index) {
+                continue;
+            }
             let name = format_ident!("{}", p.name);
             let doc = doc_attr(&p.doc);
             let n = p.ty.len();
@@ -419,7 +446,7 @@ impl Emitter<'_> {
                 }
             }
             impl Params {
-                /// The spec's parameters flattened in declaration order (row-major).
+                /// The spec's runtime parameters flattened in declaration order (row-major).
                 pub fn model(&self) -> [Scalar; N_PARAMS] {
                     [#(#flat_get),*]
                 }
@@ -773,7 +800,10 @@ impl Emitter<'_> {
         }
         // Model parameters.
         let offsets = self.spec.param_offsets();
-        for (p, &off) in self.spec.params.iter().zip(&offsets) {
+        for (index, (p, &off)) in self.spec.params.iter().zip(&offsets).enumerate() {
+            if lf.is_fixed(index) {
+                continue;
+            }
             let syms: Vec<Option<SymbolId>> = (0..p.ty.len())
                 .map(|i| id(lf.model.symbols.params[off + i]))
                 .collect();

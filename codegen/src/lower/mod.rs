@@ -101,14 +101,54 @@ pub struct LoweredFilter {
     /// Symbols with an index below this are module-wide (model, covariance, noises); the
     /// others are locals of one generated function.
     pub global_symbols: usize,
+    /// Parameters (indices into `spec.params`) fixed at generation time.
+    pub fixed_params: Vec<usize>,
     pub predict: PredictFn,
     pub rows: Vec<RowFn>,
 }
 
+/// Options of the lowering.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LowerOptions {
+    /// Parameters fixed at their defaults at generation time (by name): they leave the
+    /// runtime `Params` and fold into the code.
+    pub fixed_params: Vec<String>,
+}
+
 impl LoweredFilter {
-    /// Lowers a checked spec.
+    /// Lowers a checked spec with every parameter a runtime value.
     pub fn new(spec: &Estimator) -> Self {
-        let mut model = SymbolicModel::new(spec);
+        Self::lower(spec, Vec::new())
+    }
+
+    /// Lowers a checked spec with options; an unknown parameter name is an error.
+    pub fn with_options(spec: &Estimator, opts: &LowerOptions) -> Result<Self, String> {
+        let mut fixed = Vec::new();
+        for name in &opts.fixed_params {
+            match spec.params.iter().position(|p| &p.name == name) {
+                Some(k) => fixed.push(k),
+                None => {
+                    let known: Vec<&str> = spec.params.iter().map(|p| p.name.as_str()).collect();
+                    return Err(format!(
+                        "`{name}` is not a parameter of `{}` (parameters: {})",
+                        spec.name,
+                        known.join(", ")
+                    ));
+                }
+            }
+        }
+        fixed.sort_unstable();
+        fixed.dedup();
+        Ok(Self::lower(spec, fixed))
+    }
+
+    /// Whether parameter `k` is fixed at generation time.
+    pub fn is_fixed(&self, k: usize) -> bool {
+        self.fixed_params.contains(&k)
+    }
+
+    fn lower(spec: &Estimator, fixed_params: Vec<usize>) -> Self {
+        let mut model = SymbolicModel::with_fixed(spec, &fixed_params);
         let f_rows: Vec<SparseRow> = model.process_jacobian();
         let h_rows: Vec<Vec<SparseRow>> = (0..spec.measurements.len())
             .map(|m| model.measurement_jacobian(m))
@@ -169,6 +209,7 @@ impl LoweredFilter {
             variance_params,
             noise_params,
             global_symbols,
+            fixed_params,
             predict: PredictFn {
                 steps: Vec::new(),
                 moved_states: Vec::new(),
