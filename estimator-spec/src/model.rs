@@ -367,17 +367,26 @@ impl Estimator {
 
     /// Flat default parameter vector.
     pub fn default_params(&self) -> Vec<f64> {
-        self.params.iter().flat_map(|p| p.default.iter().copied()).collect()
+        self.params
+            .iter()
+            .flat_map(|p| p.default.iter().copied())
+            .collect()
     }
 
     /// Flat initial state.
     pub fn initial_state(&self) -> Vec<f64> {
-        self.states.iter().flat_map(|s| s.init.iter().copied()).collect()
+        self.states
+            .iter()
+            .flat_map(|s| s.init.iter().copied())
+            .collect()
     }
 
     /// Diagonal of the initial covariance.
     pub fn initial_variance(&self) -> Vec<f64> {
-        self.states.iter().flat_map(|s| s.init_var.iter().copied()).collect()
+        self.states
+            .iter()
+            .flat_map(|s| s.init_var.iter().copied())
+            .collect()
     }
 
     /// Names of all state elements, in state-vector order.
