@@ -7,6 +7,7 @@
 //! [`random`] builds seeded random test cases.
 
 pub mod ekf;
+pub mod harness;
 pub mod jacobian;
 pub mod random;
 pub mod specs;

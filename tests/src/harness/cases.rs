@@ -1,0 +1,381 @@
+//! Random equivalence cases: a [`RandomCase`] restricted to the generated covariance
+//! pattern, with random noises, period and gates, loaded identically into the reference
+//! EKF and into a generated filter.
+
+use estimator_spec::model::{Estimator, NoiseKind};
+use nalgebra::{DMatrix, DVector};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use super::adapter::GeneratedFilter;
+use crate::{RandomCase, ReferenceEkf, UpdateForm};
+
+/// The stored covariance pattern of a generated filter: slot `k` is entry
+/// `(row[k], col[k])`, `row[k] <= col[k]`; every other entry is structurally zero.
+#[derive(Clone, Debug)]
+pub struct CovPattern {
+    pub n: usize,
+    pub row: Vec<usize>,
+    pub col: Vec<usize>,
+    /// `slot[i][j]`: the slot of entry (i, j) (either order), if stored.
+    slot: Vec<Vec<Option<usize>>>,
+}
+
+impl CovPattern {
+    pub fn new(n: usize, row: &[usize], col: &[usize]) -> Result<Self, String> {
+        if row.len() != col.len() {
+            return Err("COV_ROW and COV_COL differ in length".into());
+        }
+        let mut slot = vec![vec![None; n]; n];
+        for (k, (&i, &j)) in row.iter().zip(col).enumerate() {
+            if i > j || j >= n {
+                return Err(format!("slot {k}: ({i}, {j}) is not in the upper triangle"));
+            }
+            if slot[i][j].is_some() {
+                return Err(format!("slot {k}: ({i}, {j}) stored twice"));
+            }
+            slot[i][j] = Some(k);
+            slot[j][i] = Some(k);
+        }
+        if let Some(i) = (0..n).find(|&i| slot[i][i].is_none()) {
+            return Err(format!("the variance of state {i} is not stored"));
+        }
+        Ok(CovPattern {
+            n,
+            row: row.to_vec(),
+            col: col.to_vec(),
+            slot,
+        })
+    }
+
+    /// The pattern of a generated filter.
+    pub fn of<G: GeneratedFilter>() -> Result<Self, String> {
+        let (row, col) = G::cov_layout();
+        Self::new(G::n_states(), row, col)
+    }
+
+    pub fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        self.slot.get(i).and_then(|r| r.get(j)).copied().flatten()
+    }
+
+    pub fn len(&self) -> usize {
+        self.row.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.row.is_empty()
+    }
+
+    /// The stored entries of `p`, slot by slot.
+    pub fn pack(&self, p: &DMatrix<f64>) -> Vec<f64> {
+        self.row
+            .iter()
+            .zip(&self.col)
+            .map(|(&i, &j)| p[(i, j)])
+            .collect()
+    }
+
+    /// The symmetric matrix of a packed covariance (structural zeros as zeros).
+    pub fn unpack(&self, packed: &[f64]) -> DMatrix<f64> {
+        let mut p = DMatrix::zeros(self.n, self.n);
+        for ((&i, &j), &v) in self.row.iter().zip(&self.col).zip(packed) {
+            p[(i, j)] = v;
+            p[(j, i)] = v;
+        }
+        p
+    }
+
+    /// `p` with every structurally zero entry set to zero.
+    pub fn mask(&self, p: &DMatrix<f64>) -> DMatrix<f64> {
+        DMatrix::from_fn(self.n, self.n, |i, j| {
+            if self.slot(i, j).is_some() {
+                p[(i, j)]
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// The structurally zero entries of `p` that are not exactly zero.
+    pub fn leaks(&self, p: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
+        let mut out = Vec::new();
+        for i in 0..self.n {
+            for j in 0..self.n {
+                if self.slot(i, j).is_none() && p[(i, j)] != 0.0 {
+                    out.push((i, j, p[(i, j)]));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Scalar row `k` of the generated code: row `row` of measurement `meas`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RowRef {
+    pub meas: usize,
+    pub row: usize,
+}
+
+impl RowRef {
+    /// Every scalar row in the order of the generated `Row::ALL` (measurement order, then
+    /// row order), checked against the generated `ROW_NAMES`.
+    pub fn all<G: GeneratedFilter>(model: &Estimator) -> Result<Vec<RowRef>, String> {
+        let rows: Vec<RowRef> = model
+            .measurements
+            .iter()
+            .enumerate()
+            .flat_map(|(meas, m)| (0..m.rows.len()).map(move |row| RowRef { meas, row }))
+            .collect();
+        let names = G::row_names();
+        if names.len() != rows.len() {
+            return Err(format!(
+                "{} generated rows, the spec has {}",
+                names.len(),
+                rows.len()
+            ));
+        }
+        for (name, r) in names.iter().zip(&rows) {
+            let m = &model.measurements[r.meas];
+            let want = format!("{}_{}", m.name, m.rows[r.row]);
+            if *name != want {
+                return Err(format!("generated row {name} where the spec has {want}"));
+            }
+        }
+        Ok(rows)
+    }
+}
+
+/// One random filter configuration, shared by the reference and the generated code.
+#[derive(Clone, Debug)]
+pub struct EquivCase {
+    pub x: DVector<f64>,
+    /// SPD, zero wherever the generated pattern is.
+    pub p: DMatrix<f64>,
+    pub params: Vec<f64>,
+    pub inputs: Vec<f64>,
+    /// Per state block with process noise: its values (`q_<block>`); `None` without noise.
+    pub q: Vec<Option<Vec<f64>>>,
+    /// Per measurement: row variances (`r_<measurement>`).
+    pub r: Vec<Vec<f64>>,
+    /// Per measurement: the gate γ (`None`: no gate, `INFINITY` in the generated code).
+    pub gate: Vec<Option<f64>>,
+    pub dt: f64,
+}
+
+/// A factor in `[lo, hi]`, log-uniform.
+fn log_uniform(rng: &mut StdRng, lo: f64, hi: f64) -> f64 {
+    (rng.random_range(lo.ln()..hi.ln())).exp()
+}
+
+impl EquivCase {
+    /// Deterministic for a given seed: [`RandomCase::new`] for x, P, parameters and inputs,
+    /// with P symmetrised and its structurally zero entries removed (and, if that lost positive
+    /// definiteness, its diagonal raised until it is SPD again); every noise value scaled
+    /// by a log-uniform factor in [1/2, 2] (odd seeds: process noises replaced by values
+    /// that add between 1/4 and 1 times the prior variance); half the measurements gated with γ in [4, 25]
+    /// (so the measurements of [`Self::measurement`] pass: ν² ≤ r < s); `dt` within a
+    /// factor 2 of the nominal period.
+    pub fn new(model: &Estimator, pattern: &CovPattern, seed: u64) -> Self {
+        let case = RandomCase::new(model, seed);
+        let mut rng = StdRng::seed_from_u64(seed ^ 0x5eed_ca5e);
+        // Exactly symmetric (the product D A Aᵀ D is only symmetric up to rounding), so
+        // that the stored upper triangle is the whole matrix.
+        let sym = (&case.p + case.p.transpose()) * 0.5;
+        let mut p = pattern.mask(&sym);
+        let diag = DMatrix::from_diagonal(&case.p.diagonal());
+        while p.clone().cholesky().is_none() {
+            p += &diag * 0.5;
+        }
+        let dt = model.period.default * log_uniform(&mut rng, 0.5, 2.0);
+        // Odd seeds: discrete noises of the size of the variances they add to (a spec's
+        // noise can be far below its initial variance, and then a wrong noise element would
+        // not show in one prediction).
+        let comparable = seed % 2 == 1;
+        let q = model
+            .states
+            .iter()
+            .map(|b| {
+                b.noise.as_ref().map(|n| {
+                    let per = match n.kind {
+                        NoiseKind::Density => dt,
+                        NoiseKind::Variance => 1.0,
+                    };
+                    n.values
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            let factor = log_uniform(&mut rng, 0.5, 2.0);
+                            match p.get((b.offset + i, b.offset + i)) {
+                                Some(pii) if comparable => pii / per * factor / 2.0,
+                                _ => v * factor,
+                            }
+                        })
+                        .collect()
+                })
+            })
+            .collect();
+        let r = model
+            .measurements
+            .iter()
+            .map(|m| {
+                m.variance
+                    .iter()
+                    .map(|v| v * log_uniform(&mut rng, 0.5, 2.0))
+                    .collect()
+            })
+            .collect();
+        let gate = model
+            .measurements
+            .iter()
+            .map(|_| rng.random_bool(0.5).then(|| rng.random_range(4.0..25.0)))
+            .collect();
+        EquivCase {
+            x: case.x,
+            p,
+            params: case.params,
+            inputs: case.inputs,
+            q,
+            r,
+            gate,
+            dt,
+        }
+    }
+
+    /// The case with every value rounded to `G`'s scalar, so that the reference (in f64)
+    /// starts from exactly what the generated filter holds.
+    pub fn rounded<G: GeneratedFilter>(&self) -> Self {
+        let round_v = |v: &[f64]| v.iter().map(|&a| G::round(a)).collect::<Vec<f64>>();
+        EquivCase {
+            x: self.x.map(G::round),
+            p: self.p.map(G::round),
+            params: round_v(&self.params),
+            inputs: round_v(&self.inputs),
+            q: self.q.iter().map(|q| q.as_deref().map(round_v)).collect(),
+            r: self.r.iter().map(|r| round_v(r)).collect(),
+            gate: self.gate.iter().map(|g| g.map(G::round)).collect(),
+            dt: G::round(self.dt),
+        }
+    }
+
+    /// The reference EKF in this configuration (plain covariance update `P − K H P`, the
+    /// form the generated code implements).
+    pub fn reference(&self, model: &Estimator) -> ReferenceEkf {
+        let mut m = model.clone();
+        for (block, q) in m.states.iter_mut().zip(&self.q) {
+            if let (Some(noise), Some(q)) = (block.noise.as_mut(), q) {
+                noise.values.clone_from(q);
+            }
+        }
+        for ((meas, r), g) in m.measurements.iter_mut().zip(&self.r).zip(&self.gate) {
+            meas.variance.clone_from(r);
+            meas.gate = *g;
+        }
+        let mut ekf = ReferenceEkf::new(m);
+        ekf.x.clone_from(&self.x);
+        ekf.p.clone_from(&self.p);
+        ekf.params.clone_from(&self.params);
+        ekf.inputs.clone_from(&self.inputs);
+        ekf.form = UpdateForm::Plain;
+        ekf
+    }
+
+    /// A generated filter in this configuration.
+    pub fn generated<G: GeneratedFilter>(
+        &self,
+        model: &Estimator,
+        pattern: &CovPattern,
+    ) -> Result<G, String> {
+        let mut g = G::new();
+        g.set_x(self.x.as_slice())?;
+        g.set_p(&pattern.pack(&self.p))?;
+        g.set_model_params(&self.params)?;
+        for (block, q) in model.states.iter().zip(&self.q) {
+            if let Some(q) = q {
+                g.set_param_field(&format!("q_{}", block.name), q)?;
+            }
+        }
+        for ((meas, r), gate) in model.measurements.iter().zip(&self.r).zip(&self.gate) {
+            g.set_param_field(&format!("r_{}", meas.name), r)?;
+            g.set_param_field(
+                &format!("gate_{}", meas.name),
+                &[gate.unwrap_or(f64::INFINITY)],
+            )?;
+        }
+        Ok(g)
+    }
+}
+
+/// A measurement of `row` near the reference's prediction: `h(x) + √r·u`, `u` uniform in
+/// [-1, 1] (so ν² ≤ r < s and any gate γ ≥ 1 passes).
+pub fn measurement(
+    ekf: &ReferenceEkf,
+    row: RowRef,
+    r: f64,
+    rng: &mut StdRng,
+) -> Result<f64, String> {
+    let lin = ekf
+        .linearize_measurement(row.meas)
+        .map_err(|e| e.to_string())?;
+    let h = lin
+        .value
+        .get(row.row)
+        .copied()
+        .ok_or_else(|| format!("no row {row:?}"))?;
+    Ok(h + r.max(0.0).sqrt() * rng.random_range(-1.0..1.0))
+}
+
+/// The checked spec `name` with the pattern and rows of its generated module `G`, after
+/// checking that the module's sizes are the spec's.
+pub fn spec_for<G: GeneratedFilter>(
+    name: &str,
+) -> Result<(Estimator, CovPattern, Vec<RowRef>), String> {
+    let model = spec_named(name)?;
+    if G::name() != model.name {
+        return Err(format!("module {} for spec {}", G::name(), model.name));
+    }
+    let sizes = [
+        ("states", G::n_states(), model.state_len()),
+        ("params", G::n_params(), model.param_len()),
+        ("inputs", G::n_inputs(), model.input_len()),
+    ];
+    for (what, got, want) in sizes {
+        if got != want {
+            return Err(format!(
+                "{name}: {got} generated {what}, the spec has {want}"
+            ));
+        }
+    }
+    let pattern = CovPattern::of::<G>()?;
+    let rows = RowRef::all::<G>(&model)?;
+    Ok((model, pattern, rows))
+}
+
+/// Every spec file of `estimator-spec/specs/`, sorted by path (the order of the generated
+/// crate's build script).
+pub fn spec_files() -> Result<Vec<std::path::PathBuf>, String> {
+    let dir = crate::specs::spec_path("x")
+        .parent()
+        .map(std::path::Path::to_path_buf)
+        .ok_or("no specs directory")?;
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "est"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// The checked spec whose `estimator` name is `name` (file names need not match).
+pub fn spec_named(name: &str) -> Result<Estimator, String> {
+    for path in spec_files()? {
+        if let Ok(model) = estimator_spec::load_file(&path) {
+            if model.name == name {
+                return Ok(model);
+            }
+        }
+    }
+    Err(format!("no spec declares `estimator {name};`"))
+}
