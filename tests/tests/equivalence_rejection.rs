@@ -1,0 +1,162 @@
+//! Rejection paths of every row of every generated filter (f64 and f32), against the
+//! reference: a NaN or infinite measurement, a non-positive innovation variance (a large
+//! negative noise variance), and a gate failure (γ = 4, ν = 10·√s). In each case both
+//! sides return the same verdict and leave x and P bit-identical.
+
+use estimator_tests::harness::cases::spec_for;
+use estimator_tests::harness::{EquivCase, GeneratedFilter, Rejection};
+
+mod adapters {
+    use estimator_tests::generated_adapter;
+    generated::for_each_filter!(generated_adapter);
+}
+
+/// Random configurations per row and rejection kind.
+const CASES: u64 = 20;
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|a| a.to_bits()).collect()
+}
+
+/// One rejected update: the expected verdict from both sides, nothing changed.
+struct Attempt<'a> {
+    what: &'a str,
+    row: usize,
+    y: f64,
+    r: f64,
+    gate: Option<f64>,
+    expect: Rejection,
+}
+
+fn check_rejects<G: GeneratedFilter>(
+    reference: &mut estimator_tests::ReferenceEkf,
+    gen: &mut G,
+    meas_row: estimator_tests::harness::RowRef,
+    inputs: &[f64],
+    a: &Attempt<'_>,
+) {
+    let (x0, p0) = (bits(reference.x.as_slice()), bits(reference.p.as_slice()));
+    let (gx0, gp0) = (bits(&gen.x()), bits(&gen.p()));
+    let want = reference.update_scalar(meas_row.meas, meas_row.row, a.y, a.r, a.gate);
+    let got = gen
+        .update(a.row, a.y, inputs)
+        .unwrap_or_else(|e| panic!("{}: {e}", a.what));
+    match &want {
+        Err(w) => assert_eq!(
+            Rejection::of_reference(w),
+            Some(a.expect),
+            "{}: reference",
+            a.what
+        ),
+        Ok(i) => panic!("{}: the reference accepts ({i:?})", a.what),
+    }
+    assert_eq!(got, Err(a.expect), "{}: generated", a.what);
+    assert_eq!(bits(reference.x.as_slice()), x0, "{}: reference x", a.what);
+    assert_eq!(bits(reference.p.as_slice()), p0, "{}: reference P", a.what);
+    assert_eq!(bits(&gen.x()), gx0, "{}: generated x changed", a.what);
+    assert_eq!(bits(&gen.p()), gp0, "{}: generated P changed", a.what);
+}
+
+fn run_rejections<G: GeneratedFilter>(name: &str) {
+    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+    for (k, row) in rows.iter().enumerate() {
+        let row_name = G::row_names()[k];
+        for seed in 0..CASES {
+            let case =
+                EquivCase::new(&model, &pattern, 5_000_000 + 100 * k as u64 + seed).rounded::<G>();
+            let mut reference = case.reference(&model);
+            let mut gen: G = case
+                .generated(&model, &pattern)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let r = case.r[row.meas][row.row];
+            let gate = case.gate[row.meas];
+            let h = reference
+                .linearize_measurement(row.meas)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .value[row.row];
+            let p = G::PRECISION;
+            for y in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let what = format!("{name} {p} {row_name} seed {seed}: y = {y}");
+                let a = Attempt {
+                    what: &what,
+                    row: k,
+                    y,
+                    r,
+                    gate,
+                    expect: Rejection::NonFiniteMeasurement,
+                };
+                check_rejects(&mut reference, &mut gen, *row, &case.inputs, &a);
+            }
+
+            // s = H P Hᵀ + r < 0 for any P of these cases (|H P Hᵀ| ≪ 1e30).
+            let r_neg = -1e30;
+            let field = format!("r_{}", model.measurements[row.meas].name);
+            let mut neg = case.r[row.meas].clone();
+            neg[row.row] = r_neg;
+            gen.set_param_field(&field, &neg)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let what = format!("{name} {p} {row_name} seed {seed}: r = {r_neg:e}");
+            let a = Attempt {
+                what: &what,
+                row: k,
+                y: G::round(h),
+                r: r_neg,
+                gate,
+                expect: Rejection::NonPositiveVariance,
+            };
+            check_rejects(&mut reference, &mut gen, *row, &case.inputs, &a);
+            gen.set_param_field(&field, &case.r[row.meas])
+                .unwrap_or_else(|e| panic!("{e}"));
+
+            // s from an accepted update on a copy, then ν = 10·√s against γ = 4.
+            let s = reference
+                .clone()
+                .update_scalar(row.meas, row.row, h, r, None)
+                .unwrap_or_else(|e| panic!("{name} {row_name}: {e}"))
+                .s;
+            let gamma = 4.0;
+            let field = format!("gate_{}", model.measurements[row.meas].name);
+            gen.set_param_field(&field, &[gamma])
+                .unwrap_or_else(|e| panic!("{e}"));
+            let what = format!("{name} {p} {row_name} seed {seed}: gated");
+            let a = Attempt {
+                what: &what,
+                row: k,
+                y: G::round(h + 10.0 * s.sqrt()),
+                r,
+                gate: Some(gamma),
+                expect: Rejection::Gate,
+            };
+            check_rejects(&mut reference, &mut gen, *row, &case.inputs, &a);
+            // The same gate lets a measurement at h(x) through, on both sides.
+            let y = G::round(h);
+            let want = reference.update_scalar(row.meas, row.row, y, r, Some(gamma));
+            let got = gen
+                .update(k, y, &case.inputs)
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                want.is_ok() && got.is_ok(),
+                "{name} {p} {row_name} seed {seed}: ν ≈ 0 under γ = 4: reference {want:?}, \
+                 generated {got:?}"
+            );
+        }
+    }
+}
+
+macro_rules! rejection_tests {
+    ($name:ident) => {
+        mod $name {
+            use super::*;
+            #[test]
+            fn rejects_f64() {
+                run_rejections::<adapters::$name::F64>(stringify!($name));
+            }
+            #[test]
+            fn rejects_f32() {
+                run_rejections::<adapters::$name::F32>(stringify!($name));
+            }
+        }
+    };
+}
+
+generated::for_each_filter!(rejection_tests);
