@@ -1,5 +1,7 @@
 //! Dual-number Jacobians against central finite differences and against the closed form
-//! of the tracking model's process Jacobian; prediction with and without noise.
+//! of the tracking model's process Jacobian; prediction with and without noise; and the
+//! symbolic Jacobians of `codegen` (sparse rows of graph expressions) against the dual
+//! numbers at random points of every spec, structural zeros included.
 
 mod common;
 
@@ -224,5 +226,147 @@ fn a_discrete_variance_is_added_whatever_the_period() {
             off_diagonal.map(|(_, v)| *v).all(|v| v == 0.0),
             "Qd is diagonal"
         );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The symbolic Jacobians of codegen against the dual numbers, for every spec.
+
+mod symbolic {
+    use codegen::elaborate::SymbolicModel;
+    use codegen::sym::ExprId;
+    use estimator_spec::model::Estimator;
+    use estimator_tests::harness::cases::spec_files;
+    use estimator_tests::{measurement_jacobian, process_jacobian, RandomCase};
+    use nalgebra::DMatrix;
+
+    /// Random points per spec.
+    const POINTS: u64 = 50;
+
+    /// Both sides evaluate the same derivative in different association orders: a few
+    /// roundings of entries built from O(10) values.
+    const TOL: f64 = 1e-12;
+
+    fn specs() -> Vec<Estimator> {
+        let files = spec_files().unwrap_or_else(|e| panic!("{e}"));
+        assert!(!files.is_empty());
+        files
+            .iter()
+            .map(|p| {
+                estimator_spec::load_file(p)
+                    .unwrap_or_else(|d| panic!("{}:\n{}", p.display(), d.render(false)))
+            })
+            .collect()
+    }
+
+    /// The evaluation environment of `model.graph`, indexed by symbol id.
+    fn env(model: &SymbolicModel, x: &[f64], params: &[f64], inputs: &[f64], dt: f64) -> Vec<f64> {
+        let mut env = vec![f64::NAN; model.graph.symbol_count()];
+        let mut bind = |e: ExprId, v: f64| {
+            let id = model
+                .graph
+                .symbol_id(e)
+                .unwrap_or_else(|| panic!("{e:?} is not a symbol"));
+            env[id.index()] = v;
+        };
+        let s = &model.symbols;
+        assert_eq!(
+            (s.states.len(), s.params.len(), s.inputs.len()),
+            (x.len(), params.len(), inputs.len())
+        );
+        for (&e, &v) in s.states.iter().zip(x) {
+            bind(e, v);
+        }
+        for (&e, &v) in s.params.iter().zip(params) {
+            bind(e, v);
+        }
+        for (&e, &v) in s.inputs.iter().zip(inputs) {
+            bind(e, v);
+        }
+        bind(s.dt, dt);
+        env
+    }
+
+    /// Compares sparse symbolic rows with a dense dual Jacobian; every entry absent from
+    /// the rows must be exactly zero in `dual`.
+    fn compare(
+        what: &str,
+        model: &SymbolicModel,
+        rows: &[Vec<(usize, ExprId)>],
+        env: &[f64],
+        dual: &DMatrix<f64>,
+    ) {
+        assert_eq!(rows.len(), dual.nrows(), "{what}: rows");
+        for (i, row) in rows.iter().enumerate() {
+            let mut present = vec![false; dual.ncols()];
+            for &(j, e) in row {
+                assert!(j < dual.ncols(), "{what}: column {j} out of range");
+                present[j] = true;
+                let (sym, want) = (model.graph.eval(e, env), dual[(i, j)]);
+                assert!(
+                    (sym - want).abs() <= TOL * want.abs().max(1.0),
+                    "{what}: ∂[{i}]/∂x[{j}] symbolic {sym:e}, dual {want:e}"
+                );
+            }
+            for (j, _) in present.iter().enumerate().filter(|(_, p)| !**p) {
+                assert_eq!(
+                    dual[(i, j)],
+                    0.0,
+                    "{what}: ∂[{i}]/∂x[{j}] is structurally zero but the dual is not"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn process_jacobians_equal_the_dual_derivatives() {
+        for spec in specs() {
+            let mut model = SymbolicModel::new(&spec);
+            let rows = model.process_jacobian();
+            for seed in 0..POINTS {
+                let case = RandomCase::new(&spec, seed);
+                let dt = spec.period.default * (0.5 + seed as f64 / POINTS as f64);
+                let what = format!("{} F seed {seed}", spec.name);
+                let x = case.x.as_slice();
+                let env = env(&model, x, &case.params, &case.inputs, dt);
+                let lin = process_jacobian(&spec, x, &case.params, &case.inputs, dt)
+                    .unwrap_or_else(|e| panic!("{what}: {e}"));
+                let f = model.graph.eval_many(&model.next_state, &env);
+                for (i, (a, b)) in f.iter().zip(lin.value.iter()).enumerate() {
+                    assert!(
+                        (a - b).abs() <= TOL * b.abs().max(1.0),
+                        "{what}: f[{i}] {a} vs {b}"
+                    );
+                }
+                compare(&what, &model, &rows, &env, &lin.jacobian);
+            }
+        }
+    }
+
+    #[test]
+    fn measurement_jacobians_equal_the_dual_derivatives() {
+        for spec in specs() {
+            let mut model = SymbolicModel::new(&spec);
+            for (m, meas) in spec.measurements.iter().enumerate() {
+                let rows = model.measurement_jacobian(m);
+                for seed in 0..POINTS {
+                    let case = RandomCase::new(&spec, 1000 + seed);
+                    let what = format!("{} H of {} seed {seed}", spec.name, meas.name);
+                    let x = case.x.as_slice();
+                    // A measurement model sees the period at its nominal value.
+                    let env = env(&model, x, &case.params, &case.inputs, spec.period.default);
+                    let lin = measurement_jacobian(&spec, m, x, &case.params, &case.inputs)
+                        .unwrap_or_else(|e| panic!("{what}: {e}"));
+                    let h = model.graph.eval_many(&model.measurements[m], &env);
+                    for (i, (a, b)) in h.iter().zip(lin.value.iter()).enumerate() {
+                        assert!(
+                            (a - b).abs() <= TOL * b.abs().max(1.0),
+                            "{what}: h[{i}] {a} vs {b}"
+                        );
+                    }
+                    compare(&what, &model, &rows, &env, &lin.jacobian);
+                }
+            }
+        }
     }
 }
