@@ -1,0 +1,105 @@
+//! Support for the firmware tests: building `firmware-target/`, running it under QEMU,
+//! parsing its semihosting output, and reading its ELF (symbol sizes, disassembly, call
+//! graph, stack frames) with the ARM binutils.
+//!
+//! A missing tool (`qemu-system-arm`, `arm-none-eabi-objdump`, `arm-none-eabi-nm`) skips a
+//! test with a message on a developer machine and fails it when `CI` is set: CI installs
+//! them (`scripts/test.sh`), so a test there never silently skips.
+#![allow(dead_code)]
+
+pub mod elf;
+pub mod qemu;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The two build configurations the figures are reported for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Config {
+    /// `cargo build --release` (opt-level 3).
+    Speed,
+    /// `cargo build --profile release-size` (opt-level "z").
+    Size,
+}
+
+impl Config {
+    pub const ALL: [Config; 2] = [Config::Speed, Config::Size];
+
+    /// The cargo profile.
+    pub fn profile(self) -> &'static str {
+        match self {
+            Config::Speed => "release",
+            Config::Size => "release-size",
+        }
+    }
+
+    /// The section name in `tests/firmware-budget.toml`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Config::Speed => "speed",
+            Config::Size => "size",
+        }
+    }
+}
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent")
+        .to_path_buf()
+}
+
+/// `firmware-target/`.
+pub fn firmware_dir() -> PathBuf {
+    repo_root().join("firmware-target")
+}
+
+/// True when running in CI (`CI` set to anything but `false`/`0`/empty).
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
+}
+
+/// The path of `tool` on `PATH`. `None` (with a message) when it is missing on a developer
+/// machine; a panic in CI, where a missing tool is an installation error.
+pub fn require_tool(tool: &str) -> Option<PathBuf> {
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|dir| dir.join(tool))
+            .find(|p| p.is_file())
+    });
+    if found.is_none() {
+        let msg = format!(
+            "`{tool}` not found on PATH (Debian: qemu-system-arm, binutils-arm-none-eabi; \
+             `bash scripts/test.sh` installs them)"
+        );
+        assert!(!in_ci(), "{msg}: CI must not skip the firmware tests");
+        eprintln!("SKIPPED: {msg}");
+    }
+    found
+}
+
+/// Builds the firmware in `config` and returns its ELF. The firmware has its own target
+/// directory (`firmware-target/target`), whatever `CARGO_TARGET_DIR` the tests run with.
+pub fn build(config: Config) -> PathBuf {
+    let dir = firmware_dir();
+    let target_dir = dir.join("target");
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let status = Command::new(cargo)
+        .current_dir(&dir)
+        .env("CARGO_TARGET_DIR", &target_dir)
+        .args(["build", "--quiet", "--profile", config.profile()])
+        .status()
+        .expect("cargo runs");
+    assert!(
+        status.success(),
+        "building the firmware ({}) failed: {status}",
+        config.profile()
+    );
+    let elf = target_dir
+        .join("thumbv7em-none-eabihf")
+        .join(config.profile())
+        .join("firmware-target");
+    assert!(elf.is_file(), "no ELF at {}", elf.display());
+    elf
+}
