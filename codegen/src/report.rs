@@ -256,7 +256,7 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
     );
     let _ = writeln!(
         out,
-        "{:<22} {:>6} {:>6} {:>6} {:>4} {:>5} {:>5} {:>6} {:>8} {:>7} {:>7} {:>7}",
+        "{:<22} {:>6} {:>6} {:>6} {:>4} {:>5} {:>5} {:>6} {:>8} {:>7} {:>7} {:>7} {:>16}",
         "function",
         "add",
         "mul",
@@ -268,15 +268,16 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
         "dense",
         "ratio",
         "renorm",
-        "checks"
+        "checks",
+        "gain mul/add/div"
     );
-    let mut line = |name: &str, ops: &FunctionOps, dense: &OpCount| {
+    let mut line = |name: &str, ops: &FunctionOps, dense: &OpCount, gain: Option<OpCount>| {
         let c = &ops.core;
         let total = c.total();
         let ratio = dense.total() as f64 / total.max(1) as f64;
         let _ = writeln!(
             out,
-            "{:<22} {:>6} {:>6} {:>6} {:>4} {:>5} {:>5} {:>6} {:>8} {:>6.1}x {:>7} {:>7}",
+            "{:<22} {:>6} {:>6} {:>6} {:>4} {:>5} {:>5} {:>6} {:>8} {:>6.1}x {:>7} {:>7} {:>16}",
             name,
             c.add,
             c.mul,
@@ -288,22 +289,29 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
             dense.total(),
             ratio,
             ops.renormalize.total(),
-            ops.checks.total()
+            ops.checks.total(),
+            gain.map_or_else(String::new, |g| format!("{}/{}/{}", g.mul, g.add, g.div))
         );
     };
     let p = lf.predict_ops();
     // The dense formulation evaluates f(x) too: charge it the same f-evaluation cost.
-    line("predict", &p, &dense::predict(n));
+    line("predict", &p, &dense::predict(n), None);
     for row in &lf.rows {
         let ops = lf.row_ops(row);
         let mut d = dense::row(n);
         d += lf.row_h_ops(row);
-        line(&format!("update_{}", row.name), &ops, &d);
+        line(
+            &format!("update_{}", row.name),
+            &ops,
+            &d,
+            Some(lf.row_gain_ops(row)),
+        );
     }
     let _ = writeln!(
         out,
         "(ops: add counts add and sub; an FMA would count as two; `dense` is the textbook \
-         n×n formulation of the same step; renormalisation and rejection checks are not in `total`)"
+         n×n formulation of the same step; renormalisation and rejection checks are not in `total`; \
+         `gain` is K = P Hᵀ/s alone, given H)"
     );
     out
 }

@@ -294,6 +294,17 @@ impl LoweredFilter {
         format!("{{{}}}", labels.join(", "))
     }
 
+    /// Ops of the Kalman gain alone, `K = P Hᵀ / (H P Hᵀ + r)` given H: `u = P Hᵀ`,
+    /// `s = H u + r`, one division `1/s`, then one product per non-zero entry of `u` —
+    /// the figure the report quotes (§2.5.2.1: 12 products, 14 additions, one division for
+    /// the gyro `p` row of the orientation sub-filter).
+    pub fn row_gain_ops(&self, row: &RowFn) -> OpCount {
+        let mut ops = steps_ops(row.steps.get(1..).unwrap_or(&[]));
+        ops.div += 1;
+        ops.mul += row.u.len();
+        ops
+    }
+
     /// Ops of evaluating `h(x)` and the non-constant entries of H for one row (the first step).
     pub fn row_h_ops(&self, row: &RowFn) -> OpCount {
         row.steps
