@@ -31,9 +31,14 @@ pub struct Tolerance(pub f64);
 
 impl Deviation {
     fn record(&mut self, got: f64, want: f64, scale: f64, at: impl FnOnce() -> String) {
-        let err = (got - want).abs() / want.abs().max(scale);
-        // NaN compares false: a NaN error always replaces the record.
-        if !(err <= self.max_rel) {
+        // Equal values are exact whatever the scale (0/0 would be NaN).
+        let err = if got == want {
+            0.0
+        } else {
+            (got - want).abs() / want.abs().max(scale)
+        };
+        // A NaN error always replaces the record (and then stays: nothing exceeds it).
+        if err.is_nan() || err > self.max_rel {
             self.max_rel = err;
             self.at = format!("{} (got {got:e}, want {want:e}, scale {scale:e})", at());
         }
@@ -41,7 +46,7 @@ impl Deviation {
 
     /// The worse of two deviations.
     pub fn max(self, other: Deviation) -> Deviation {
-        if !(other.max_rel <= self.max_rel) {
+        if other.max_rel.is_nan() || other.max_rel > self.max_rel {
             other
         } else {
             self

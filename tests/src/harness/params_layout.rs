@@ -229,7 +229,8 @@ mod tests {
         let fields = parse_debug_struct(&format!("{s:?}")).expect("parses");
         let names: Vec<&str> = fields.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(names, ["g0", "m", "gate"]);
-        assert_eq!(fields[1].1, vec![1.0, -0.0, f64::from(1e-8f32)]);
+        // Debug prints the shortest text that round-trips in f32: `1e-8`.
+        assert_eq!(fields[1].1, vec![1.0, -0.0, 1e-8]);
         assert_eq!(fields[2].1, vec![f64::INFINITY]);
     }
 
