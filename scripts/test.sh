@@ -8,6 +8,21 @@ cd "$(dirname "$0")/.."
 rustup target add thumbv7em-none-eabihf >/dev/null
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
+# The firmware tests: QEMU (runs the Cortex-M4F image) and the ARM binutils (nm, objdump,
+# size read its ELF). Installed once, quietly, only when missing; they fail, not skip, in CI.
+if ! command -v qemu-system-arm >/dev/null || ! command -v arm-none-eabi-objdump >/dev/null; then
+  if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+    apt-get update -qq >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+      qemu-system-arm binutils-arm-none-eabi >/dev/null
+  else
+    echo "warning: install qemu-system-arm and binutils-arm-none-eabi for the firmware tests" >&2
+  fi
+fi
+# The generated functions' thousands of nested `let` scopes overflow rustc's default stack
+# when the generated crate is built with debug info (test profile).
+export RUST_MIN_STACK="${RUST_MIN_STACK:-67108864}"
+
 echo "== format and lints"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings

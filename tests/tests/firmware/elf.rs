@@ -82,32 +82,85 @@ impl Image {
         }
         let dis = output(objdump, &["-d", "--no-show-raw-insn"], elf);
         let mut current: Option<String> = None;
+        // Literal-pool words by address, registers loaded from the pool in the current
+        // function, and `blx rN` through such a register (a constant callee).
+        let mut words: BTreeMap<u64, u64> = BTreeMap::new();
+        let mut loaded: BTreeMap<String, u64> = BTreeMap::new();
+        let mut indirect: Vec<(String, u64, String)> = Vec::new();
         for line in dis.lines() {
             if let Some(name) = header(line) {
                 current = Some(name.to_string());
+                loaded.clear();
                 image.functions.entry(name.to_string()).or_default();
                 continue;
             }
-            let (Some(name), Some((mnemonic, operands))) = (&current, instruction(line)) else {
+            let (Some(name), Some(insn)) = (&current, instruction(line)) else {
                 continue;
             };
+            let Insn {
+                addr,
+                mnemonic,
+                operands,
+                comment,
+            } = insn;
+            if mnemonic == ".word" {
+                if let Ok(v) = u64::from_str_radix(operands.trim_start_matches("0x"), 16) {
+                    words.insert(addr, v);
+                }
+                continue;
+            }
             if mnemonic.starts_with('.') {
-                continue; // literal pool
+                continue; // other data in a literal pool
             }
             let Some(func) = image.functions.get_mut(name) else {
                 continue;
             };
+            if func.size > 0 && addr >= func.addr + func.size {
+                continue; // alignment padding after the symbol, decoded as code
+            }
             func.instructions += 1;
+            let first = operands.split(',').next().unwrap_or("").trim().to_string();
             if let Some(target) = branch_target(mnemonic, operands) {
                 if target != name.as_str() {
                     func.calls.insert(target.to_string());
                 }
-            } else if matches!(mnemonic, "blx" | "bx") && !operands.starts_with("lr") {
-                func.unknown.push(format!("{mnemonic} {operands}"));
+            } else if matches!(mnemonic, "blx" | "bx") && operands != "lr" {
+                match loaded.get(operands) {
+                    Some(&lit) => {
+                        indirect.push((name.clone(), lit, format!("{mnemonic} {operands}")))
+                    }
+                    None => func.unknown.push(format!("{mnemonic} {operands}")),
+                }
+            } else if let Some(lit) = literal_load(mnemonic, operands, comment) {
+                loaded.insert(first.clone(), lit);
+            } else {
+                // Most instructions write their first operand: forget what it held.
+                loaded.remove(&first);
             }
             match stack_bytes(mnemonic, operands) {
                 Ok(n) => func.frame += n,
                 Err(what) => func.unknown.push(what),
+            }
+        }
+        let by_addr: BTreeMap<u64, String> = image
+            .functions
+            .iter()
+            .filter(|(_, f)| f.size > 0)
+            .map(|(n, f)| (f.addr, n.clone()))
+            .collect();
+        for (caller, lit, what) in indirect {
+            // Thumb function pointers have bit 0 set.
+            let callee = words
+                .get(&lit)
+                .and_then(|v| by_addr.get(&(v & !1)))
+                .cloned();
+            if let Some(func) = image.functions.get_mut(&caller) {
+                match callee {
+                    Some(c) => {
+                        func.calls.insert(c);
+                    }
+                    None => func.unknown.push(what),
+                }
             }
         }
         image
@@ -182,17 +235,36 @@ fn header(line: &str) -> Option<&str> {
     rest.strip_prefix('<')?.strip_suffix(">:")
 }
 
-/// `    d126:\tpush\t{r4, r5, r6, r7, lr}` → `("push", "{r4, r5, r6, r7, lr}")`.
-fn instruction(line: &str) -> Option<(&str, &str)> {
+/// One disassembled line.
+struct Insn<'a> {
+    addr: u64,
+    mnemonic: &'a str,
+    operands: &'a str,
+    comment: &'a str,
+}
+
+/// `    d126:\tpush\t{r4, r5, r6, r7, lr}\t@ c` → address, `push`, `{r4, r5, r6, r7, lr}`, `c`.
+fn instruction(line: &str) -> Option<Insn<'_>> {
     let (addr, rest) = line.split_once(":\t")?;
-    let addr = addr.trim();
-    if addr.is_empty() || !addr.chars().all(|c| c.is_ascii_hexdigit()) {
+    let addr = u64::from_str_radix(addr.trim(), 16).ok()?;
+    // Comments: `@ 0x358` (`;` in some objdump versions).
+    let (rest, comment) = rest.split_once(['@', ';']).unwrap_or((rest, ""));
+    let (mnemonic, operands) = rest.split_once('\t').unwrap_or((rest, ""));
+    Some(Insn {
+        addr,
+        mnemonic: mnemonic.trim(),
+        operands: operands.trim(),
+        comment: comment.trim(),
+    })
+}
+
+/// `ldr r6, [pc, #136]  @ (c850 <f+0xd0>)` → `0xc850`, the literal's address.
+fn literal_load(mnemonic: &str, operands: &str, comment: &str) -> Option<u64> {
+    if mnemonic.split('.').next() != Some("ldr") || !operands.contains("[pc") {
         return None;
     }
-    let rest = rest.split(" @").next().unwrap_or(rest); // drop comments
-    let rest = rest.split(" ;").next().unwrap_or(rest);
-    let (mnemonic, operands) = rest.split_once('\t').unwrap_or((rest, ""));
-    Some((mnemonic.trim(), operands.trim()))
+    let hex = comment.trim_start_matches('(').split_whitespace().next()?;
+    u64::from_str_radix(hex, 16).ok()
 }
 
 /// The symbol a branch goes to when it leaves the function: `bl 1c1c4 <sqrtf>` → `sqrtf`
@@ -249,10 +321,12 @@ fn stack_bytes(mnemonic: &str, operands: &str) -> Result<u64, String> {
                 _ => Ok(0),
             }
         }
-        "str" | "strd" | "vstr" | "vstmdb"
-            if operands.contains("[sp, #-") && operands.ends_with('!') =>
-        {
-            Err(format!("{mnemonic} {operands}"))
+        // `str.w fp, [sp, #-4]!`: a one-register push.
+        "str" | "strd" | "vstr" if operands.contains("[sp, #-") && operands.ends_with('!') => {
+            let n = operands
+                .rsplit_once("#-")
+                .and_then(|(_, n)| n.trim_end_matches(['!', ']']).parse::<u64>().ok());
+            n.ok_or_else(|| format!("{mnemonic} {operands}"))
         }
         _ => Ok(0),
     }

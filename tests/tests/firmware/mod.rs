@@ -8,6 +8,7 @@
 #![allow(dead_code)]
 
 pub mod elf;
+pub mod figures;
 pub mod qemu;
 
 use std::path::{Path, PathBuf};

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Re-measures the firmware figures of the generated f32 tracking filter (both build
+# configurations: speed-first opt-level 3, size-first opt-level "z"), rewrites
+# tests/firmware-budget.toml and prints the table for the README's "Firmware figures".
+# Needs qemu-system-arm and binutils-arm-none-eabi (scripts/test.sh installs them).
+# Usage: bash scripts/firmware-figures.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# The generated functions' thousands of nested `let` scopes overflow rustc's default
+# stack when the generated crate is built with debug info (test profile).
+export RUST_MIN_STACK="${RUST_MIN_STACK:-67108864}"
+FIRMWARE_RECORD=1 cargo test -p estimator-tests --test firmware_budget \
+  flash_and_instructions -- --nocapture
