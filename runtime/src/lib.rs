@@ -1,0 +1,9 @@
+//! Runs the generated filters on sensor data: sensor, truth and estimate files ([`log`]),
+//! the artificial data generator ([`sim`]), every generated filter behind one trait
+//! ([`filter`]), the run loop of the report's Figure 6 ([`run`]), sphere-fit calibration
+//! ([`calib`]), PNG figures ([`plot`]) and the report's experiments ([`experiments`]).
+
+pub mod filter;
+pub mod log;
+pub mod math;
+pub mod sim;

@@ -1,0 +1,408 @@
+//! The files: the sensor log (`t,sensor,x,y,z`, one sample a row, SI units, `NaN` for a
+//! missing axis), the truth (`t` then state element names) and the estimate (`t`, one
+//! column per state element `<block>_<i>`, then `var_<block>_<i>`, one row per IMU tick).
+//!
+//! Reading is all-or-nothing by default: the first malformed row stops the read with the
+//! file, the line and the reason, before any output exists; [`BadRows::Skip`] skips and
+//! counts malformed rows instead.
+
+use std::fmt;
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// The exact header of a sensor log.
+pub const LOG_HEADER: &str = "t,sensor,x,y,z";
+
+/// One sensor sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Time of arrival [s].
+    pub t: f64,
+    /// Index into [`SensorLog::sensors`].
+    pub sensor: usize,
+    /// The axes (`NaN`: missing).
+    pub v: [f64; 3],
+}
+
+/// A sensor log: the sensor names and the samples in file order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SensorLog {
+    pub sensors: Vec<String>,
+    pub samples: Vec<Sample>,
+}
+
+impl SensorLog {
+    /// The index of `name`, added if new.
+    pub fn sensor_id(&mut self, name: &str) -> usize {
+        match self.sensors.iter().position(|s| s == name) {
+            Some(i) => i,
+            None => {
+                self.sensors.push(name.to_owned());
+                self.sensors.len() - 1
+            }
+        }
+    }
+
+    /// Appends a sample of sensor `name`.
+    pub fn push(&mut self, t: f64, name: &str, v: [f64; 3]) {
+        let sensor = self.sensor_id(name);
+        self.samples.push(Sample { t, sensor, v });
+    }
+
+    /// The samples of sensor `name`.
+    pub fn of<'a>(&'a self, name: &str) -> impl Iterator<Item = &'a Sample> + 'a {
+        let id = self.sensors.iter().position(|s| s == name);
+        self.samples.iter().filter(move |s| Some(s.sensor) == id)
+    }
+
+    /// Sorts the samples by time, keeping the file order of equal times.
+    pub fn sort_by_time(&mut self) {
+        self.samples.sort_by(|a, b| a.t.total_cmp(&b.t));
+    }
+}
+
+/// What to do with a malformed row.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BadRows {
+    /// Stop at the first one with its file, line and reason.
+    #[default]
+    Fail,
+    /// Skip it and count it.
+    Skip,
+}
+
+/// A read or write error with its file and (1-based) line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileError {
+    pub file: PathBuf,
+    /// 0 when the error is not tied to a line (cannot open, cannot write).
+    pub line: usize,
+    pub reason: String,
+}
+
+impl fmt::Display for FileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file.display(), self.reason)
+        } else {
+            write!(f, "{}:{}: {}", self.file.display(), self.line, self.reason)
+        }
+    }
+}
+
+impl std::error::Error for FileError {}
+
+fn io_error(file: &Path, e: &std::io::Error) -> FileError {
+    FileError {
+        file: file.to_path_buf(),
+        line: 0,
+        reason: e.to_string(),
+    }
+}
+
+/// Lines of a file with their 1-based numbers.
+fn lines(file: &Path) -> Result<Vec<(usize, String)>, FileError> {
+    let f = std::fs::File::open(file).map_err(|e| io_error(file, &e))?;
+    let mut out = Vec::new();
+    for (i, line) in BufReader::new(f).lines().enumerate() {
+        let line = line.map_err(|e| FileError {
+            file: file.to_path_buf(),
+            line: i + 1,
+            reason: e.to_string(),
+        })?;
+        out.push((i + 1, line));
+    }
+    Ok(out)
+}
+
+/// Parses a number of a data file: decimal, exponent, `NaN`, `inf` (case-insensitive).
+fn number(field: &str, what: &str) -> Result<f64, String> {
+    let s = field.trim();
+    s.parse::<f64>()
+        .map_err(|_| format!("{what}: `{s}` is not a number"))
+}
+
+fn parse_sample(line: &str, log: &mut SensorLog) -> Result<Sample, String> {
+    let fields: Vec<&str> = line.split(',').collect();
+    if fields.len() != 5 {
+        return Err(format!(
+            "expected 5 fields (t,sensor,x,y,z), found {}",
+            fields.len()
+        ));
+    }
+    let t = number(fields[0], "t")?;
+    if !t.is_finite() {
+        return Err(format!("t: `{}` is not a finite time", fields[0].trim()));
+    }
+    let name = fields[1].trim();
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        return Err(format!("sensor: `{name}` is not a sensor name"));
+    }
+    let mut v = [0.0; 3];
+    for (slot, (field, axis)) in v.iter_mut().zip(fields[2..].iter().zip(["x", "y", "z"])) {
+        let value = number(field, axis)?;
+        if value.is_infinite() {
+            return Err(format!("{axis}: infinite value"));
+        }
+        *slot = value;
+    }
+    Ok(Sample {
+        t,
+        sensor: log.sensor_id(name),
+        v,
+    })
+}
+
+/// Reads a sensor log. Returns the log and the number of skipped rows.
+pub fn read_log(file: &Path, bad: BadRows) -> Result<(SensorLog, usize), FileError> {
+    let lines = lines(file)?;
+    let err = |line, reason: String| FileError {
+        file: file.to_path_buf(),
+        line,
+        reason,
+    };
+    let mut it = lines.iter().filter(|(_, l)| !l.trim().is_empty());
+    match it.next() {
+        Some((_, h)) if h.trim() == LOG_HEADER => {}
+        Some((n, h)) => {
+            return Err(err(
+                *n,
+                format!("the header must be `{LOG_HEADER}`, found `{}`", h.trim()),
+            ))
+        }
+        None => return Err(err(1, "empty file: no header".into())),
+    }
+    let mut log = SensorLog::default();
+    let mut skipped = 0;
+    for (n, line) in it {
+        match parse_sample(line, &mut log) {
+            Ok(s) => log.samples.push(s),
+            Err(reason) => match bad {
+                BadRows::Fail => return Err(err(*n, reason)),
+                BadRows::Skip => skipped += 1,
+            },
+        }
+    }
+    Ok((log, skipped))
+}
+
+/// Writes a sensor log (times with microsecond resolution, values to 17 significant digits).
+pub fn write_log(file: &Path, log: &SensorLog) -> Result<(), FileError> {
+    write_with(file, |w| {
+        writeln!(w, "{LOG_HEADER}")?;
+        for s in &log.samples {
+            let name = log.sensors.get(s.sensor).map_or("?", String::as_str);
+            writeln!(
+                w,
+                "{:.6},{name},{:e},{:e},{:e}",
+                s.t, s.v[0], s.v[1], s.v[2]
+            )?;
+        }
+        Ok(())
+    })
+}
+
+fn write_with(
+    file: &Path,
+    body: impl FnOnce(&mut BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> Result<(), FileError> {
+    let f = std::fs::File::create(file).map_err(|e| io_error(file, &e))?;
+    let mut w = BufWriter::new(f);
+    body(&mut w)
+        .and_then(|()| w.flush())
+        .map_err(|e| io_error(file, &e))
+}
+
+/// A numeric table with a header whose first column is `t` (truth and estimate files).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    /// Column names after `t`.
+    pub columns: Vec<String>,
+    pub t: Vec<f64>,
+    /// One row per time, `columns.len()` values each.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    pub fn new(columns: Vec<String>) -> Self {
+        Table {
+            columns,
+            t: Vec::new(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// The index of a column.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+
+    /// The values of a column over time.
+    pub fn series(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.column(name)?;
+        Some(
+            self.rows
+                .iter()
+                .map(|r| r.get(c).copied().unwrap_or(f64::NAN))
+                .collect(),
+        )
+    }
+
+    /// Linear interpolation of column `c` at time `t` (clamped at the ends).
+    pub fn at(&self, c: usize, t: f64) -> Option<f64> {
+        let k = self.t.partition_point(|&x| x < t);
+        let get = |i: usize| self.rows.get(i).and_then(|r| r.get(c)).copied();
+        if k == 0 {
+            return get(0);
+        }
+        if k >= self.t.len() {
+            return get(self.t.len().checked_sub(1)?);
+        }
+        let (t0, t1) = (self.t[k - 1], self.t[k]);
+        let (a, b) = (get(k - 1)?, get(k)?);
+        if t1 <= t0 {
+            return Some(b);
+        }
+        Some(a + (b - a) * (t - t0) / (t1 - t0))
+    }
+}
+
+/// Reads a table file (`t,<col>,…`), all-or-nothing.
+pub fn read_table(file: &Path) -> Result<Table, FileError> {
+    let lines = lines(file)?;
+    let err = |line, reason: String| FileError {
+        file: file.to_path_buf(),
+        line,
+        reason,
+    };
+    let mut it = lines.iter().filter(|(_, l)| !l.trim().is_empty());
+    let Some((hn, header)) = it.next() else {
+        return Err(err(1, "empty file: no header".into()));
+    };
+    let names: Vec<String> = header.split(',').map(|s| s.trim().to_owned()).collect();
+    if names.first().map(String::as_str) != Some("t") {
+        return Err(err(*hn, "the first column must be `t`".into()));
+    }
+    let mut table = Table::new(names[1..].to_vec());
+    for (n, line) in it {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != names.len() {
+            return Err(err(
+                *n,
+                format!("expected {} fields, found {}", names.len(), fields.len()),
+            ));
+        }
+        let mut values = Vec::with_capacity(fields.len());
+        for (f, name) in fields.iter().zip(&names) {
+            values.push(number(f, name).map_err(|r| err(*n, r))?);
+        }
+        table.t.push(values[0]);
+        table.rows.push(values[1..].to_vec());
+    }
+    Ok(table)
+}
+
+/// Writes a table file.
+pub fn write_table(file: &Path, table: &Table) -> Result<(), FileError> {
+    write_with(file, |w| {
+        write!(w, "t")?;
+        for c in &table.columns {
+            write!(w, ",{c}")?;
+        }
+        writeln!(w)?;
+        for (t, row) in table.t.iter().zip(&table.rows) {
+            write!(w, "{t:.6}")?;
+            for v in row {
+                write!(w, ",{v:e}")?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    })
+}
+
+/// The columns of an estimate file for these state names: the names, then `var_<name>`.
+pub fn estimate_columns(state_names: &[&str]) -> Vec<String> {
+    state_names
+        .iter()
+        .map(|n| (*n).to_owned())
+        .chain(state_names.iter().map(|n| format!("var_{n}")))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("runtime_log_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let p = dir.join(name);
+        std::fs::write(&p, text).expect("write");
+        p
+    }
+
+    #[test]
+    fn malformed_logs_report_line_and_reason() {
+        let cases: &[(&str, usize, &str)] = &[
+            ("t,sensor,x,y\n", 1, "header must be"),
+            ("", 1, "empty file"),
+            (
+                "t,sensor,x,y,z\n0,gyro,1,2,3\n0.04,gyro,1,2\n",
+                3,
+                "expected 5 fields",
+            ),
+            (
+                "t,sensor,x,y,z\n0,gyro,1,abc,3\n",
+                2,
+                "y: `abc` is not a number",
+            ),
+            ("t,sensor,x,y,z\nnan,gyro,1,2,3\n", 2, "not a finite time"),
+            ("t,sensor,x,y,z\n0,gy ro,1,2,3\n", 2, "not a sensor name"),
+            ("t,sensor,x,y,z\n0,gyro,1,inf,3\n", 2, "infinite"),
+        ];
+        for (i, (text, line, reason)) in cases.iter().enumerate() {
+            let p = temp(&format!("bad{i}.csv"), text);
+            let e = read_log(&p, BadRows::Fail).expect_err(text);
+            assert_eq!(e.line, *line, "{text:?}: {e}");
+            assert!(e.reason.contains(reason), "{text:?}: {e}");
+            assert!(e.to_string().starts_with(&p.display().to_string()));
+        }
+    }
+
+    #[test]
+    fn skip_mode_counts_bad_rows_and_nan_is_a_missing_axis() {
+        let p = temp(
+            "skip.csv",
+            "t,sensor,x,y,z\n0,gyro,1,2,3\nbad\n0.04,mag,NaN,0.5,1e-3\n0.08,gyro,1,x,3\n",
+        );
+        let (log, skipped) = read_log(&p, BadRows::Skip).expect("reads");
+        assert_eq!(skipped, 2);
+        assert_eq!(log.samples.len(), 2);
+        assert_eq!(log.sensors, ["gyro", "mag"]);
+        assert!(log.samples[1].v[0].is_nan());
+        assert_eq!(log.samples[1].v[2], 1e-3);
+    }
+
+    #[test]
+    fn log_and_table_round_trip() {
+        let mut log = SensorLog::default();
+        log.push(0.0, "gyro", [0.1, -0.2, 0.3]);
+        log.push(0.14, "mag", [f64::NAN, 1.0 / 3.0, 2.0]);
+        let p = temp("rt.csv", "");
+        write_log(&p, &log).expect("write");
+        let (back, _) = read_log(&p, BadRows::Fail).expect("read");
+        assert_eq!(back.sensors, log.sensors);
+        assert_eq!(back.samples[0], log.samples[0]);
+        assert_eq!(back.samples[1].v[1], 1.0 / 3.0);
+        let mut t = Table::new(estimate_columns(&["q_0", "b_g_2"]));
+        t.t.push(0.04);
+        t.rows.push(vec![1.0, 0.5, 0.25, 1e-9]);
+        let q = temp("t.csv", "");
+        write_table(&q, &t).expect("write");
+        let text = std::fs::read_to_string(&q).expect("read");
+        assert!(text.starts_with("t,q_0,b_g_2,var_q_0,var_b_g_2\n"));
+        assert_eq!(read_table(&q).expect("read"), t);
+        assert_eq!(t.at(1, 1.0), Some(0.5));
+    }
+}
