@@ -29,6 +29,9 @@ pub struct ReferenceEkf {
     pub inputs: Vec<f64>,
     /// Covariance update of `update_scalar` and `update_vector`.
     pub form: UpdateForm,
+    /// Inhibited (frozen) states: `update_scalar` zeroes their gain and updates P with
+    /// that sub-optimal gain in Joseph form, whatever `form` says.
+    pub inhibit: Vec<bool>,
 }
 
 impl ReferenceEkf {
@@ -38,6 +41,7 @@ impl ReferenceEkf {
         let p = DMatrix::from_diagonal(&DVector::from_vec(model.initial_variance()));
         let params = model.default_params();
         let inputs = vec![0.0; model.input_len()];
+        let inhibit = vec![false; model.state_len()];
         ReferenceEkf {
             model,
             x,
@@ -45,6 +49,7 @@ impl ReferenceEkf {
             params,
             inputs,
             form: UpdateForm::Joseph,
+            inhibit,
         }
     }
 

@@ -108,7 +108,20 @@ impl ReferenceEkf {
                 return Err(Reject::Gated { nu, s });
             }
         }
-        let k = ph / s;
+        let mut k = ph / s;
+        if self.inhibit.iter().any(|&f| f) {
+            // Frozen states get no gain; Joseph form keeps P that of the filter actually run.
+            for (i, &frozen) in self.inhibit.iter().enumerate() {
+                if frozen && i < k.len() {
+                    k[i] = 0.0;
+                }
+            }
+            self.x += &k * nu;
+            let a = DMatrix::identity(self.x.len(), self.x.len()) - &k * &h;
+            self.p = &a * &self.p * a.transpose() + &k * k.transpose() * r;
+            self.renormalize();
+            return Ok(Innovation { nu, s });
+        }
         self.x += &k * nu;
         self.p = match self.form {
             UpdateForm::Joseph => {

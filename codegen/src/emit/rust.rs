@@ -368,6 +368,7 @@ impl Emitter<'_> {
         let mut defaults = TokenStream::new();
         let mut flat_get = Vec::new();
         let mut flat_set = Vec::new();
+        let mut field_names: Vec<(String, bool)> = Vec::new();
         let mut k = 0usize;
         for (index, p) in self.spec.params.iter().enumerate() {
             if self.lf.is_fixed(index) {
@@ -376,6 +377,7 @@ impl Emitter<'_> {
             let name = format_ident!("{}", p.name);
             let doc = doc_attr(&p.doc);
             let n = p.ty.len();
+            field_names.push((p.name.clone(), p.ty == Type::Scalar));
             if p.ty == Type::Scalar {
                 fields.extend(quote!(#doc pub #name: Scalar,));
                 let v = self.scalar_lit(p.default[0]);
@@ -411,6 +413,7 @@ impl Emitter<'_> {
                         )
                     }
                 };
+                field_names.push((format!("q_{}", s.name), false));
                 fields.extend(quote!(#[doc = #what] pub #name: [Scalar; #n],));
                 let v = self.scalar_array(&noise.values);
                 defaults.extend(quote!(#name: #v,));
@@ -418,6 +421,8 @@ impl Emitter<'_> {
         }
         for m in &self.spec.measurements {
             let name = format_ident!("r_{}", m.name);
+            field_names.push((format!("r_{}", m.name), false));
+            field_names.push((format!("gate_{}", m.name), true));
             let n = m.ty.len();
             let what = format!("Noise variance of each row of `{}`.", m.name);
             fields.extend(quote!(#[doc = #what] pub #name: [Scalar; #n],));
@@ -433,6 +438,30 @@ impl Emitter<'_> {
             defaults.extend(quote!(#gate: #g,));
         }
         let n_params = k;
+        let names: Vec<&str> = field_names.iter().map(|(n, _)| n.as_str()).collect();
+        let get_arms: Vec<TokenStream> = field_names
+            .iter()
+            .map(|(n, scalar)| {
+                let f = format_ident!("{}", n);
+                if *scalar {
+                    quote!(#n => Some(core::slice::from_ref(&self.#f)),)
+                } else {
+                    quote!(#n => Some(&self.#f),)
+                }
+            })
+            .collect();
+        let set_arms: Vec<TokenStream> = field_names
+            .iter()
+            .map(|(n, scalar)| {
+                let f = format_ident!("{}", n);
+                if *scalar {
+                    quote!(#n => Some(core::slice::from_mut(&mut self.#f)),)
+                } else {
+                    quote!(#n => Some(&mut self.#f),)
+                }
+            })
+            .collect();
+        let n_fields = names.len();
         quote! {
             /// Runtime parameters: the spec's parameters, process noises, measurement noises
             /// and gates, with the spec's defaults.
@@ -453,6 +482,23 @@ impl Emitter<'_> {
                 /// Sets the spec's parameters from their flat form (see [`Params::model`]).
                 pub fn set_model(&mut self, v: &[Scalar; #n_params]) {
                     #(#flat_set)*
+                }
+                /// The names of every field, for configuration by name.
+                pub const FIELDS: [&'static str; #n_fields] = [#(#names),*];
+                /// A field by name (`g0`, `S_a`, `q_<block>`, `r_<measurement>`,
+                /// `gate_<measurement>`), row-major; `None` for an unknown name.
+                pub fn field(&self, name: &str) -> Option<&[Scalar]> {
+                    match name {
+                        #(#get_arms)*
+                        _ => None,
+                    }
+                }
+                /// A field by name, writable (see [`Params::field`]).
+                pub fn field_mut(&mut self, name: &str) -> Option<&mut [Scalar]> {
+                    match name {
+                        #(#set_arms)*
+                        _ => None,
+                    }
                 }
             }
         }

@@ -58,6 +58,11 @@ pub trait GeneratedFilter: Clone {
     fn param_field(&self, field: &str) -> Result<Vec<f64>, String>;
     fn set_param_field(&mut self, field: &str, values: &[f64]) -> Result<(), String>;
 
+    /// `Filter::inhibit`: exactly these states frozen.
+    fn set_inhibit(&mut self, frozen: &[usize]);
+    /// Switches row `row` (an index into `Row::ALL`) on or off in `Filter::rows`.
+    fn set_row_enabled(&mut self, row: usize, enabled: bool) -> Result<(), String>;
+
     /// `predict(dt, &Inputs::from_flat(inputs))`.
     fn predict(&mut self, dt: f64, inputs: &[f64]) -> Result<(), String>;
     /// `update_row(Row::ALL[row], y, &Inputs::from_flat(inputs))`: `(ν, s)` or the rejection.
@@ -101,30 +106,6 @@ macro_rules! generated_adapter {
     (@one $wrapper:ident, $prec:ident, $name:ident) => {
         #[derive(Clone, Debug)]
         pub struct $wrapper(pub ::generated::$prec::$name::Filter);
-
-        impl $wrapper {
-            fn layout() -> &'static ::std::result::Result<
-                $crate::harness::ParamsLayout<::generated::$prec::$name::Params, $prec>,
-                String,
-            > {
-                static LAYOUT: ::std::sync::OnceLock<
-                    ::std::result::Result<
-                        $crate::harness::ParamsLayout<::generated::$prec::$name::Params, $prec>,
-                        String,
-                    >,
-                > = ::std::sync::OnceLock::new();
-                LAYOUT.get_or_init(|| {
-                    // SAFETY: every field of a generated `Params` is a `Scalar` or an array
-                    // of `Scalar`, with a derived `Debug` (the emitter's contract; the
-                    // probe checks the size and alignment that follow from it).
-                    unsafe {
-                        $crate::harness::ParamsLayout::probe(
-                            &::generated::$prec::$name::Params::default(),
-                        )
-                    }
-                })
-            }
-        }
 
         impl $crate::harness::GeneratedFilter for $wrapper {
             const PRECISION: &'static str = stringify!($prec);
@@ -181,13 +162,47 @@ macro_rules! generated_adapter {
                 Ok(())
             }
             fn param_field(&self, field: &str) -> Result<Vec<f64>, String> {
-                Self::layout().as_ref().map_err(Clone::clone)?.get(&self.0.params, field)
+                self.0
+                    .params
+                    .field(field)
+                    .map(|v| v.iter().map(|&x| x as f64).collect())
+                    .ok_or_else(|| format!("no parameter field `{field}`"))
             }
             fn set_param_field(&mut self, field: &str, values: &[f64]) -> Result<(), String> {
-                Self::layout()
-                    .as_ref()
-                    .map_err(Clone::clone)?
-                    .set(&mut self.0.params, field, values)
+                let slot = self
+                    .0
+                    .params
+                    .field_mut(field)
+                    .ok_or_else(|| format!("no parameter field `{field}`"))?;
+                if slot.len() != values.len() {
+                    return Err(format!(
+                        "`{field}` has {} values, got {}",
+                        slot.len(),
+                        values.len()
+                    ));
+                }
+                for (s, v) in slot.iter_mut().zip(values) {
+                    *s = *v as $prec;
+                }
+                Ok(())
+            }
+            fn set_inhibit(&mut self, frozen: &[usize]) {
+                let mut mask = ::generated::$prec::$name::StateMask::NONE;
+                for &i in frozen {
+                    mask.insert(i);
+                }
+                self.0.inhibit = mask;
+            }
+            fn set_row_enabled(&mut self, row: usize, enabled: bool) -> Result<(), String> {
+                let r = *::generated::$prec::$name::Row::ALL
+                    .get(row)
+                    .ok_or_else(|| format!("no row {row}"))?;
+                if enabled {
+                    self.0.rows.insert(r);
+                } else {
+                    self.0.rows.remove(r);
+                }
+                Ok(())
             }
             fn predict(&mut self, dt: f64, inputs: &[f64]) -> Result<(), String> {
                 let u = $crate::__to_array!(inputs, ::generated::$prec::$name::N_INPUTS, $prec)?;

@@ -10,9 +10,7 @@
 pub mod adapter;
 pub mod cases;
 pub mod compare;
-pub mod params_layout;
 
 pub use adapter::{GeneratedFilter, Rejection};
 pub use cases::{CovPattern, EquivCase, RowRef};
 pub use compare::{Deviation, Tolerance};
-pub use params_layout::{parse_debug_struct, ParamsLayout, ProbeScalar};

@@ -1,0 +1,260 @@
+//! State inhibition and row masks of every generated filter, against the reference EKF
+//! run with the same inhibition (gain of the frozen states forced to zero, covariance
+//! updated in Joseph form with that gain).
+//!
+//! With gain `K' = m∘u/s` (m = 0 on frozen states) the Joseph update is
+//! `P_ab − (u_a u_b / s)(m_a + m_b − m_a m_b)`: only the frozen × frozen block keeps its
+//! value. The generated code takes this path through its shared masked correction; the
+//! reference computes `(I − K'H) P (I − K'H)ᵀ + K' r K'ᵀ` densely. They must agree, the
+//! frozen states and the frozen × frozen block must not move at all, and the covariance
+//! must stay symmetric and positive semi-definite over a long inhibited run (PX4's
+//! inhibition path once broke exactly this).
+
+use estimator_tests::harness::cases::{measurement, spec_for};
+use estimator_tests::harness::compare::{cov_deviation, state_deviation};
+use estimator_tests::harness::{EquivCase, GeneratedFilter, Rejection, Tolerance};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+mod adapters {
+    use estimator_tests::generated_adapter;
+    generated::for_each_filter!(generated_adapter);
+}
+
+/// Random configurations per row.
+const CASES: u64 = 40;
+/// Same argument as the plain equivalence bounds: evaluation order only.
+const TOL_F64: Tolerance = Tolerance(1e-9);
+const TOL_F32: Tolerance = Tolerance(1e-4);
+
+/// A frozen set: one whole state block chosen by the seed, plus each other state with
+/// probability 1/4, never everything.
+fn frozen_states(model: &estimator_spec::model::Estimator, rng: &mut StdRng) -> Vec<usize> {
+    let n = model.state_len();
+    let block = &model.states[rng.random_range(0..model.states.len())];
+    let mut frozen: Vec<usize> = (block.offset..block.offset + block.len()).collect();
+    for i in 0..n {
+        if !frozen.contains(&i) && rng.random_range(0..4) == 0 {
+            frozen.push(i);
+        }
+    }
+    frozen.sort_unstable();
+    if frozen.len() == n {
+        frozen.pop();
+    }
+    frozen
+}
+
+fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
+    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+    for (k, row) in rows.iter().enumerate() {
+        for seed in 0..CASES {
+            let case_seed = 7_000_000 + 1000 * k as u64 + seed;
+            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<G>();
+            let mut rng = StdRng::seed_from_u64(case_seed);
+            let frozen = frozen_states(&model, &mut rng);
+            let mut reference = case.reference(&model);
+            reference.inhibit = (0..model.state_len())
+                .map(|i| frozen.contains(&i))
+                .collect();
+            let mut gen: G = case
+                .generated(&model, &pattern)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            gen.set_inhibit(&frozen);
+            let r = case.r[row.meas][row.row];
+            let y = G::round(
+                measurement(&reference, *row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")),
+            );
+            let what = format!(
+                "{name} {} {} seed {case_seed} frozen {frozen:?}",
+                G::PRECISION,
+                G::row_names()[k]
+            );
+            let (x0, p0) = (gen.x(), gen.p());
+            reference
+                .update_scalar(row.meas, row.row, y, r, case.gate[row.meas])
+                .unwrap_or_else(|e| panic!("{what}: the reference rejects: {e}"));
+            gen.update(k, y, &case.inputs)
+                .unwrap_or_else(|e| panic!("{what}: {e}"))
+                .unwrap_or_else(|e| panic!("{what}: the generated code rejects: {e:?}"));
+            let d = state_deviation(
+                &gen.x(),
+                &reference.x,
+                &[&case.x, &reference.x],
+                &[&case.p, &reference.p],
+            )
+            .max(cov_deviation(
+                &gen.p(),
+                &reference.p,
+                &[&case.p, &reference.p],
+                &pattern,
+            ));
+            assert!(
+                d.within(tol),
+                "{what}: relative error {:e} at {}",
+                d.max_rel,
+                d.at
+            );
+            // Frozen states do not move. A quaternion block is renormalised after the
+            // update: wholly frozen, that moves it by rounding only; partly frozen, its
+            // frozen elements are rescaled with the others (the reference does the same,
+            // checked above), so only the wholly frozen blocks are held here.
+            let (x1, p1) = (gen.x(), gen.p());
+            for &i in &frozen {
+                let quat = model
+                    .states
+                    .iter()
+                    .find(|b| b.renormalize && b.offset <= i && i < b.offset + b.len());
+                match quat {
+                    Some(b) if (b.offset..b.offset + b.len()).all(|j| frozen.contains(&j)) => {
+                        assert!(
+                            (x1[i] - x0[i]).abs() <= 8.0 * G::EPSILON,
+                            "{what}: frozen x[{i}] moved"
+                        );
+                    }
+                    Some(_) => {}
+                    None => assert_eq!(x1[i], x0[i], "{what}: frozen x[{i}] moved"),
+                }
+            }
+            let (cov_row, cov_col) = G::cov_layout();
+            for (slot, (&a, &b)) in cov_row.iter().zip(cov_col).enumerate() {
+                if frozen.contains(&a) && frozen.contains(&b) {
+                    assert_eq!(p1[slot], p0[slot], "{what}: frozen block P[{a},{b}] moved");
+                }
+            }
+        }
+    }
+}
+
+/// A long run of predicts and inhibited updates: the generated covariance stays equal to
+/// the reference's, symmetric (it is stored once) and positive semi-definite.
+fn check_inhibited_sequence<G: GeneratedFilter>(name: &str) {
+    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+    let case = EquivCase::new(&model, &pattern, 4242).rounded::<G>();
+    let mut rng = StdRng::seed_from_u64(4242);
+    let frozen = frozen_states(&model, &mut rng);
+    let mut reference = case.reference(&model);
+    reference.inhibit = (0..model.state_len())
+        .map(|i| frozen.contains(&i))
+        .collect();
+    let mut gen: G = case
+        .generated(&model, &pattern)
+        .unwrap_or_else(|e| panic!("{e}"));
+    gen.set_inhibit(&frozen);
+    for step in 0..400 {
+        if step % 4 == 0 {
+            reference
+                .predict(case.dt, &case.inputs)
+                .unwrap_or_else(|e| panic!("{e}"));
+            gen.predict(case.dt, &case.inputs)
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+        let k = rng.random_range(0..rows.len());
+        let row = rows[k];
+        let r = case.r[row.meas][row.row];
+        let y = measurement(&reference, row, r, &mut rng).unwrap_or_else(|e| panic!("{e}"));
+        let want = reference
+            .update_scalar(row.meas, row.row, y, r, None)
+            .is_ok();
+        let got = gen
+            .update(k, y, &case.inputs)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .is_ok();
+        assert_eq!(want, got, "{name} step {step}: verdicts differ");
+    }
+    let what = format!("{name} f64 inhibited sequence, frozen {frozen:?}");
+    let d = cov_deviation(&gen.p(), &reference.p, &[&case.p, &reference.p], &pattern);
+    assert!(
+        d.within(Tolerance(1e-8)),
+        "{what}: relative error {:e} at {}",
+        d.max_rel,
+        d.at
+    );
+    let asym = (&reference.p - reference.p.transpose()).abs().max();
+    assert!(
+        asym <= 1e-12 * reference.p.abs().max(),
+        "{what}: reference P asymmetric by {asym:e}"
+    );
+    let p = pattern.unpack(&gen.p());
+    let eig = p.symmetric_eigen();
+    let min = eig.eigenvalues.min();
+    assert!(
+        min >= -1e-9 * eig.eigenvalues.max(),
+        "{what}: P not PSD, min eigenvalue {min:e}"
+    );
+}
+
+/// A switched-off row is rejected as `Disabled` by the run-time dispatch and leaves the
+/// filter bit-identical; switched back on, the same measurement is fused.
+fn check_row_mask<G: GeneratedFilter>(name: &str) {
+    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+    for (k, row) in rows.iter().enumerate() {
+        let case = EquivCase::new(&model, &pattern, 90_000 + k as u64).rounded::<G>();
+        let reference = case.reference(&model);
+        let mut gen: G = case
+            .generated(&model, &pattern)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut rng = StdRng::seed_from_u64(k as u64);
+        let r = case.r[row.meas][row.row];
+        let y =
+            G::round(measurement(&reference, *row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")));
+        gen.set_row_enabled(k, false)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (x0, p0) = (gen.x(), gen.p());
+        let verdict = gen
+            .update(k, y, &case.inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(verdict, Err(Rejection::Disabled), "{name} row {k}");
+        assert_eq!(
+            (gen.x(), gen.p()),
+            (x0.clone(), p0.clone()),
+            "{name} row {k}: a disabled row moved the filter"
+        );
+        // Other rows are unaffected by this row's switch.
+        gen.set_row_enabled(k, true)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let verdict = gen
+            .update(k, y, &case.inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            verdict.is_ok(),
+            "{name} row {k}: re-enabled row rejected: {verdict:?}"
+        );
+        assert_ne!(
+            gen.p(),
+            p0,
+            "{name} row {k}: an accepted row left P unchanged"
+        );
+    }
+}
+
+macro_rules! inhibit_tests {
+    ($name:ident) => {
+        mod $name {
+            use super::*;
+            type F64 = super::adapters::$name::F64;
+            type F32 = super::adapters::$name::F32;
+            const NAME: &str = stringify!($name);
+
+            #[test]
+            fn inhibited_rows_f64() {
+                check_inhibited_rows::<F64>(NAME, TOL_F64);
+            }
+            #[test]
+            fn inhibited_rows_f32() {
+                check_inhibited_rows::<F32>(NAME, TOL_F32);
+            }
+            #[test]
+            fn inhibited_sequence_stays_symmetric_psd() {
+                check_inhibited_sequence::<F64>(NAME);
+            }
+            #[test]
+            fn row_mask() {
+                check_row_mask::<F64>(NAME);
+                check_row_mask::<F32>(NAME);
+            }
+        }
+    };
+}
+
+generated::for_each_filter!(inhibit_tests);
