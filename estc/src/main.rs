@@ -5,6 +5,11 @@
 //! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [-o OUT]`:
 //!   print or write the generated Rust module.
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
+//! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
+//! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
+//! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
+
+mod runtime_cmds;
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -71,6 +76,38 @@ enum Command {
         /// Also break every function down by step.
         #[arg(long)]
         steps: bool,
+    },
+    /// Simulate a motion profile: writes DIR/log.csv (t,sensor,x,y,z) and DIR/truth.csv.
+    Simulate {
+        /// Segments joined by `+`: rest[:SECONDS], box[:REPEATS], flight[:SECONDS],
+        /// spin[:x|y|z].
+        #[arg(long, default_value = "box")]
+        profile: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Run the built-in filter of SPEC on a sensor log; writes the estimate CSV.
+    Run {
+        spec: PathBuf,
+        #[arg(long)]
+        log: PathBuf,
+        /// TOML overrides: params, init, init_var, disable, inhibit, gate, schedule, tick.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Skip (and count) malformed log rows instead of stopping at the first.
+        #[arg(long)]
+        skip_bad_rows: bool,
+    },
+    /// Simulate the box profile, run the tracking filter, print its errors.
+    Demo {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(short, long, default_value = "estc-demo")]
+        output: PathBuf,
     },
 }
 
@@ -155,6 +192,19 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 print!("{}", codegen::report::steps_text(&lowered));
             }
         }
+        Command::Simulate {
+            profile,
+            seed,
+            output,
+        } => runtime_cmds::simulate_cmd(&profile, seed, &output)?,
+        Command::Run {
+            spec,
+            log,
+            config,
+            output,
+            skip_bad_rows,
+        } => runtime_cmds::run_cmd(&spec, &log, config.as_deref(), &output, skip_bad_rows)?,
+        Command::Demo { seed, output } => runtime_cmds::demo_cmd(seed, &output)?,
     }
     Ok(())
 }

@@ -3,7 +3,11 @@
 //! ([`filter`]), the run loop of the report's Figure 6 ([`run`]), sphere-fit calibration
 //! ([`calib`]), PNG figures ([`plot`]) and the report's experiments ([`experiments`]).
 
+pub mod experiments;
 pub mod filter;
 pub mod log;
 pub mod math;
+pub mod run;
+pub mod score;
 pub mod sim;
+pub mod spec;

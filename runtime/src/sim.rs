@@ -38,8 +38,14 @@ impl Motion {
     }
 }
 
+/// Seconds per turn of the box profile: a hand-turned box, peak rate 2·360°/10 s = 72°/s.
+/// The filters' Euler step of the attitude lags the truth by about `Te/2 · |w|` while
+/// turning, so the attitude error grows with the rate (4 s per turn roughly doubles it).
+pub const BOX_TURN_SECONDS: f64 = 10.0;
+
 /// The report's box profile: two turns about x, two about y, two about z, one about
-/// (1,1,−1), one about (1,−1,−1), all `repeats` times, 4 s per turn, 1 s rest between.
+/// (1,1,−1), one about (1,−1,−1), all `repeats` times, [`BOX_TURN_SECONDS`] per turn,
+/// 1 s rest between.
 pub fn box_profile(repeats: usize) -> Vec<Motion> {
     let mut p = vec![Motion::Rest { duration: 2.0 }];
     for _ in 0..repeats {
@@ -53,7 +59,7 @@ pub fn box_profile(repeats: usize) -> Vec<Motion> {
             p.push(Motion::Rotate {
                 axis,
                 turns,
-                duration: 4.0 * turns,
+                duration: BOX_TURN_SECONDS * turns,
             });
             p.push(Motion::Rest { duration: 1.0 });
         }

@@ -1,0 +1,164 @@
+//! The commands that run the generated filters: `simulate`, `run`, `demo`.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use estimator_runtime::experiments::{demo, run_scenario};
+use estimator_runtime::log::{read_log, write_log, write_table, BadRows};
+use estimator_runtime::run::{run, RunConfig};
+use estimator_runtime::sim::{parse_profile, simulate, Sensors};
+use estimator_runtime::spec::builtin_for_file;
+use indicatif::{ProgressBar, ProgressStyle};
+
+fn fail(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {msg}");
+    ExitCode::from(1)
+}
+
+fn make_dir(dir: &Path) -> Result<(), ExitCode> {
+    std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create {}: {e}", dir.display())))
+}
+
+/// `estc simulate --profile P --seed N -o DIR`: writes `DIR/log.csv` and `DIR/truth.csv`.
+pub fn simulate_cmd(profile: &str, seed: u64, out: &Path) -> Result<(), ExitCode> {
+    let motions = parse_profile(profile, seed).map_err(fail)?;
+    let sim = simulate(&motions, &Sensors::default(), seed).map_err(fail)?;
+    make_dir(out)?;
+    let (log, truth) = (out.join("log.csv"), out.join("truth.csv"));
+    write_log(&log, &sim.log).map_err(fail)?;
+    write_table(&truth, &sim.truth).map_err(fail)?;
+    let secs = sim.truth.t.last().copied().unwrap_or(0.0);
+    println!(
+        "{}: {} samples over {secs:.1} s ({}); {}: {} ticks",
+        log.display(),
+        sim.log.samples.len(),
+        sim.log.sensors.join(", "),
+        truth.display(),
+        sim.truth.t.len()
+    );
+    Ok(())
+}
+
+fn progress_bar(total: u64) -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = ProgressBar::new(total);
+    if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} samples {elapsed}") {
+        bar.set_style(style);
+    }
+    Some(bar)
+}
+
+/// `estc run SPEC --log LOG [--config run.toml] -o est.csv`.
+pub fn run_cmd(
+    spec: &Path,
+    log: &Path,
+    config: Option<&Path>,
+    out: &Path,
+    skip_bad_rows: bool,
+) -> Result<(), ExitCode> {
+    let mut filter = builtin_for_file(spec).map_err(fail)?;
+    let cfg = match config {
+        Some(c) => {
+            let text =
+                std::fs::read_to_string(c).map_err(|e| fail(format!("{}: {e}", c.display())))?;
+            RunConfig::from_toml(&text).map_err(|e| fail(format!("{}: {e}", c.display())))?
+        }
+        None => RunConfig::default(),
+    };
+    let schedule = cfg.apply(&mut *filter).map_err(|e| {
+        fail(format!(
+            "{}: {e}",
+            config.map_or_else(|| "config".into(), |c| c.display().to_string())
+        ))
+    })?;
+    let bad = if skip_bad_rows {
+        BadRows::Skip
+    } else {
+        BadRows::Fail
+    };
+    let (log_data, skipped) = read_log(log, bad).map_err(fail)?;
+    if skipped > 0 {
+        eprintln!(
+            "warning: {}: skipped {skipped} malformed rows",
+            log.display()
+        );
+    }
+    let started = Instant::now();
+    let bar = progress_bar(log_data.samples.len() as u64);
+    let result = run(
+        &mut *filter,
+        &log_data,
+        &schedule,
+        cfg.tick.as_deref(),
+        cfg.timing,
+        &mut |done, _| {
+            if let Some(b) = &bar {
+                b.set_position(done as u64);
+            }
+        },
+    )
+    .map_err(fail)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let elapsed = started.elapsed();
+    write_table(out, &result.estimates).map_err(fail)?;
+    eprint!("{result}");
+    eprintln!(
+        "{}: {} ticks of `{}` in {:.3} s",
+        out.display(),
+        result.ticks,
+        filter.name(),
+        elapsed.as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `estc demo [--seed N] [-o DIR]`.
+pub fn demo_cmd(seed: u64, out: &Path) -> Result<(), ExitCode> {
+    let started = Instant::now();
+    let scenario = demo(seed);
+    let o = run_scenario(&scenario).map_err(fail)?;
+    make_dir(out)?;
+    let files: [(PathBuf, &estimator_runtime::log::Table); 2] = [
+        (out.join("truth.csv"), &o.sim.truth),
+        (out.join("estimate.csv"), &o.result.estimates),
+    ];
+    write_log(&out.join("log.csv"), &o.sim.log).map_err(fail)?;
+    for (p, t) in &files {
+        write_table(p, t).map_err(fail)?;
+    }
+    let s = &o.score;
+    let secs = o.sim.truth.t.last().copied().unwrap_or(0.0);
+    println!(
+        "{} (seed {seed}): {secs:.0} s simulated, {} IMU ticks",
+        scenario.name, o.result.ticks
+    );
+    print!("{}", o.result);
+    println!(
+        "attitude error after {:.0} s: RMS {:.3}°, max {:.3}°",
+        scenario.score_from, s.attitude_rms_deg, s.attitude_max_deg
+    );
+    println!(
+        "gyro bias error at the end [°/s]: {:+.4} {:+.4} {:+.4}",
+        s.bias_error[0].to_degrees(),
+        s.bias_error[1].to_degrees(),
+        s.bias_error[2].to_degrees()
+    );
+    println!(
+        "rate error RMS [°/s]: {:.3} {:.3} {:.3}",
+        s.rate_rms[0].to_degrees(),
+        s.rate_rms[1].to_degrees(),
+        s.rate_rms[2].to_degrees()
+    );
+    println!(
+        "files in {}: log.csv, truth.csv, estimate.csv ({:.2} s)",
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
