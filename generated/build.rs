@@ -28,6 +28,11 @@ fn main() {
     };
     specs.sort();
 
+    let rank_one = if env::var_os("CARGO_FEATURE_SIZE_FIRST").is_some() {
+        RankOneStyle::Looped
+    } else {
+        RankOneStyle::DEFAULT
+    };
     let mut modules: Vec<(String, String, Precision)> = Vec::new();
     for path in &specs {
         println!("cargo:rerun-if-changed={}", path.display());
@@ -43,7 +48,7 @@ fn main() {
                 &RustOptions {
                     precision,
                     source_name: source_name.clone(),
-                    rank_one: RankOneStyle::DEFAULT,
+                    rank_one,
                 },
             );
             let file = format!("{}_{}.rs", spec.name, precision.as_str());

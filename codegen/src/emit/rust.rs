@@ -748,7 +748,49 @@ impl Emitter<'_> {
                 }
             });
         }
-        let _ = lf;
+        // Without inhibition: when every stored row of P is a contiguous run of columns
+        // starting at the diagonal (dense blocks laid out contiguously), walk the packed
+        // triangle in order with iterators only — no index, no bounds check.
+        let entries = &lf.covariance.entries;
+        let mut row_end = vec![0usize; n];
+        let mut contiguous = true;
+        let mut expected = 0usize;
+        for &(i, j) in entries {
+            if row_end[i] == 0 {
+                contiguous &= j == i;
+                expected = i;
+            } else {
+                contiguous &= j == expected + 1;
+                expected = j;
+            }
+            row_end[i] = j + 1;
+        }
+        contiguous &= (0..n).all(|i| row_end[i] > i);
+        let fast_loop = if contiguous {
+            let ends: Vec<Literal> = row_end
+                .iter()
+                .map(|&e| Literal::usize_unsuffixed(e))
+                .collect();
+            quote! {
+                const ROW_END: [usize; N_STATES] = [#(#ends),*];
+                let mut slots = self.cov.p.iter_mut();
+                for (i, (ui, &end)) in u.iter().zip(ROW_END.iter()).enumerate() {
+                    for kc in k.iter().take(end).skip(i) {
+                        if let Some(p) = slots.next() {
+                            *p -= *ui * *kc;
+                        }
+                    }
+                }
+            }
+        } else {
+            quote! {
+                for ((p, &r), &c) in self.cov.p.iter_mut().zip(COV_ROW.iter()).zip(COV_COL.iter()) {
+                    if let (Some(ur), Some(kc)) = (u.get(r), k.get(c)) {
+                        *p -= *ur * *kc;
+                    }
+                }
+            }
+        };
         quote! {
             /// `x += m∘u·ν/s`, `P −= u uᵀ/s` on the stored triangle except the inhibited
             /// × inhibited block, then quaternion renormalisation. `u` is `P Hᵀ` in full.
@@ -763,12 +805,16 @@ impl Emitter<'_> {
                 for (ki, ui) in k.iter_mut().zip(u.iter()) {
                     *ki = *ui * inv_s;
                 }
-                for ((p, &r), &c) in self.cov.p.iter_mut().zip(COV_ROW.iter()).zip(COV_COL.iter()) {
-                    if inhibit.contains(r) && inhibit.contains(c) {
-                        continue;
-                    }
-                    if let (Some(ur), Some(kc)) = (u.get(r), k.get(c)) {
-                        *p -= *ur * *kc;
+                if inhibit.is_empty() {
+                    #fast_loop
+                } else {
+                    for ((p, &r), &c) in self.cov.p.iter_mut().zip(COV_ROW.iter()).zip(COV_COL.iter()) {
+                        if inhibit.contains(r) && inhibit.contains(c) {
+                            continue;
+                        }
+                        if let (Some(ur), Some(kc)) = (u.get(r), k.get(c)) {
+                            *p -= *ur * *kc;
+                        }
                     }
                 }
                 self.renormalize();

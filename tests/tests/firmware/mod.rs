@@ -26,6 +26,14 @@ pub enum Config {
 impl Config {
     pub const ALL: [Config; 2] = [Config::Speed, Config::Size];
 
+    /// Cargo features of the build: size-first also emits the looped rank-one update.
+    pub fn features(self) -> &'static [&'static str] {
+        match self {
+            Config::Speed => &[],
+            Config::Size => &["--features", "size-first"],
+        }
+    }
+
     /// The cargo profile.
     pub fn profile(self) -> &'static str {
         match self {
@@ -90,6 +98,7 @@ pub fn build(config: Config) -> PathBuf {
         .current_dir(&dir)
         .env("CARGO_TARGET_DIR", &target_dir)
         .args(["build", "--quiet", "--profile", config.profile()])
+        .args(config.features())
         .status()
         .expect("cargo runs");
     assert!(
