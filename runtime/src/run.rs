@@ -411,7 +411,7 @@ pub fn run(
                         continue;
                     };
                     let due = schedule.get(row).is_none_or(|e| {
-                        e.every != 0 && (tick + u64::from(e.phase)) % u64::from(e.every) == 0
+                        (tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
                     });
                     if !due {
                         st.not_due += 1;

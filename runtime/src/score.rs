@@ -83,11 +83,11 @@ pub fn score(est: &Table, truth: &Table, from: f64) -> Result<Score, String> {
         }
         if let Some(evb) = &evb {
             let v = get(evb);
-            for k in 0..3 {
+            for (k, &vk) in v.iter().enumerate().take(3) {
                 if first {
-                    s.bias_var_first[k] = v[k];
+                    s.bias_var_first[k] = vk;
                 }
-                s.bias_var_last[k] = v[k];
+                s.bias_var_last[k] = vk;
             }
         }
         first = false;
