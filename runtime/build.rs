@@ -1,8 +1,7 @@
 //! Writes `spec_tables.rs` into `OUT_DIR`: for every spec of `estimator-spec/specs/` (the
-//! ones `generated` compiles), its source text, the layout of its state blocks, measurements
-//! and inputs, and by-name accessors of the generated `Params` fields (`g0`, `q_<block>`,
-//! `r_<measurement>`, `gate_<measurement>`), which the generated code has no generic way
-//! to reach.
+//! ones `generated` compiles), its source text and the layout of its state blocks,
+//! measurements and inputs. (The `Params` fields by name come from the generated code
+//! itself: `Params::FIELDS`, `Params::field`, `Params::field_mut`.)
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -31,20 +30,6 @@ fn module(file: &Path) -> String {
     let spec = estimator_spec::load_file(file)
         .unwrap_or_else(|d| panic!("{}:\n{}", file.display(), d.render(false)));
     let name = &spec.name;
-    let mut fields: Vec<(String, usize)> = spec
-        .params
-        .iter()
-        .map(|p| (p.name.clone(), p.ty.len()))
-        .collect();
-    for s in &spec.states {
-        if s.noise.is_some() {
-            fields.push((format!("q_{}", s.name), s.len()));
-        }
-    }
-    for m in &spec.measurements {
-        fields.push((format!("r_{}", m.name), m.ty.len()));
-        fields.push((format!("gate_{}", m.name), 1));
-    }
     let table = |items: Vec<(String, usize)>| {
         let mut s = String::from("&[");
         let mut offset = 0;
@@ -73,42 +58,13 @@ fn module(file: &Path) -> String {
             .map(|i| (i.name.clone(), i.ty.len()))
             .collect(),
     );
-    let mut arms_mut = String::new();
-    let mut arms = String::new();
-    for (f, _) in &fields {
-        let (m, r) = if is_scalar(&spec, f) || f.starts_with("gate_") {
-            (
-                format!("core::slice::from_mut(&mut p.{f})"),
-                format!("core::slice::from_ref(&p.{f})"),
-            )
-        } else {
-            (format!("&mut p.{f}[..]"), format!("&p.{f}[..]"))
-        };
-        let _ = writeln!(arms_mut, "            {f:?} => Some({m}),");
-        let _ = writeln!(arms, "            {f:?} => Some({r}),");
-    }
-    let field_names: Vec<String> = fields.iter().map(|(f, _)| format!("{f:?}")).collect();
     format!(
         r#"
 pub mod {name} {{
-    use generated::f64::{name}::Params;
     pub const SOURCE: &str = include_str!({path:?});
     pub const BLOCKS: &[(&str, usize, usize)] = {blocks};
     pub const MEASUREMENTS: &[(&str, usize, usize)] = {meas};
     pub const INPUTS: &[(&str, usize, usize)] = {inputs};
-    pub const FIELDS: &[&str] = &[{field_names}];
-    #[allow(clippy::too_many_lines)]
-    pub fn field_mut<'a>(p: &'a mut Params, name: &str) -> Option<&'a mut [f64]> {{
-        match name {{
-{arms_mut}            _ => None,
-        }}
-    }}
-    #[allow(clippy::too_many_lines)]
-    pub fn field<'a>(p: &'a Params, name: &str) -> Option<&'a [f64]> {{
-        match name {{
-{arms}            _ => None,
-        }}
-    }}
 }}
 "#,
         path = file
@@ -116,13 +72,5 @@ pub mod {name} {{
             .unwrap_or_else(|_| file.to_path_buf())
             .display()
             .to_string(),
-        field_names = field_names.join(", "),
     )
-}
-
-/// Whether `field` is a spec parameter of scalar type (a bare `Scalar` field).
-fn is_scalar(spec: &estimator_spec::model::Estimator, field: &str) -> bool {
-    spec.params
-        .iter()
-        .any(|p| p.name == field && p.ty == estimator_spec::model::Type::Scalar)
 }

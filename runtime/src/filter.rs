@@ -3,8 +3,7 @@
 //! `generated::f64::<name>::Filter` by a macro driven by `generated::for_each_filter!`;
 //! [`by_name`] looks a filter up by its spec name.
 
-/// The spec tables written by `build.rs` (sources, block/measurement/input layouts,
-/// by-name `Params` accessors).
+/// The spec tables written by `build.rs` (sources, block/measurement/input layouts).
 #[allow(clippy::all, clippy::pedantic)]
 pub(crate) mod tables {
     include!(concat!(env!("OUT_DIR"), "/spec_tables.rs"));
@@ -131,13 +130,13 @@ macro_rules! impl_dyn_filter {
                 }
             }
             fn param_fields(&self) -> &'static [&'static str] {
-                tables::$name::FIELDS
+                &::generated::f64::$name::Params::FIELDS
             }
             fn param(&self, field: &str) -> Option<&[f64]> {
-                tables::$name::field(&self.params, field)
+                self.params.field(field)
             }
             fn param_mut(&mut self, field: &str) -> Option<&mut [f64]> {
-                tables::$name::field_mut(&mut self.params, field)
+                self.params.field_mut(field)
             }
             fn predict(&mut self, dt: f64, inputs: &[f64]) {
                 let inputs = $name::inputs(inputs);
