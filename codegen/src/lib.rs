@@ -1,5 +1,5 @@
 //! The estimator compiler: the symbolic layer ([`sym`]), the lowering of a checked spec to
-//! scalar-update programs, and the emitters. The `estc` binary is its command line.
+//! scalar-update programs, and the emitters. Its command line is the `estc` crate.
 
 pub mod elaborate;
 pub mod emit;
