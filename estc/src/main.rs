@@ -85,6 +85,10 @@ enum Command {
         profile: String,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// `ideal` (calibrated accelerometer and magnetometer, gyro bias only) or
+        /// `calibration` (injected gyro and accelerometer gains, misalignments, biases).
+        #[arg(long, default_value = "ideal", value_parser = ["ideal", "calibration"])]
+        sensors: String,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -101,6 +105,16 @@ enum Command {
         /// Skip (and count) malformed log rows instead of stopping at the first.
         #[arg(long)]
         skip_bad_rows: bool,
+    },
+    /// Sphere-fit calibration of a log's magnetometer (centre, radius, dip angle) or
+    /// accelerometer (diagonal gains, bias) readings.
+    Calibrate {
+        #[arg(value_parser = ["mag", "accel"])]
+        sensor: String,
+        log: PathBuf,
+        /// Gravity [m/s²] for the accelerometer fit.
+        #[arg(long, default_value_t = 9.81)]
+        g0: f64,
     },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
@@ -195,8 +209,9 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
         Command::Simulate {
             profile,
             seed,
+            sensors,
             output,
-        } => runtime_cmds::simulate_cmd(&profile, seed, &output)?,
+        } => runtime_cmds::simulate_cmd(&profile, seed, &sensors, &output)?,
         Command::Run {
             spec,
             log,
@@ -204,6 +219,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             output,
             skip_bad_rows,
         } => runtime_cmds::run_cmd(&spec, &log, config.as_deref(), &output, skip_bad_rows)?,
+        Command::Calibrate { sensor, log, g0 } => runtime_cmds::calibrate_cmd(&sensor, &log, g0)?,
         Command::Demo { seed, output } => runtime_cmds::demo_cmd(seed, &output)?,
     }
     Ok(())

@@ -1,11 +1,11 @@
-//! The commands that run the generated filters: `simulate`, `run`, `demo`.
+//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `demo`.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use estimator_runtime::experiments::{demo, run_scenario};
+use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario};
 use estimator_runtime::log::{read_log, write_log, write_table, BadRows};
 use estimator_runtime::run::{run, RunConfig};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
@@ -22,9 +22,13 @@ fn make_dir(dir: &Path) -> Result<(), ExitCode> {
 }
 
 /// `estc simulate --profile P --seed N -o DIR`: writes `DIR/log.csv` and `DIR/truth.csv`.
-pub fn simulate_cmd(profile: &str, seed: u64, out: &Path) -> Result<(), ExitCode> {
+pub fn simulate_cmd(profile: &str, seed: u64, sensors: &str, out: &Path) -> Result<(), ExitCode> {
     let motions = parse_profile(profile, seed).map_err(fail)?;
-    let sim = simulate(&motions, &Sensors::default(), seed).map_err(fail)?;
+    let sensors = match sensors {
+        "calibration" => calibration_sensors(),
+        _ => Sensors::default(),
+    };
+    let sim = simulate(&motions, &sensors, seed).map_err(fail)?;
     make_dir(out)?;
     let (log, truth) = (out.join("log.csv"), out.join("truth.csv"));
     write_log(&log, &sim.log).map_err(fail)?;
@@ -160,5 +164,65 @@ pub fn demo_cmd(seed: u64, out: &Path) -> Result<(), ExitCode> {
         out.display(),
         started.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+/// `estc calibrate mag|accel LOG [--g0 G]`: the sphere fit of one sensor's readings.
+pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> {
+    use estimator_runtime::calib::{dip_angle, fit_accel, fit_mag, readings};
+    let (data, _) = read_log(log, BadRows::Fail).map_err(fail)?;
+    let name = match sensor {
+        "mag" | "accel" => sensor,
+        other => return Err(fail(format!("unknown sensor `{other}` (mag or accel)"))),
+    };
+    let r = readings(&data, name);
+    if name == "mag" {
+        let f = fit_mag(&r).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+        println!("magnetometer sphere fit of {} readings:", f.samples);
+        println!(
+            "centre (bias): [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
+            f.centre[0], f.centre[1], f.centre[2], f.centre_se[0], f.centre_se[1], f.centre_se[2]
+        );
+        println!("radius (field norm): {:.6} ± {:.6}", f.radius, f.radius_se);
+        println!("residual RMS: {:.6}", f.rms);
+        // The dip needs the accelerometer too; report it when the log has both.
+        if let Ok(acc) = fit_accel(&readings(&data, "accel"), g0) {
+            if let Ok((dip, n)) = dip_angle(&data, &acc, f.centre, 0.02) {
+                println!(
+                    "dip angle: {:.3}° below the horizon ({:.3}° from the vertical; {n} pairs)",
+                    dip.to_degrees(),
+                    90.0 - dip.to_degrees()
+                );
+            }
+        }
+    } else {
+        let f = fit_accel(&r, g0).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+        println!(
+            "accelerometer sphere fit of {} readings (g0 = {g0}):",
+            f.samples
+        );
+        println!(
+            "gains K: [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
+            f.gain[0], f.gain[1], f.gain[2], f.gain_se[0], f.gain_se[1], f.gain_se[2]
+        );
+        println!(
+            "bias beta: [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
+            f.bias[0], f.bias[1], f.bias[2], f.bias_se[0], f.bias_se[1], f.bias_se[2]
+        );
+        println!("residual RMS: {:.6} m/s²", f.rms);
+        let s = f.s_a();
+        println!("# run.toml for the tracking filters:\n[params]");
+        println!(
+            "S_a = [{}]",
+            s.iter()
+                .map(|v| format!("{v:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!(
+            "beta_a = [{:.6}, {:.6}, {:.6}]",
+            f.bias[0], f.bias[1], f.bias[2]
+        );
+    }
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! ([`filter`]), the run loop of the report's Figure 6 ([`run`]), sphere-fit calibration
 //! ([`calib`]), PNG figures ([`plot`]) and the report's experiments ([`experiments`]).
 
+pub mod calib;
 pub mod experiments;
 pub mod filter;
 pub mod log;
