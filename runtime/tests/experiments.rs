@@ -100,3 +100,56 @@ fn test6_accel_y_mag_xy_diverges_with_a_poor_motion() {
     );
     assert!(o.score.attitude_rms_deg > 30.0, "{:?}", o.score);
 }
+
+/// Test 5's rows: accelerometer y and magnetometer x, y only (critically observable).
+const TEST5_ROWS: &str = "disable = [\"accel_x\", \"accel_z\", \"mag_z\"]";
+
+/// Attitude RMS over the last `secs` seconds of a run of `profile` with test 5's rows.
+fn test5_tail_rms(profile: &str, secs: f64) -> f64 {
+    let mut s = demo(1);
+    s.profile = parse_profile(profile, 1).expect("profile");
+    s.config = RunConfig::from_toml(TEST5_ROWS).expect("config");
+    let total: f64 = s.profile.iter().map(|m| m.duration()).sum();
+    s.score_from = total - secs;
+    run_scenario(&s).expect("runs").score.attitude_rms_deg
+}
+
+/// Test 5 (accel y + mag x,y converge only with rich motion), as far as it holds here.
+/// With the default initialisation (the true identity attitude, variance 0.1, bias
+/// variance 1e-3) the filter first wanders off (97° after 10 s: three scalar rows leave
+/// the attitude weakly constrained while the prior is wide), then the box profile
+/// repeated four times (342 s) pulls it back — errors at 40 s intervals [°]:
+/// 1.1, 163, 17, 22, 11, 3.4, 2.6, 1.9, 2.3 — while the same duration of spins about z
+/// never recovers (165–180° throughout). Bounds: the last 100 s under 5° for the box
+/// (a converged filter here stays at 1–3.5°), over 90° for the spins (a random attitude
+/// is 126° off on average).
+#[test]
+fn test5_accel_y_mag_xy_converge_only_with_rich_motion() {
+    let rich = test5_tail_rms("box:4", 100.0);
+    let poor = test5_tail_rms(
+        "rest:2+spin:z+spin:z+spin:z+spin:z+spin:z+spin:z+spin:z+spin:z+rest:20",
+        100.0,
+    );
+    assert!(rich < 5.0, "box ×4: {rich:.2}°");
+    assert!(poor > 90.0, "spins: {poor:.2}°");
+}
+
+/// The report's timing for test 5: converged "from about 35 s on". Not reproduced, so
+/// ignored. Measured at seed 1, attitude RMS after 35 s of one box profile (87 s):
+/// default initialisation 96°; initial attitude 15° off about (1,1,1) (q = [0.985, 0.1,
+/// 0.1, 0.1], variance 0.1) 1.7° (it converges, 2.6° at 30 s) — but 15° off about
+/// (−1,1,−1) 118° and 30° off in yaw 102°, and the spins about z converge from the same
+/// (1,1,1) start too (2.3°). Convergence depends on the initial error more than on the
+/// motion, and with a wide prior it takes 3–4 box repetitions (≈ 200–290 s), not 35 s.
+/// The report's observer may differ in tuning (its initial variances and process noises
+/// for this test are not given in MODEL.md).
+#[test]
+#[ignore = "not reproduced: convergence takes ≈ 200 s of box motion, not 35 s (see doc)"]
+fn test5_report_timing_converged_from_35_s() {
+    let mut s = demo(1);
+    s.profile = parse_profile("box:1", 1).expect("profile");
+    s.config = RunConfig::from_toml(TEST5_ROWS).expect("config");
+    s.score_from = 35.0;
+    let o = run_scenario(&s).expect("runs");
+    assert!(o.score.attitude_rms_deg < 5.0, "{:?}", o.score);
+}
