@@ -116,6 +116,15 @@ enum Command {
         #[arg(long, default_value_t = 9.81)]
         g0: f64,
     },
+    /// PNG figures of an estimate CSV (attitude, rates, gyro drifts, variances; gains
+    /// and misalignments for calibration filters), against the truth if given.
+    Plot {
+        estimate: PathBuf,
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
         #[arg(long, default_value_t = 1)]
@@ -220,6 +229,11 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             skip_bad_rows,
         } => runtime_cmds::run_cmd(&spec, &log, config.as_deref(), &output, skip_bad_rows)?,
         Command::Calibrate { sensor, log, g0 } => runtime_cmds::calibrate_cmd(&sensor, &log, g0)?,
+        Command::Plot {
+            estimate,
+            truth,
+            output,
+        } => runtime_cmds::plot_cmd(&estimate, truth.as_deref(), &output)?,
         Command::Demo { seed, output } => runtime_cmds::demo_cmd(seed, &output)?,
     }
     Ok(())

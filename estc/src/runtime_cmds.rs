@@ -1,4 +1,4 @@
-//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `demo`.
+//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `demo`.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario};
-use estimator_runtime::log::{read_log, write_log, write_table, BadRows};
+use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRows};
+use estimator_runtime::plot::plot_run;
 use estimator_runtime::run::{run, RunConfig};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 use estimator_runtime::spec::builtin_for_file;
@@ -159,9 +160,15 @@ pub fn demo_cmd(seed: u64, out: &Path) -> Result<(), ExitCode> {
         s.rate_rms[1].to_degrees(),
         s.rate_rms[2].to_degrees()
     );
+    let figures = plot_run(&o.result.estimates, Some(&o.sim.truth), out).map_err(fail)?;
+    let figures: Vec<String> = figures
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
     println!(
-        "files in {}: log.csv, truth.csv, estimate.csv ({:.2} s)",
+        "files in {}: log.csv, truth.csv, estimate.csv, {} ({:.2} s)",
         out.display(),
+        figures.join(", "),
         started.elapsed().as_secs_f64()
     );
     Ok(())
@@ -223,6 +230,16 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
             "beta_a = [{:.6}, {:.6}, {:.6}]",
             f.bias[0], f.bias[1], f.bias[2]
         );
+    }
+    Ok(())
+}
+
+/// `estc plot est.csv [--truth truth.csv] -o DIR`.
+pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
+    let est = read_table(estimate).map_err(fail)?;
+    let truth = truth.map(read_table).transpose().map_err(fail)?;
+    for f in plot_run(&est, truth.as_ref(), out).map_err(fail)? {
+        println!("{}", f.display());
     }
     Ok(())
 }

@@ -8,6 +8,7 @@ pub mod experiments;
 pub mod filter;
 pub mod log;
 pub mod math;
+pub mod plot;
 pub mod run;
 pub mod score;
 pub mod sim;

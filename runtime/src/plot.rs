@@ -1,0 +1,225 @@
+//! PNG figures of a run, like the report's: attitude quaternion, body rates, gyro drifts
+//! (biases), variances (log10 of the diagonal of P), and for calibration filters the gyro
+//! gains and misalignments (`s_g`) and the accelerometer misalignments (`l_a`); the
+//! estimate against the truth where one is given. Drawn with `plotters`' bitmap backend;
+//! text with `ab_glyph` and the DejaVu Sans font of the `dejavu` crate (no system fonts).
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::log::Table;
+
+/// At most this many points per curve (rows are decimated evenly).
+const MAX_POINTS: usize = 2000;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // The font is compiled in; registration only fails on a corrupt font file.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// One figure: a title and the columns of its panels (one panel per column).
+struct Figure {
+    file: &'static str,
+    title: &'static str,
+    columns: Vec<String>,
+    /// Plot `log10` of the values (variances).
+    log10: bool,
+}
+
+fn names(block: &str, idx: impl IntoIterator<Item = usize>) -> Vec<String> {
+    idx.into_iter().map(|i| format!("{block}_{i}")).collect()
+}
+
+/// The figures that `est` has columns for.
+fn figures(est: &Table) -> Vec<Figure> {
+    let has = |c: &str| est.column(c).is_some();
+    let mut out = vec![
+        Figure {
+            file: "attitude.png",
+            title: "attitude quaternion q (estimate blue, truth red)",
+            columns: names("q", 0..4),
+            log10: false,
+        },
+        Figure {
+            file: "rates.png",
+            title: "body rates w [rad/s]",
+            columns: names("w", 0..3),
+            log10: false,
+        },
+        Figure {
+            file: "gyro_drifts.png",
+            title: "gyro drifts b_g [rad/s]",
+            columns: names("b_g", 0..3),
+            log10: false,
+        },
+    ];
+    let mut var: Vec<String> = ["q_1", "q_2", "q_3", "b_g_0", "b_g_1", "b_g_2"]
+        .iter()
+        .map(|c| format!("var_{c}"))
+        .collect();
+    if has("s_g_0") {
+        out.push(Figure {
+            file: "gyro_gains.png",
+            title: "gyro gains s_g diagonal",
+            columns: names("s_g", [0, 4, 8]),
+            log10: false,
+        });
+        out.push(Figure {
+            file: "gyro_misalignments.png",
+            title: "gyro misalignments s_g off-diagonal",
+            columns: names("s_g", [1, 2, 3, 5, 6, 7]),
+            log10: false,
+        });
+        var.extend(["var_s_g_0".into(), "var_s_g_1".into()]);
+    }
+    if has("l_a_0") {
+        out.push(Figure {
+            file: "accel_misalignments.png",
+            title: "accelerometer misalignments l_a",
+            columns: names("l_a", 0..6),
+            log10: false,
+        });
+        var.push("var_l_a_0".into());
+    }
+    out.push(Figure {
+        file: "variances.png",
+        title: "log10 of the variances (diagonal of P)",
+        columns: var,
+        log10: true,
+    });
+    out.into_iter()
+        .map(|mut f| {
+            f.columns.retain(|c| has(c));
+            f
+        })
+        .filter(|f| !f.columns.is_empty())
+        .collect()
+}
+
+/// `(t, value)` of column `c`, decimated, finite values only (`log10` if asked).
+fn series(t: &Table, c: &str, log10: bool) -> Vec<(f64, f64)> {
+    let Some(i) = t.column(c) else {
+        return Vec::new();
+    };
+    let step = t.rows.len().div_ceil(MAX_POINTS).max(1);
+    t.t.iter()
+        .zip(&t.rows)
+        .step_by(step)
+        .filter_map(|(&time, row)| {
+            let v = *row.get(i)?;
+            let v = if log10 { v.log10() } else { v };
+            (v.is_finite() && time.is_finite()).then_some((time, v))
+        })
+        .collect()
+}
+
+fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", file.display());
+    let n = fig.columns.len();
+    let height = (180 * n + 60) as u32;
+    let root = BitMapBackend::new(file, (1000, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let root = root
+        .titled(fig.title, ("sans-serif", 22))
+        .map_err(|e| err(&e))?;
+    for (panel, c) in root.split_evenly((n, 1)).iter().zip(&fig.columns) {
+        let e = series(est, c, fig.log10);
+        let tr = if fig.log10 {
+            Vec::new()
+        } else {
+            truth.map(|t| series(t, c, false)).unwrap_or_default()
+        };
+        let all = e.iter().chain(&tr);
+        let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(t, y) in all {
+            t0 = t0.min(t);
+            t1 = t1.max(t);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if t0 > t1 {
+            continue;
+        }
+        let pad = ((y1 - y0) * 0.05).max(1e-9);
+        let mut chart = ChartBuilder::on(panel)
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(70)
+            .caption(c, ("sans-serif", 16))
+            .build_cartesian_2d(t0..t1.max(t0 + 1e-9), (y0 - pad)..(y1 + pad))
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(|e| err(&e))?;
+        if !tr.is_empty() {
+            chart
+                .draw_series(LineSeries::new(tr, RED.stroke_width(1)))
+                .map_err(|e| err(&e))?;
+        }
+        chart
+            .draw_series(LineSeries::new(e, BLUE.stroke_width(1)))
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))
+}
+
+/// Writes the figures of `est` (against `truth` if given) into `dir`; their paths.
+pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    register_font();
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let mut written = Vec::new();
+    for fig in figures(est) {
+        let file = dir.join(fig.file);
+        draw(&fig, est, truth, &file)?;
+        written.push(file);
+    }
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments::{demo, run_scenario};
+    use crate::sim::parse_profile;
+
+    #[test]
+    fn a_run_gives_its_figures_as_pngs() {
+        let mut s = demo(1);
+        s.profile = parse_profile("rest:2+box:1", 1).expect("profile");
+        let o = run_scenario(&s).expect("runs");
+        let dir = std::env::temp_dir().join(format!("runtime_plot_{}", std::process::id()));
+        let files = plot_run(&o.result.estimates, Some(&o.sim.truth), &dir).expect("plots");
+        let names: Vec<String> = files
+            .iter()
+            .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "attitude.png",
+                "rates.png",
+                "gyro_drifts.png",
+                "variances.png"
+            ]
+        );
+        for f in &files {
+            let bytes = std::fs::read(f).expect("read");
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", f.display());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
