@@ -125,6 +125,12 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
+    /// the results and the figures of each.
+    Experiments {
+        #[arg(short, long, default_value = "estc-experiments")]
+        output: PathBuf,
+    },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
         #[arg(long, default_value_t = 1)]
@@ -234,6 +240,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::plot_cmd(&estimate, truth.as_deref(), &output)?,
+        Command::Experiments { output } => runtime_cmds::experiments_cmd(&output)?,
         Command::Demo { seed, output } => runtime_cmds::demo_cmd(seed, &output)?,
     }
     Ok(())

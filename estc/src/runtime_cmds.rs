@@ -1,4 +1,4 @@
-//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `demo`.
+//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `experiments`, `demo`.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -241,5 +241,23 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
     for f in plot_run(&est, truth.as_ref(), out).map_err(fail)? {
         println!("{}", f.display());
     }
+    Ok(())
+}
+
+/// `estc experiments -o DIR`: `DIR/report.md` and the figures.
+pub fn experiments_cmd(out: &Path) -> Result<(), ExitCode> {
+    let started = Instant::now();
+    make_dir(out)?;
+    let md = estimator_runtime::experiments::report(out, &|o, dir| {
+        plot_run(&o.result.estimates, Some(&o.sim.truth), dir)
+    })
+    .map_err(fail)?;
+    let file = out.join("report.md");
+    std::fs::write(&file, &md).map_err(|e| fail(format!("{}: {e}", file.display())))?;
+    println!(
+        "{} ({:.1} s)",
+        file.display(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }

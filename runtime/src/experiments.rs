@@ -108,3 +108,194 @@ pub fn calibration(filter: &'static str, seed: u64) -> Scenario {
         accel_sphere_fit: true,
     }
 }
+
+/// A scenario of the report's chapter 3 on the tracking filter: `profile` (see
+/// [`crate::sim::parse_profile`]) and a run-config TOML text.
+fn tracking(name: &str, profile: &str, config: &str, score_from: f64) -> Result<Scenario, String> {
+    Ok(Scenario {
+        name: name.to_owned(),
+        profile: crate::sim::parse_profile(profile, 1)?,
+        config: RunConfig::from_toml(config)?,
+        score_from,
+        ..demo(1)
+    })
+}
+
+/// Every experiment of the report that the integration tests check (tests 1–6, 9–11),
+/// in report order, with a short slug for file names.
+pub fn report_scenarios() -> Result<Vec<(&'static str, Scenario)>, String> {
+    let t5 = "disable = [\"accel_x\", \"accel_z\", \"mag_z\"]";
+    Ok(vec![
+        ("test1", tracking("1: all sensors, box ×1", "box:1", "", 20.0)?),
+        (
+            "test2",
+            tracking(
+                "2: accel x,y + mag x,y",
+                "box:1",
+                "disable = [\"accel_z\", \"mag_z\"]",
+                20.0,
+            )?,
+        ),
+        (
+            "test3",
+            tracking("3: no gyro r", "box:1", "disable = [\"gyro_z\"]", 20.0)?,
+        ),
+        (
+            "test4",
+            tracking("4: no gyro", "box:1", "disable = [\"gyro\"]", 20.0)?,
+        ),
+        (
+            "test5",
+            tracking(
+                "5: accel y + mag x,y, box ×4 (last 100 s)",
+                "box:4",
+                t5,
+                242.0,
+            )?,
+        ),
+        (
+            "test6",
+            tracking(
+                "6: accel y + mag x,y, spins about z",
+                "rest:5+spin:z",
+                t5,
+                20.0,
+            )?,
+        ),
+        (
+            "test9",
+            tracking(
+                "9: one accelerometer axis per tick",
+                "box:1",
+                "[schedule]\naccel_x = { every = 3, phase = 0 }\naccel_y = { every = 3, phase = 2 }\naccel_z = { every = 3, phase = 1 }",
+                20.0,
+            )?,
+        ),
+        (
+            "test10",
+            Scenario {
+                name: "10: gyro calibration, box ×4".into(),
+                ..calibration("gyro_calibration", 1)
+            },
+        ),
+        (
+            "test11",
+            Scenario {
+                name: "11: gyro + accelerometer calibration, box ×4".into(),
+                ..calibration("calibration", 1)
+            },
+        ),
+    ])
+}
+
+/// `estc experiments`: runs [`report_scenarios`], writes each one's figures into
+/// `dir/<slug>/` (through `plot`) and returns the Markdown report.
+pub fn report(
+    dir: &std::path::Path,
+    plot: &dyn Fn(&Outcome, &std::path::Path) -> Result<Vec<std::path::PathBuf>, String>,
+) -> Result<String, String> {
+    use std::fmt::Write as _;
+    let mut md = String::from(
+        "# The experiments of the report's chapter 3\n\n\
+         Simulated with `estimator-runtime` (seed 1), scored against the simulated truth. \
+         Attitude errors are rotation angles; rates and biases in °/s. Thresholds and \
+         their reasons: `runtime/tests/experiments.rs`, `runtime/tests/calibration.rs`.\n\n\
+         | experiment | filter | ticks scored | attitude RMS [°] | attitude max [°] | \
+         rate RMS p,q,r [°/s] | final bias error p,q,r [°/s] | final bias σ p,q,r [°/s] |\n\
+         |---|---|---|---|---|---|---|---|\n",
+    );
+    let mut figures = String::new();
+    let mut calib = String::new();
+    let deg3 = |v: [f64; 3], f: &dyn Fn(f64) -> f64| {
+        v.iter()
+            .map(|x| format!("{:.3}", f(*x).to_degrees()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (slug, s) in report_scenarios()? {
+        let o = run_scenario(&s)?;
+        let sc = &o.score;
+        let _ = writeln!(
+            md,
+            "| {} | `{}` | {} | {:.3} | {:.3} | {} | {} | {} |",
+            s.name,
+            s.filter,
+            sc.ticks,
+            sc.attitude_rms_deg,
+            sc.attitude_max_deg,
+            deg3(sc.rate_rms, &|x| x),
+            deg3(sc.bias_error, &|x| x),
+            deg3(sc.bias_var_last, &f64::sqrt),
+        );
+        if let Some([g, m, l]) = calibration_errors(&o) {
+            let l = if l.is_nan() {
+                "—".into()
+            } else {
+                format!("{l:.5}")
+            };
+            let _ = writeln!(calib, "| {} | {g:.5} | {m:.5} | {l} |", s.name);
+        }
+        let sub = dir.join(slug);
+        let files = plot(&o, &sub)?;
+        let _ = writeln!(figures, "\n## {}\n", s.name);
+        for f in files {
+            if let Some(n) = f.file_name() {
+                let n = n.to_string_lossy();
+                let _ = writeln!(figures, "![{slug} {n}]({slug}/{n})");
+            }
+        }
+    }
+    if !calib.is_empty() {
+        md.push_str(
+            "\nCalibration terms at the end of the run (largest error over the elements; \
+             injected gyro gains +2 %, −3 %, +1.5 %, misalignments up to 0.008):\n\n\
+             | experiment | gyro gain error | gyro misalignment error | accel misalignment error |\n\
+             |---|---|---|---|\n",
+        );
+        md.push_str(&calib);
+    }
+    md.push_str(&figures);
+    Ok(md)
+}
+
+/// The largest final error of the gyro gains (`s_g` diagonal), the gyro misalignments
+/// (`s_g` off-diagonal) and the accelerometer misalignments (`l_a`, NaN without them),
+/// for runs of a filter with `s_g`.
+pub fn calibration_errors(o: &Outcome) -> Option<[f64; 3]> {
+    let (e, t) = (&o.result.estimates, &o.sim.truth);
+    let (last, tl) = (e.rows.last()?, t.rows.last()?);
+    let err =
+        |c: &str| -> Option<f64> { Some((last.get(e.column(c)?)? - tl.get(t.column(c)?)?).abs()) };
+    let mut out = [0.0, 0.0, f64::NAN];
+    for i in 0..9 {
+        let v = err(&format!("s_g_{i}"))?;
+        let k = usize::from(i % 4 != 0);
+        out[k] = f64::max(out[k], v);
+    }
+    for i in 0..6 {
+        if let Some(v) = err(&format!("l_a_{i}")) {
+            out[2] = if out[2].is_nan() { v } else { out[2].max(v) };
+        }
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_report_lists_every_checked_experiment_once() {
+        let all = report_scenarios().expect("scenarios");
+        let slugs: Vec<&str> = all.iter().map(|(s, _)| *s).collect();
+        assert_eq!(
+            slugs,
+            ["test1", "test2", "test3", "test4", "test5", "test6", "test9", "test10", "test11"]
+        );
+        for (slug, s) in &all {
+            assert!(by_name(s.filter).is_some(), "{slug}");
+            let mut f = by_name(s.filter).expect("filter");
+            assert!(s.config.apply(&mut *f).is_ok(), "{slug}");
+        }
+    }
+}
