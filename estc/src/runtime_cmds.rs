@@ -248,10 +248,7 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
 pub fn experiments_cmd(out: &Path) -> Result<(), ExitCode> {
     let started = Instant::now();
     make_dir(out)?;
-    let md = estimator_runtime::experiments::report(out, &|o, dir| {
-        plot_run(&o.result.estimates, Some(&o.sim.truth), dir)
-    })
-    .map_err(fail)?;
+    let md = estimator_runtime::experiments::report(out).map_err(fail)?;
     let file = out.join("report.md");
     std::fs::write(&file, &md).map_err(|e| fail(format!("{}: {e}", file.display())))?;
     println!(

@@ -189,11 +189,8 @@ pub fn report_scenarios() -> Result<Vec<(&'static str, Scenario)>, String> {
 }
 
 /// `estc experiments`: runs [`report_scenarios`], writes each one's figures into
-/// `dir/<slug>/` (through `plot`) and returns the Markdown report.
-pub fn report(
-    dir: &std::path::Path,
-    plot: &dyn Fn(&Outcome, &std::path::Path) -> Result<Vec<std::path::PathBuf>, String>,
-) -> Result<String, String> {
+/// `dir/<slug>/` and returns the Markdown report.
+pub fn report(dir: &std::path::Path) -> Result<String, String> {
     use std::fmt::Write as _;
     let mut md = String::from(
         "# The experiments of the report's chapter 3\n\n\
@@ -236,7 +233,7 @@ pub fn report(
             let _ = writeln!(calib, "| {} | {g:.5} | {m:.5} | {l} |", s.name);
         }
         let sub = dir.join(slug);
-        let files = plot(&o, &sub)?;
+        let files = crate::plot::plot_run(&o.result.estimates, Some(&o.sim.truth), &sub)?;
         let _ = writeln!(figures, "\n## {}\n", s.name);
         for f in files {
             if let Some(n) = f.file_name() {
