@@ -1,0 +1,106 @@
+//! End to end, as a user would: `estc simulate --sensors calibration` → `estc calibrate`
+//! → its `[params]` block as a run config → `estc run` → `estc plot`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use estimator_runtime::experiments::calibration_sensors;
+use estimator_runtime::filter::by_name;
+use estimator_runtime::run::RunConfig;
+
+fn estc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_estc"))
+        .args(args)
+        .output()
+        .expect("estc runs")
+}
+
+fn stdout(o: &Output) -> String {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("estc_runtime_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn calibrate_then_run_with_the_fit_then_plot() {
+    let d = dir();
+    let sim = d.join("sim");
+    stdout(&estc(&[
+        "simulate",
+        "--profile",
+        "box:1",
+        "--sensors",
+        "calibration",
+        "-o",
+        s(&sim),
+    ]));
+    let log = sim.join("log.csv");
+    let out = stdout(&estc(&["calibrate", "accel", s(&log)]));
+    // The printed block is a run config for the tracking filters, with the fitted gains
+    // near the injected ones (the fit's standard errors are ≈ 1e-3 on this log).
+    let toml = out
+        .split_once("[params]")
+        .map(|(_, rest)| format!("[params]{rest}"))
+        .expect("a [params] block");
+    let cfg = RunConfig::from_toml(&toml).expect("parses");
+    let mut f = by_name("gyro_calibration").expect("filter");
+    cfg.apply(&mut *f).expect("applies");
+    let s_a = f.param("S_a").expect("S_a");
+    let injected = calibration_sensors().accel.s;
+    for i in 0..3 {
+        assert!((s_a[4 * i] - injected[i][i]).abs() < 0.01, "{s_a:?}");
+    }
+    let mag = stdout(&estc(&["calibrate", "mag", s(&log)]));
+    assert!(mag.contains("radius") && mag.contains("dip angle"), "{mag}");
+
+    let cfg_file = d.join("run.toml");
+    std::fs::write(&cfg_file, toml).expect("write");
+    let est = d.join("est.csv");
+    let spec =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs/gyro_calibration.est");
+    stdout(&estc(&[
+        "run",
+        s(&spec),
+        "--log",
+        s(&log),
+        "--config",
+        s(&cfg_file),
+        "-o",
+        s(&est),
+    ]));
+    let plots = d.join("plots");
+    let listed = stdout(&estc(&[
+        "plot",
+        s(&est),
+        "--truth",
+        s(&sim.join("truth.csv")),
+        "-o",
+        s(&plots),
+    ]));
+    for name in [
+        "attitude",
+        "rates",
+        "gyro_drifts",
+        "gyro_gains",
+        "gyro_misalignments",
+        "variances",
+    ] {
+        let png = plots.join(format!("{name}.png"));
+        assert!(listed.contains(s(&png)), "{listed}");
+        let bytes = std::fs::read(&png).expect("png");
+        assert!(bytes.starts_with(b"\x89PNG"), "{name}");
+    }
+    // An unknown sensor is a usage error, not a panic.
+    let bad = estc(&["calibrate", "gyro", s(&log)]);
+    assert_eq!(bad.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&d);
+}
