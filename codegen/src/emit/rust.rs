@@ -858,37 +858,12 @@ impl Emitter<'_> {
         let lf = self.lf;
         let mut out = TokenStream::new();
         let id = |e| lf.model.graph.symbol_id(e);
-        let state_items: Vec<TokenStream> = lf
-            .model
-            .symbols
-            .states
-            .iter()
-            .enumerate()
-            .map(|(i, &e)| match id(e) {
-                Some(s) if used.contains(&s) || extra_states.contains(&i) => {
-                    let v = self.namer.ident(s);
-                    quote!(#v)
-                }
-                _ => quote!(_),
-            })
-            .collect();
-        if state_items.iter().any(|t| t.to_string() != "_") {
-            out.extend(quote!(let [#(#state_items),*] = self.state.x;));
+        let state_pattern = self.array_pattern(&lf.model.symbols.states, used, extra_states);
+        if let Some(pattern) = state_pattern {
+            out.extend(quote!(let #pattern = self.state.x;));
         }
-        let cov_items: Vec<TokenStream> = lf
-            .cov_symbols
-            .iter()
-            .enumerate()
-            .map(|(k, &e)| match id(e) {
-                Some(s) if used.contains(&s) || extra_cov.contains(&k) => {
-                    let v = self.namer.ident(s);
-                    quote!(#v)
-                }
-                _ => quote!(_),
-            })
-            .collect();
-        if cov_items.iter().any(|t| t.to_string() != "_") {
-            out.extend(quote!(let [#(#cov_items),*] = self.cov.p;));
+        if let Some(pattern) = self.array_pattern(&lf.cov_symbols, used, extra_cov) {
+            out.extend(quote!(let #pattern = self.cov.p;));
         }
         // Model parameters.
         let offsets = self.spec.param_offsets();
@@ -935,6 +910,31 @@ impl Emitter<'_> {
             }
         }
         out
+    }
+
+    /// `[a, _, c]` binding the elements of `symbols` that are used or listed in `keep`;
+    /// `None` when nothing would be bound.
+    fn array_pattern(
+        &mut self,
+        symbols: &[crate::sym::ExprId],
+        used: &BTreeSet<SymbolId>,
+        keep: &[usize],
+    ) -> Option<TokenStream> {
+        let graph = &self.lf.model.graph;
+        let mut any = false;
+        let items: Vec<TokenStream> = symbols
+            .iter()
+            .enumerate()
+            .map(|(i, &e)| match graph.symbol_id(e) {
+                Some(s) if used.contains(&s) || keep.contains(&i) => {
+                    any = true;
+                    let v = self.namer.ident(s);
+                    quote!(#v)
+                }
+                _ => quote!(_),
+            })
+            .collect();
+        any.then(|| quote!([#(#items),*]))
     }
 
     fn pattern(&mut self, syms: &[Option<SymbolId>], used: &BTreeSet<SymbolId>) -> TokenStream {
