@@ -70,6 +70,15 @@ fn process_noise(lf: &mut LoweredFilter, i: usize) -> Option<ExprId> {
     })
 }
 
+/// The moved states, their `f` as program roots and their targets.
+fn next_state_roots(lf: &LoweredFilter) -> (Vec<usize>, Vec<ExprId>, Vec<Target>) {
+    let moved = moved(lf);
+    let states = moved.iter().map(|&(i, _)| i).collect();
+    let roots = moved.iter().map(|&(_, f)| f).collect();
+    let targets = moved.iter().map(|&(i, _)| Target::State(i)).collect();
+    (states, roots, targets)
+}
+
 fn is_unit_row(lf: &LoweredFilter, i: usize, row: &SparseRow) -> bool {
     row.len() == 1 && row[0].0 == i && lf.model.graph.is_one(row[0].1)
 }
@@ -79,14 +88,8 @@ fn staged(
     f_rows: &[SparseRow],
     renormalize: Vec<Renormalize>,
 ) -> PredictFn {
-    let moved = moved(lf);
     // Step 1: x⁺ and the compound entries of F, evaluated at the prior state.
-    let mut roots = Vec::new();
-    let mut targets = Vec::new();
-    for &(i, f) in &moved {
-        roots.push(f);
-        targets.push(Target::State(i));
-    }
+    let (moved, mut roots, mut targets) = next_state_roots(lf);
     let mut f_local: Vec<SparseRow> = Vec::with_capacity(f_rows.len());
     for (i, row) in f_rows.iter().enumerate() {
         let mut local_row = Vec::with_capacity(row.len());
@@ -188,7 +191,7 @@ fn staged(
     });
     PredictFn {
         steps,
-        moved_states: moved.iter().map(|&(i, _)| i).collect(),
+        moved_states: moved,
         renormalize,
     }
 }
@@ -198,13 +201,7 @@ fn expanded(
     f_rows: &[SparseRow],
     renormalize: Vec<Renormalize>,
 ) -> PredictFn {
-    let moved = moved(lf);
-    let mut roots = Vec::new();
-    let mut targets = Vec::new();
-    for &(i, f) in &moved {
-        roots.push(f);
-        targets.push(Target::State(i));
-    }
+    let (moved, mut roots, mut targets) = next_state_roots(lf);
     let entries = lf.covariance.entries.clone();
     for (slot, &(i, j)) in entries.iter().enumerate() {
         let mut terms = Vec::new();
@@ -229,7 +226,7 @@ fn expanded(
             program: cse(&lf.model.graph, &roots),
             targets,
         }],
-        moved_states: moved.iter().map(|&(i, _)| i).collect(),
+        moved_states: moved,
         renormalize,
     }
 }
