@@ -6,8 +6,5 @@
 # Usage: bash scripts/firmware-figures.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# The generated functions' thousands of nested `let` scopes overflow rustc's default
-# stack when the generated crate is built with debug info (test profile).
-export RUST_MIN_STACK="${RUST_MIN_STACK:-67108864}"
 FIRMWARE_RECORD=1 cargo test -p estimator-tests --test firmware_budget \
   flash_and_instructions -- --nocapture

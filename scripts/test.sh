@@ -19,9 +19,6 @@ if ! command -v qemu-system-arm >/dev/null || ! command -v arm-none-eabi-objdump
     echo "warning: install qemu-system-arm and binutils-arm-none-eabi for the firmware tests" >&2
   fi
 fi
-# The generated functions' thousands of nested `let` scopes overflow rustc's default stack
-# when the generated crate is built with debug info (test profile).
-export RUST_MIN_STACK="${RUST_MIN_STACK:-67108864}"
 
 echo "== format and lints"
 cargo fmt --all --check

@@ -1008,6 +1008,7 @@ impl Emitter<'_> {
         let mut out = TokenStream::new();
         let mut alias: Vec<TokenStream> = Vec::new();
         let mut named = vec![false; program.temps.len()];
+        let mut alias_uses: Vec<usize> = Vec::new();
         let mut target_names: Vec<Ident> = Vec::with_capacity(step.targets.len());
         for target in &step.targets {
             let name = match *target {
@@ -1043,6 +1044,9 @@ impl Emitter<'_> {
                     temp_names[*t as usize] = name.clone();
                 }
                 other => {
+                    if let Operand::Temp(t) = other {
+                        alias_uses.push(*t as usize);
+                    }
                     let value = self.operand(other, &temp_names);
                     alias.push(quote!(let #name: Scalar = #value;));
                 }
@@ -1054,6 +1058,7 @@ impl Emitter<'_> {
             }
         }
         // Aliases of temps that were already named must come after the temps.
+        let mut stmts: Vec<TokenStream> = Vec::with_capacity(program.temps.len());
         for (t, instr) in program.temps.iter().enumerate() {
             let name = temp_names[t].clone();
             let rhs = match instr {
@@ -1083,7 +1088,48 @@ impl Emitter<'_> {
                     quote!(#f(#a))
                 }
             };
-            out.extend(quote!(let #name: Scalar = #rhs;));
+            stmts.push(quote!(let #name: Scalar = #rhs;));
+        }
+        // Long runs of `let`s nest one debug scope each; thousands of them overflow rustc
+        // while it writes debug info. Runs longer than CHUNK become blocks that return, as
+        // a tuple, the temporaries read after them.
+        const CHUNK: usize = 192;
+        if stmts.len() <= CHUNK {
+            out.extend(stmts);
+        } else {
+            let n = program.temps.len();
+            let mut last_use = vec![0usize; n];
+            for (j, instr) in program.temps.iter().enumerate() {
+                for o in instr.operands() {
+                    if let Operand::Temp(t) = o {
+                        last_use[t as usize] = j;
+                    }
+                }
+            }
+            let mut live_at_end = named.clone();
+            for t in alias_uses {
+                live_at_end[t] = true;
+            }
+            let mut start = 0;
+            while start < n {
+                let end = (start + CHUNK).min(n);
+                let live: Vec<Ident> = (start..end)
+                    .filter(|&t| live_at_end[t] || last_use[t] >= end)
+                    .map(|t| temp_names[t].clone())
+                    .collect();
+                let body = &stmts[start..end];
+                if live.is_empty() {
+                    out.extend(body.iter().cloned());
+                } else {
+                    out.extend(quote! {
+                        let (#(#live,)*) = {
+                            #(#body)*
+                            (#(#live,)*)
+                        };
+                    });
+                }
+                start = end;
+            }
         }
         for a in alias {
             out.extend(a);
