@@ -10,7 +10,7 @@
 
 use estimator_spec::model::Estimator;
 use estimator_tests::harness::cases::{measurement, spec_for};
-use estimator_tests::harness::compare::{cov_deviation, state_deviation};
+use estimator_tests::harness::compare::{filter_deviation, state_deviation};
 use estimator_tests::harness::{CovPattern, Deviation, EquivCase, GeneratedFilter, Tolerance};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -57,18 +57,7 @@ fn check_predict<G: GeneratedFilter>(name: &str, tol: Tolerance) {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let what = format!("{name} {} predict seed {seed}", G::PRECISION);
         assert_no_leak(&pattern, &reference.p, &what);
-        let d = state_deviation(
-            &gen.x(),
-            &reference.x,
-            &[&case.x, &reference.x],
-            &[&case.p, &reference.p],
-        )
-        .max(cov_deviation(
-            &gen.p(),
-            &reference.p,
-            &[&case.p, &reference.p],
-            &pattern,
-        ));
+        let d = filter_deviation(&gen, &reference, &case, &pattern);
         assert!(
             d.within(tol),
             "{what}: relative error {:e} at {}",
@@ -121,18 +110,7 @@ fn check_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 &[],
             ));
             assert!(d.within(tol), "{what}: innovation (ν, s) off: {}", d.at);
-            let d = state_deviation(
-                &gen.x(),
-                &reference.x,
-                &[&case.x, &reference.x],
-                &[&case.p, &reference.p],
-            )
-            .max(cov_deviation(
-                &gen.p(),
-                &reference.p,
-                &[&case.p, &reference.p],
-                &pattern,
-            ));
+            let d = filter_deviation(&gen, &reference, &case, &pattern);
             assert!(
                 d.within(tol),
                 "{what}: relative error {:e} at {}",

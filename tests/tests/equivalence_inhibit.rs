@@ -11,7 +11,7 @@
 //! inhibition path once broke exactly this).
 
 use estimator_tests::harness::cases::{measurement, spec_for};
-use estimator_tests::harness::compare::{cov_deviation, state_deviation};
+use estimator_tests::harness::compare::{cov_deviation, filter_deviation};
 use estimator_tests::harness::{EquivCase, GeneratedFilter, Rejection, Tolerance};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -77,18 +77,7 @@ fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
             gen.update(k, y, &case.inputs)
                 .unwrap_or_else(|e| panic!("{what}: {e}"))
                 .unwrap_or_else(|e| panic!("{what}: the generated code rejects: {e:?}"));
-            let d = state_deviation(
-                &gen.x(),
-                &reference.x,
-                &[&case.x, &reference.x],
-                &[&case.p, &reference.p],
-            )
-            .max(cov_deviation(
-                &gen.p(),
-                &reference.p,
-                &[&case.p, &reference.p],
-                &pattern,
-            ));
+            let d = filter_deviation(&gen, &reference, &case, &pattern);
             assert!(
                 d.within(tol),
                 "{what}: relative error {:e} at {}",

@@ -828,6 +828,22 @@ impl Emitter<'_> {
 
     // ---- function bodies -------------------------------------------------------------
 
+    /// The local holding the current value of state element `i`.
+    fn state_ident(&self, i: usize) -> Ident {
+        let s = self
+            .lf
+            .model
+            .graph
+            .symbol_id(self.lf.model.symbols.states[i]);
+        self.namer.ident(s.expect("state elements are symbols"))
+    }
+
+    /// The local holding the current value of packed covariance slot `k`.
+    fn cov_ident(&self, k: usize) -> Ident {
+        let s = self.lf.model.graph.symbol_id(self.lf.cov_symbols[k]);
+        self.namer.ident(s.expect("covariance slots are symbols"))
+    }
+
     /// Locals read by the steps (symbols of the model and of the covariance).
     fn used_symbols(steps: &[Step]) -> BTreeSet<SymbolId> {
         let mut used = BTreeSet::new();
@@ -1014,23 +1030,11 @@ impl Emitter<'_> {
             let name = match *target {
                 Target::Local(s) => self.namer.ident(s),
                 Target::State(i) => {
-                    let base = self.namer.ident(
-                        self.lf
-                            .model
-                            .graph
-                            .symbol_id(self.lf.model.symbols.states[i])
-                            .expect("symbol"),
-                    );
+                    let base = self.state_ident(i);
                     format_ident!("{}_new", base)
                 }
                 Target::Cov(k) => {
-                    let base = self.namer.ident(
-                        self.lf
-                            .model
-                            .graph
-                            .symbol_id(self.lf.cov_symbols[k])
-                            .expect("symbol"),
-                    );
+                    let base = self.cov_ident(k);
                     format_ident!("{}_new", base)
                 }
             };
@@ -1183,7 +1187,6 @@ impl Emitter<'_> {
         new_state: &[Option<Ident>],
         new_cov: &[Option<Ident>],
     ) -> TokenStream {
-        let lf = self.lf;
         let mut out = TokenStream::new();
         if new_state.iter().any(Option::is_some) {
             let items: Vec<TokenStream> = new_state
@@ -1192,12 +1195,7 @@ impl Emitter<'_> {
                 .map(|(i, n)| match n {
                     Some(n) => quote!(#n),
                     None => {
-                        let v = self.namer.ident(
-                            lf.model
-                                .graph
-                                .symbol_id(lf.model.symbols.states[i])
-                                .expect("symbol"),
-                        );
+                        let v = self.state_ident(i);
                         quote!(#v)
                     }
                 })
@@ -1211,9 +1209,7 @@ impl Emitter<'_> {
                 .map(|(k, n)| match n {
                     Some(n) => quote!(#n),
                     None => {
-                        let v = self
-                            .namer
-                            .ident(lf.model.graph.symbol_id(lf.cov_symbols[k]).expect("symbol"));
+                        let v = self.cov_ident(k);
                         quote!(#v)
                     }
                 })
@@ -1276,12 +1272,7 @@ impl Emitter<'_> {
             &moved,
             &mut |e: &mut Self, i| match &current[i] {
                 Some(n) => n.clone(),
-                None => e.namer.ident(
-                    lf.model
-                        .graph
-                        .symbol_id(lf.model.symbols.states[i])
-                        .expect("symbol"),
-                ),
+                None => e.state_ident(i),
             },
             &mut new_state,
         );
@@ -1374,12 +1365,7 @@ impl Emitter<'_> {
             .map(|&(a, _)| format_ident!("k{}", a))
             .collect();
         for (pos, &(a, _)) in row.u.iter().enumerate() {
-            let x = self.namer.ident(
-                lf.model
-                    .graph
-                    .symbol_id(lf.model.symbols.states[a])
-                    .expect("symbol"),
-            );
+            let x = self.state_ident(a);
             let xn = format_ident!("{}_new", x);
             let u = &u_names[pos];
             correction.extend(quote!(let #xn: Scalar = #x + #u * nu_over_s;));
@@ -1390,12 +1376,7 @@ impl Emitter<'_> {
             correction.extend(quote!(let #k: Scalar = #u * inv_s;));
         }
         for &(slot, pa, pb) in &row.rank_one {
-            let p = self.namer.ident(
-                lf.model
-                    .graph
-                    .symbol_id(lf.cov_symbols[slot])
-                    .expect("symbol"),
-            );
+            let p = self.cov_ident(slot);
             let pn = format_ident!("{}_new", p);
             let (u, k) = (&u_names[pa], &k_names[pb]);
             correction.extend(quote!(let #pn: Scalar = #p - #u * #k;));
@@ -1406,12 +1387,7 @@ impl Emitter<'_> {
             &row.renormalize,
             &mut |e: &mut Self, i| match &current[i] {
                 Some(n) => n.clone(),
-                None => e.namer.ident(
-                    lf.model
-                        .graph
-                        .symbol_id(lf.model.symbols.states[i])
-                        .expect("symbol"),
-                ),
+                None => e.state_ident(i),
             },
             &mut new_state,
         );

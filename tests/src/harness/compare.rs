@@ -107,3 +107,26 @@ pub fn cov_deviation(
     }
     d
 }
+
+/// The worst deviation of a generated filter's state and packed covariance from the
+/// reference's after the same step, each entry scaled by the case it started from and the
+/// reference it ended at.
+pub fn filter_deviation<G: crate::harness::GeneratedFilter>(
+    gen: &G,
+    reference: &crate::ReferenceEkf,
+    case: &crate::harness::EquivCase,
+    pattern: &crate::harness::CovPattern,
+) -> Deviation {
+    state_deviation(
+        &gen.x(),
+        &reference.x,
+        &[&case.x, &reference.x],
+        &[&case.p, &reference.p],
+    )
+    .max(cov_deviation(
+        &gen.p(),
+        &reference.p,
+        &[&case.p, &reference.p],
+        pattern,
+    ))
+}
