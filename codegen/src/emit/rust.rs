@@ -1182,41 +1182,31 @@ impl Emitter<'_> {
         quote!(#[doc = #text])
     }
 
+    /// `self.state.x = [..];` and `self.cov.p = [..];` with the new values where there are
+    /// some (the current locals elsewhere); nothing for an array that does not change.
     fn write_back(
         &mut self,
         new_state: &[Option<Ident>],
         new_cov: &[Option<Ident>],
     ) -> TokenStream {
         let mut out = TokenStream::new();
-        if new_state.iter().any(Option::is_some) {
-            let items: Vec<TokenStream> = new_state
-                .iter()
-                .enumerate()
-                .map(|(i, n)| match n {
-                    Some(n) => quote!(#n),
-                    None => {
-                        let v = self.state_ident(i);
-                        quote!(#v)
-                    }
-                })
-                .collect();
+        if let Some(items) = Self::assigned(new_state, |i| self.state_ident(i)) {
             out.extend(quote!(self.state.x = [#(#items),*];));
         }
-        if new_cov.iter().any(Option::is_some) {
-            let items: Vec<TokenStream> = new_cov
-                .iter()
-                .enumerate()
-                .map(|(k, n)| match n {
-                    Some(n) => quote!(#n),
-                    None => {
-                        let v = self.cov_ident(k);
-                        quote!(#v)
-                    }
-                })
-                .collect();
+        if let Some(items) = Self::assigned(new_cov, |k| self.cov_ident(k)) {
             out.extend(quote!(self.cov.p = [#(#items),*];));
         }
         out
+    }
+
+    /// The new value of every element, or `None` when no element changes.
+    fn assigned(news: &[Option<Ident>], current: impl Fn(usize) -> Ident) -> Option<Vec<Ident>> {
+        news.iter().any(Option::is_some).then(|| {
+            news.iter()
+                .enumerate()
+                .map(|(i, n)| n.clone().unwrap_or_else(|| current(i)))
+                .collect()
+        })
     }
 
     fn predict_fn(&mut self) -> TokenStream {

@@ -8,7 +8,7 @@ use crate::diag::Diagnostic;
 use crate::model::{Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
 
 use super::names::{check_free, describe_type, duplicate, Global, Names};
-use super::state::{duplicate_key, unknown_key};
+use super::state::accept_key;
 use super::types::{Local, Scope};
 use super::values::{constant, per_element, positive, positive_scalar};
 
@@ -215,12 +215,7 @@ pub fn measurement(
                 key, sub, value, ..
             } => (key, sub, value),
         };
-        if !MEASUREMENT_KEYS.contains(&key.text.as_str()) {
-            diags.push(unknown_key(key, "a measurement", &MEASUREMENT_KEYS));
-            continue;
-        }
-        if let Some(first) = seen.insert(key.text.clone(), key.span) {
-            diags.push(duplicate_key(key, first));
+        if !accept_key(key, "a measurement", &MEASUREMENT_KEYS, &mut seen, diags) {
             continue;
         }
         if let Some(sub) = sub {

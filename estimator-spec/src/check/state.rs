@@ -28,12 +28,7 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                 key, sub, value, ..
             } => (key, sub, value),
         };
-        if !KEYS.contains(&key.text.as_str()) {
-            diags.push(unknown_key(key, "a state block", &KEYS));
-            continue;
-        }
-        if let Some(first) = seen.insert(key.text.clone(), key.span) {
-            diags.push(duplicate_key(key, first));
+        if !accept_key(key, "a state block", &KEYS, &mut seen, diags) {
             continue;
         }
         if key.text != "noise" {
@@ -134,6 +129,26 @@ pub fn unknown_key(key: &Name, place: &str, keys: &[&str]) -> Diagnostic {
         Some(s) => d.note(format!("did you mean `{s}`?")),
         None => d.note(format!("expected one of: {}", keys.join(", "))),
     }
+}
+
+/// Checks one `key = value` of a block body: a known key, given once. Reports the problem
+/// and returns `false` otherwise.
+pub fn accept_key(
+    key: &Name,
+    place: &str,
+    keys: &[&str],
+    seen: &mut HashMap<String, Span>,
+    diags: &mut Vec<Diagnostic>,
+) -> bool {
+    if !keys.contains(&key.text.as_str()) {
+        diags.push(unknown_key(key, place, keys));
+        return false;
+    }
+    if let Some(first) = seen.insert(key.text.clone(), key.span) {
+        diags.push(duplicate_key(key, first));
+        return false;
+    }
+    true
 }
 
 pub fn duplicate_key(key: &Name, first: Span) -> Diagnostic {
