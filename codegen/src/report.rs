@@ -307,11 +307,30 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
             Some(lf.row_gain_ops(row)),
         );
     }
+    // Fused vector updates, against their rows fused one by one (`dense`: the rows' dense sum).
+    for v in lf.vectors.iter().filter(|v| v.fused) {
+        let ops = lf.vector_ops(v);
+        let mut d = OpCount::default();
+        for &k in &v.rows {
+            d += dense::row(n);
+            d += lf.row_h_ops(&lf.rows[k]);
+        }
+        line(
+            &format!(
+                "update_{} (fused)",
+                lf.spec.measurements[v.measurement].name
+            ),
+            &ops,
+            &d,
+            None,
+        );
+    }
     let _ = writeln!(
         out,
         "(ops: add counts add and sub; an FMA would count as two; `dense` is the textbook \
          n×n formulation of the same step; renormalisation and rejection checks are not in `total`; \
-         `gain` is K = P Hᵀ/s alone, given H)"
+         `gain` is K = P Hᵀ/s alone, given H; `(fused)`: a measurement's rows in one vector \
+         update, P corrected once)"
     );
     out
 }

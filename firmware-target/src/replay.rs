@@ -1,20 +1,20 @@
 //! Replays the log through the generated f32 tracking filter, in a runtime's order: every
-//! 40 ms tick `predict(Te)`, then the gyro rows x, y, z, the accelerometer rows x, y, z,
-//! the magnetometer rows x, y, z when a magnetometer sample arrived, and the GPS position
-//! and velocity rows when a fix arrived.
+//! 40 ms tick `predict(Te)`, then the gyro and accelerometer vector updates (rows x, y, z
+//! each, fused), the magnetometer update when a magnetometer sample arrived, and the GPS
+//! position and velocity updates when a fix arrived.
 //!
 //! Shared by the firmware and the host test (`tests/tests/firmware_qemu.rs` includes this
 //! file and `log.rs` with `#[path]`), so both run the same calls in the same order.
 //!
 //! Each generated function is called through a `#[no_mangle]`, `#[inline(never)]` wrapper
-//! (`filter_predict`, `filter_gyro_x`, …): the generated body is inlined into its wrapper
-//! and nowhere else, so the ELF has one symbol per filter function to size and disassemble.
-//! Rows are dispatched at run time ([`fuse`], with the row hidden from the optimiser by
-//! `black_box`), as a runtime fed by a sensor queue would.
+//! (`filter_predict`, `filter_gyro`, …): the generated body is inlined into its wrapper, so
+//! the ELF has one symbol per filter function to size and disassemble. The vector updates are
+//! dispatched at run time (through a table indexed behind `black_box`), as a runtime fed
+//! by a sensor queue would.
 
 use core::hint::black_box;
 
-use generated::f32::tracking::{Filter, Innovation, Inputs, Reject, Row};
+use generated::f32::tracking::{Filter, Innovation, Inputs, Reject};
 
 use crate::log::{Sample, TE};
 
@@ -41,25 +41,19 @@ impl Clock for NoClock {
     }
 }
 
-/// The measured functions: `predict`, then the rows in [`Row::ALL`] order.
-pub const FUNCTIONS: [&str; 16] = [
+/// The measured functions: `predict`, then the vector updates the replay calls (each
+/// reaches its rows' functions, which it runs one by one while states are inhibited).
+pub const FUNCTIONS: [&str; 6] = [
     "filter_predict",
-    "filter_gyro_x",
-    "filter_gyro_y",
-    "filter_gyro_z",
-    "filter_accel_x",
-    "filter_accel_y",
-    "filter_accel_z",
-    "filter_mag_x",
-    "filter_mag_y",
-    "filter_mag_z",
-    "filter_gps_pos_x",
-    "filter_gps_pos_y",
-    "filter_gps_pos_z",
-    "filter_gps_vel_x",
-    "filter_gps_vel_y",
-    "filter_gps_vel_z",
+    "filter_gyro",
+    "filter_accel",
+    "filter_mag",
+    "filter_gps_pos",
+    "filter_gps_vel",
 ];
+
+/// Index in [`FUNCTIONS`] of the first vector update.
+const FIRST_VECTOR: usize = 1;
 
 /// `x ← f(x)`, `P ← F P Fᵀ + Qd` over `dt`.
 #[no_mangle]
@@ -68,47 +62,35 @@ pub fn filter_predict(f: &mut Filter, dt: f32) {
     f.predict(dt, &Inputs {});
 }
 
-macro_rules! row_wrappers {
-    ($($row:ident => $name:ident = $method:ident),* $(,)?) => {
+macro_rules! vector_wrappers {
+    ($($name:ident = $method:ident),* $(,)?) => {
         $(
-            #[doc = concat!("`Filter::", stringify!($method), "` behind its own symbol.")]
+            #[doc = concat!("`Filter::", stringify!($method), "` (three rows fused) behind its own symbol.")]
             #[no_mangle]
             #[inline(never)]
-            pub fn $name(f: &mut Filter, y: f32) -> Result<Innovation, Reject> {
+            pub fn $name(f: &mut Filter, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
                 f.$method(y)
             }
         )*
-
-        /// Fuses one row chosen at run time (rows switched off in `Filter::rows` are
-        /// rejected as `Disabled`, as `Filter::update_row` does).
-        pub fn fuse(f: &mut Filter, row: Row, y: f32) -> Result<Innovation, Reject> {
-            if !f.rows.contains(row) {
-                return Err(Reject::Disabled);
-            }
-            match row {
-                $(Row::$row => $name(f, y),)*
-            }
-        }
     };
 }
 
-row_wrappers! {
-    GyroX => filter_gyro_x = update_gyro_x,
-    GyroY => filter_gyro_y = update_gyro_y,
-    GyroZ => filter_gyro_z = update_gyro_z,
-    AccelX => filter_accel_x = update_accel_x,
-    AccelY => filter_accel_y = update_accel_y,
-    AccelZ => filter_accel_z = update_accel_z,
-    MagX => filter_mag_x = update_mag_x,
-    MagY => filter_mag_y = update_mag_y,
-    MagZ => filter_mag_z = update_mag_z,
-    GpsPosX => filter_gps_pos_x = update_gps_pos_x,
-    GpsPosY => filter_gps_pos_y = update_gps_pos_y,
-    GpsPosZ => filter_gps_pos_z = update_gps_pos_z,
-    GpsVelX => filter_gps_vel_x = update_gps_vel_x,
-    GpsVelY => filter_gps_vel_y = update_gps_vel_y,
-    GpsVelZ => filter_gps_vel_z = update_gps_vel_z,
+vector_wrappers! {
+    filter_gyro = update_gyro,
+    filter_accel = update_accel,
+    filter_mag = update_mag,
+    filter_gps_pos = update_gps_pos,
+    filter_gps_vel = update_gps_vel,
 }
+
+/// The vector updates, in [`FUNCTIONS`] order from [`FIRST_VECTOR`].
+const VECTORS: [fn(&mut Filter, [f32; 3]) -> [Result<Innovation, Reject>; 3]; 5] = [
+    filter_gyro,
+    filter_accel,
+    filter_mag,
+    filter_gps_pos,
+    filter_gps_vel,
+];
 
 /// Calls and ticks of one measured function.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -131,7 +113,7 @@ pub struct Report {
     /// Rows rejected: non-finite measurement, non-positive variance, gate, disabled.
     pub rejected: [u32; 4],
     /// Per function, in [`FUNCTIONS`] order.
-    pub cost: [FnCost; 16],
+    pub cost: [FnCost; 6],
     /// Ticks of the IMU part of every step (predict + 3 gyro + 3 accelerometer rows).
     pub imu_ticks: u64,
     /// Largest IMU part of one step.
@@ -172,24 +154,6 @@ impl Report {
     }
 }
 
-const IMU_ROWS: [Row; 6] = [
-    Row::GyroX,
-    Row::GyroY,
-    Row::GyroZ,
-    Row::AccelX,
-    Row::AccelY,
-    Row::AccelZ,
-];
-const MAG_ROWS: [Row; 3] = [Row::MagX, Row::MagY, Row::MagZ];
-const GPS_ROWS: [Row; 6] = [
-    Row::GpsPosX,
-    Row::GpsPosY,
-    Row::GpsPosZ,
-    Row::GpsVelX,
-    Row::GpsVelY,
-    Row::GpsVelZ,
-];
-
 /// Runs the whole log through `filter`, timing every call with `clock`.
 pub fn replay<C: Clock>(filter: &mut Filter, log: &[Sample], clock: &mut C) -> Report {
     let mut report = Report::default();
@@ -200,43 +164,21 @@ pub fn replay<C: Clock>(filter: &mut Filter, log: &[Sample], clock: &mut C) -> R
         let t1 = clock.now();
         let predict = C::elapsed(t0, t1);
         report.charge(0, predict);
-        let mut imu = predict;
-        let ys = [
-            sample.gyro[0],
-            sample.gyro[1],
-            sample.gyro[2],
-            sample.accel[0],
-            sample.accel[1],
-            sample.accel[2],
-        ];
-        for (&row, &y) in IMU_ROWS.iter().zip(ys.iter()) {
-            imu += timed_fuse(filter, row, y, clock, &mut report);
-        }
+        let imu = predict
+            + timed_vector(filter, 0, sample.gyro, clock, &mut report)
+            + timed_vector(filter, 1, sample.accel, clock, &mut report);
         report.imu_ticks += u64::from(imu);
         report.imu_ticks_max = report.imu_ticks_max.max(imu);
         if sample.mag_due {
             report.mag_steps += 1;
-            let mut mag = 0;
-            for (&row, &y) in MAG_ROWS.iter().zip(sample.mag.iter()) {
-                mag += timed_fuse(filter, row, y, clock, &mut report);
-            }
+            let mag = timed_vector(filter, 2, sample.mag, clock, &mut report);
             report.mag_ticks += u64::from(mag);
             report.mag_ticks_max = report.mag_ticks_max.max(mag);
         }
         if sample.gps_due {
             report.gps_steps += 1;
-            let ys = [
-                sample.gps_pos[0],
-                sample.gps_pos[1],
-                sample.gps_pos[2],
-                sample.gps_vel[0],
-                sample.gps_vel[1],
-                sample.gps_vel[2],
-            ];
-            let mut gps = 0;
-            for (&row, &y) in GPS_ROWS.iter().zip(ys.iter()) {
-                gps += timed_fuse(filter, row, y, clock, &mut report);
-            }
+            let gps = timed_vector(filter, 3, sample.gps_pos, clock, &mut report)
+                + timed_vector(filter, 4, sample.gps_vel, clock, &mut report);
             report.gps_ticks += u64::from(gps);
             report.gps_ticks_max = report.gps_ticks_max.max(gps);
         }
@@ -244,19 +186,23 @@ pub fn replay<C: Clock>(filter: &mut Filter, log: &[Sample], clock: &mut C) -> R
     report
 }
 
-/// One row through [`fuse`], counted and timed; returns its ticks.
-fn timed_fuse<C: Clock>(
+/// Vector update `k` of [`VECTORS`] (chosen at run time, hidden from the optimiser),
+/// counted and timed; returns its ticks.
+fn timed_vector<C: Clock>(
     filter: &mut Filter,
-    row: Row,
-    y: f32,
+    k: usize,
+    y: [f32; 3],
     clock: &mut C,
     report: &mut Report,
 ) -> u32 {
+    let update = VECTORS.get(black_box(k)).copied().unwrap_or(filter_gps_vel);
     let t0 = clock.now();
-    let result = fuse(filter, black_box(row), y);
+    let results = update(filter, y);
     let t1 = clock.now();
     let ticks = C::elapsed(t0, t1);
-    report.count(result);
-    report.charge(1 + row.index(), ticks);
+    for result in results {
+        report.count(result);
+    }
+    report.charge(FIRST_VECTOR + k, ticks);
     ticks
 }

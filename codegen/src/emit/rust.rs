@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 
 use estimator_spec::model::{Estimator, Precision, Type};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
-use quote::{format_ident, quote};
+use quote::{format_ident, quote, ToTokens};
 
 use super::names::Namer;
 use crate::lower::{FunctionOps, LoweredFilter, Renormalize, RowFn, Step, Target};
@@ -81,6 +81,8 @@ struct Emitter<'a> {
     precision: Precision,
     rank_one: RankOneStyle,
     namer: Namer,
+    /// The packed slot of each covariance symbol.
+    cov_slot_of: std::collections::BTreeMap<SymbolId, usize>,
 }
 
 fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
@@ -90,6 +92,12 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
         precision: opts.precision,
         rank_one: opts.rank_one,
         namer: Namer::new(lf),
+        cov_slot_of: lf
+            .cov_symbols
+            .iter()
+            .enumerate()
+            .filter_map(|(slot, &e)| Some((lf.model.graph.symbol_id(e)?, slot)))
+            .collect(),
     };
     let scalar = match opts.precision {
         Precision::F32 => quote!(f32),
@@ -139,6 +147,24 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
             .collect::<Vec<_>>()
             .join("; ")
     );
+    let n_meas = Literal::usize_unsuffixed(lf.spec.measurements.len());
+    let meas_names: Vec<&str> = lf
+        .spec
+        .measurements
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect();
+    let meas_rows: Vec<TokenStream> = (0..lf.spec.measurements.len())
+        .map(|m| {
+            let first = lf.rows.iter().position(|r| r.measurement == m).unwrap_or(0);
+            let len = lf.rows.iter().filter(|r| r.measurement == m).count();
+            let (first, len) = (
+                Literal::usize_unsuffixed(first),
+                Literal::usize_unsuffixed(len),
+            );
+            quote!((#first, #len))
+        })
+        .collect();
     let state_struct = e.state_struct();
     let cov_struct = e.covariance_struct();
     let params_struct = e.params_struct();
@@ -148,9 +174,11 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
     let rows: Vec<TokenStream> = lf.rows.iter().map(|r| e.row_fn(r)).collect();
     let vector_fns = e.vector_fns();
     let dispatch = e.dispatch_fn();
+    let measurement_dispatch = e.measurement_dispatch_fn();
     let init = e.init_fn();
     let masks = e.mask_types();
     let helpers = e.correction_helpers();
+    let sqrt_helper = e.sqrt_helper();
     quote! {
         #doc
         #[doc = #blocks_doc]
@@ -172,6 +200,10 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
         pub const STATE_NAMES: [&str; N_STATES] = [#(#state_names),*];
         /// Names of the measurement rows, in row order.
         pub const ROW_NAMES: [&str; N_ROWS] = [#(#row_names),*];
+        /// Names of the measurements, in spec order.
+        pub const MEASUREMENT_NAMES: [&str; #n_meas] = [#(#meas_names),*];
+        /// Per measurement: its first row (an index into [`ROW_NAMES`]) and its number of rows.
+        pub const MEASUREMENT_ROWS: [(usize, usize); #n_meas] = [#(#meas_rows),*];
         /// Row of each packed covariance slot.
         pub const COV_ROW: [usize; N_COV] = [#(#cov_rows),*];
         /// Column of each packed covariance slot (`COV_ROW[k] <= COV_COL[k]`).
@@ -228,8 +260,10 @@ fn module_tokens(lf: &LoweredFilter, opts: &RustOptions) -> TokenStream {
             #(#rows)*
             #vector_fns
             #dispatch
+            #measurement_dispatch
             #helpers
         }
+        #sqrt_helper
     }
 }
 
@@ -988,7 +1022,50 @@ impl Emitter<'_> {
         }
     }
 
+    /// f32 modules: `fpu_sqrtf`, the FPU's `vsqrt.f32` on hard-float ARM (a Cortex-M4F
+    /// runs it as one instruction where libm's `sqrtf` is a ~45-instruction software
+    /// routine) and `libm::sqrtf` elsewhere. Both round correctly: the results are the same.
+    fn sqrt_helper(&self) -> TokenStream {
+        if self.precision != Precision::F32 {
+            return TokenStream::new();
+        }
+        quote! {
+            /// `√x`, correctly rounded: `vsqrt.f32` on hard-float ARM, `libm::sqrtf` elsewhere.
+            #[allow(dead_code)]
+            #[inline(always)]
+            fn fpu_sqrtf(x: f32) -> f32 {
+                #[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+                {
+                    let bits: u32;
+                    // SAFETY: `s0` is saved and restored around its use, the value goes in
+                    // and out through core registers, and no memory the program sees is
+                    // touched (the FPU-register class needs an unstable target feature).
+                    unsafe {
+                        core::arch::asm!(
+                            "vpush {{s0}}",
+                            "vmov s0, {x}",
+                            "vsqrt.f32 s0, s0",
+                            "vmov {r}, s0",
+                            "vpop {{s0}}",
+                            x = in(reg) x.to_bits(),
+                            r = lateout(reg) bits,
+                            options(pure, nomem),
+                        );
+                    }
+                    f32::from_bits(bits)
+                }
+                #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+                {
+                    libm::sqrtf(x)
+                }
+            }
+        }
+    }
+
     fn call(&self, f: Func) -> TokenStream {
+        if (f, self.precision) == (Func::Sqrt, Precision::F32) {
+            return quote!(fpu_sqrtf);
+        }
         let name = match (f, self.precision) {
             (Func::Sqrt, Precision::F64) => "sqrt",
             (Func::Sqrt, Precision::F32) => "sqrtf",
@@ -1014,14 +1091,23 @@ impl Emitter<'_> {
         step: &Step,
         counter: &mut usize,
         new_state: &mut [Option<Ident>],
-        new_cov: &mut [Option<Ident>],
     ) -> TokenStream {
         let program = &step.program;
+        let mut out = TokenStream::new();
+        if step.load_cov {
+            // The entries as they are now, read where the step starts.
+            for sym in Self::used_symbols(std::slice::from_ref(step)) {
+                if let Some(&slot) = self.cov_slot_of.get(&sym) {
+                    let name = self.namer.ident(sym);
+                    let slot = Literal::usize_unsuffixed(slot);
+                    out.extend(quote!(let #name: Scalar = self.cov.p[#slot];));
+                }
+            }
+        }
         let mut temp_names: Vec<Ident> = (0..program.temps.len())
             .map(|t| format_ident!("t{}", *counter + t))
             .collect();
         *counter += program.temps.len();
-        let mut out = TokenStream::new();
         let mut alias: Vec<TokenStream> = Vec::new();
         let mut named = vec![false; program.temps.len()];
         let mut alias_uses: Vec<usize> = Vec::new();
@@ -1040,25 +1126,33 @@ impl Emitter<'_> {
             };
             target_names.push(name);
         }
+        // A new covariance entry is stored as soon as it is computed: writing the whole
+        // triangle back at the end would keep every new entry live (and spilled) until then.
+        let mut store_after: Vec<Option<usize>> = vec![None; program.temps.len()];
         for (k, (target, out_op)) in step.targets.iter().zip(&program.outputs).enumerate() {
             let name = target_names[k].clone();
+            let store = match *target {
+                Target::Cov(slot) => Some(Self::cov_store(slot, &name)),
+                _ => None,
+            };
             match out_op {
                 Operand::Temp(t) if !named[*t as usize] => {
                     named[*t as usize] = true;
                     temp_names[*t as usize] = name.clone();
+                    if let Target::Cov(slot) = *target {
+                        store_after[*t as usize] = Some(slot);
+                    }
                 }
                 other => {
                     if let Operand::Temp(t) = other {
                         alias_uses.push(*t as usize);
                     }
                     let value = self.operand(other, &temp_names);
-                    alias.push(quote!(let #name: Scalar = #value;));
+                    alias.push(quote!(let #name: Scalar = #value; #store));
                 }
             }
-            match *target {
-                Target::State(i) => new_state[i] = Some(name),
-                Target::Cov(slot) => new_cov[slot] = Some(name),
-                Target::Local(_) => {}
+            if let Target::State(i) = *target {
+                new_state[i] = Some(name);
             }
         }
         // Aliases of temps that were already named must come after the temps.
@@ -1092,7 +1186,8 @@ impl Emitter<'_> {
                     quote!(#f(#a))
                 }
             };
-            stmts.push(quote!(let #name: Scalar = #rhs;));
+            let store = store_after[t].map(|slot| Self::cov_store(slot, &name));
+            stmts.push(quote!(let #name: Scalar = #rhs; #store));
         }
         // Long runs of `let`s nest one debug scope each; thousands of them overflow rustc
         // while it writes debug info. Runs longer than CHUNK become blocks that return, as
@@ -1138,6 +1233,11 @@ impl Emitter<'_> {
         for a in alias {
             out.extend(a);
         }
+        // A step whose every output is stored gets a block of its own: nothing it binds is
+        // read later, and rustc's debug info nests one scope per `let` of a function.
+        if !step.targets.is_empty() && step.targets.iter().all(|t| matches!(t, Target::Cov(_))) {
+            return quote!({ #out });
+        }
         out
     }
 
@@ -1182,45 +1282,39 @@ impl Emitter<'_> {
         quote!(#[doc = #text])
     }
 
-    /// `self.state.x = [..];` and `self.cov.p = [..];` with the new values where there are
-    /// some (the current locals elsewhere); nothing for an array that does not change.
-    fn write_back(
-        &mut self,
-        new_state: &[Option<Ident>],
-        new_cov: &[Option<Ident>],
-    ) -> TokenStream {
-        let mut out = TokenStream::new();
-        if let Some(items) = Self::assigned(new_state, |i| self.state_ident(i)) {
-            out.extend(quote!(self.state.x = [#(#items),*];));
+    /// `self.state.x = [..];` with the new values where there are some (the current locals
+    /// elsewhere); nothing when no state changes. Covariance entries are stored in place
+    /// as they are computed ([`Self::cov_store`]).
+    fn write_back(&mut self, new_state: &[Option<Ident>]) -> TokenStream {
+        if !new_state.iter().any(Option::is_some) {
+            return TokenStream::new();
         }
-        if let Some(items) = Self::assigned(new_cov, |k| self.cov_ident(k)) {
-            out.extend(quote!(self.cov.p = [#(#items),*];));
-        }
-        out
+        let items = new_state
+            .iter()
+            .enumerate()
+            .map(|(i, n)| n.clone().unwrap_or_else(|| self.state_ident(i)));
+        quote!(self.state.x = [#(#items),*];)
     }
 
-    /// The new value of every element, or `None` when no element changes.
-    fn assigned(news: &[Option<Ident>], current: impl Fn(usize) -> Ident) -> Option<Vec<Ident>> {
-        news.iter().any(Option::is_some).then(|| {
-            news.iter()
-                .enumerate()
-                .map(|(i, n)| n.clone().unwrap_or_else(|| current(i)))
-                .collect()
-        })
+    /// `self.cov.p[slot] = value;`: a constant index into the packed triangle, checked at
+    /// compile time, so no bounds check is generated.
+    fn cov_store(slot: usize, value: &impl ToTokens) -> TokenStream {
+        let slot = proc_macro2::Literal::usize_unsuffixed(slot);
+        quote!(self.cov.p[#slot] = #value;)
     }
 
     fn predict_fn(&mut self) -> TokenStream {
         let lf = self.lf;
         let pred = &lf.predict;
-        let used = Self::used_symbols(&pred.steps);
+        let mut used = Self::used_symbols(&pred.steps);
+        // Steps that read the covariance as it is when they start load it themselves.
+        let plain: Vec<Step> = pred.steps.iter().filter(|s| !s.load_cov).cloned().collect();
+        let read_up_front = Self::used_symbols(&plain);
+        used.retain(|s| !self.cov_slot_of.contains_key(s) || read_up_front.contains(s));
         let n = lf.spec.state_len();
         // Unmoved states are needed in the write-back; renormalised blocks are read.
         let extra: Vec<usize> = (0..n).collect();
-        let prologue = self.prologue(
-            &used,
-            &extra,
-            &(0..lf.covariance.stored()).collect::<Vec<_>>(),
-        );
+        let prologue = self.prologue(&used, &extra, &[]);
         let dt_sym = lf
             .model
             .graph
@@ -1245,11 +1339,10 @@ impl Emitter<'_> {
             quote!(_inputs)
         };
         let mut new_state = vec![None; n];
-        let mut new_cov = vec![None; lf.covariance.stored()];
         let mut counter = 0;
         let mut body = TokenStream::new();
         for step in &pred.steps {
-            body.extend(self.step(step, &mut counter, &mut new_state, &mut new_cov));
+            body.extend(self.step(step, &mut counter, &mut new_state));
         }
         let moved: Vec<Renormalize> = pred
             .renormalize
@@ -1267,7 +1360,7 @@ impl Emitter<'_> {
             &mut new_state,
         );
         current.clear();
-        let write = self.write_back(&new_state, &new_cov);
+        let write = self.write_back(&new_state);
         let ops = Self::ops_doc(&lf.predict_ops());
         let doc =
             format!(
@@ -1318,8 +1411,7 @@ impl Emitter<'_> {
         let fname = format_ident!("update_{}", row.name);
         let used = Self::used_symbols(&row.steps);
         let all_states: Vec<usize> = (0..lf.spec.state_len()).collect();
-        let all_cov: Vec<usize> = (0..lf.covariance.stored()).collect();
-        let prologue = self.prologue(&used, &all_states, &all_cov);
+        let prologue = self.prologue(&used, &all_states, &[]);
         let inputs_used = lf.model.symbols.inputs.iter().any(|&e| {
             lf.model
                 .graph
@@ -1334,11 +1426,10 @@ impl Emitter<'_> {
         };
         let n = lf.spec.state_len();
         let mut new_state = vec![None; n];
-        let mut new_cov = vec![None; lf.covariance.stored()];
         let mut counter = 0;
         let mut body = TokenStream::new();
         for step in &row.steps {
-            body.extend(self.step(step, &mut counter, &mut new_state, &mut new_cov));
+            body.extend(self.step(step, &mut counter, &mut new_state));
         }
         let h = self.namer.ident(row.h);
         let s = self.namer.ident(row.s);
@@ -1365,12 +1456,12 @@ impl Emitter<'_> {
             let u = &u_names[pos];
             correction.extend(quote!(let #k: Scalar = #u * inv_s;));
         }
+        // In place, reading each entry where it is corrected: loading the triangle up front
+        // would keep it live across the whole correction.
         for &(slot, pa, pb) in &row.rank_one {
-            let p = self.cov_ident(slot);
-            let pn = format_ident!("{}_new", p);
             let (u, k) = (&u_names[pa], &k_names[pb]);
-            correction.extend(quote!(let #pn: Scalar = #p - #u * #k;));
-            new_cov[slot] = Some(pn);
+            let slot = Literal::usize_unsuffixed(slot);
+            correction.extend(quote!(self.cov.p[#slot] -= #u * #k;));
         }
         let mut current = new_state.clone();
         let renorm = self.renormalize(
@@ -1382,7 +1473,7 @@ impl Emitter<'_> {
             &mut new_state,
         );
         current.clear();
-        let write = self.write_back(&new_state, &new_cov);
+        let write = self.write_back(&new_state);
         let u_full: Vec<TokenStream> = (0..n)
             .map(|a| match row.u.iter().position(|&(b, _)| b == a) {
                 Some(pos) => {
@@ -1460,11 +1551,11 @@ impl Emitter<'_> {
 
     fn vector_fns(&mut self) -> TokenStream {
         let mut out = TokenStream::new();
-        for (m, meas) in self.spec.measurements.iter().enumerate() {
-            let rows: Vec<&RowFn> = self.lf.rows.iter().filter(|r| r.measurement == m).collect();
-            if rows.len() < 2 {
-                continue;
-            }
+        let lf = self.lf;
+        for v in &lf.vectors {
+            let m = v.measurement;
+            let meas = &self.spec.measurements[m];
+            let rows: Vec<&RowFn> = v.rows.iter().map(|&k| &lf.rows[k]).collect();
             let fname = format_ident!("update_{}", meas.name);
             let n = rows.len();
             let needs_inputs = rows.iter().any(|r| self.row_needs_inputs(r));
@@ -1489,19 +1580,269 @@ impl Emitter<'_> {
             } else {
                 quote!()
             };
-            let doc = format!(
-                " Fuses the {} rows of `{}` in order, one scalar update each (rows switched off in [`Filter::rows`] give [`Reject::Disabled`]).",
-                n, meas.name
-            );
-            out.extend(quote! {
-                #[doc = #doc]
-                pub fn #fname(&mut self, y: [Scalar; #n] #inputs_param) -> [Result<Innovation, Reject>; #n] {
-                    let [#(#ys),*] = y;
-                    [#(#calls),*]
-                }
-            });
+            let sequential = quote! {
+                let [#(#ys),*] = y;
+                [#(#calls),*]
+            };
+            let looped = self.rank_one.looped(rows[0].rank_one.len());
+            if v.fused && !looped {
+                let body = self.fused_vector_body(v, &ys);
+                let ops = Self::ops_doc(&lf.vector_ops(v));
+                let doc = format!(
+                    " Fuses the {} rows of `{}` in order, with the scalar-update semantics of calling each row's function in turn: each row's gain is computed against P less the earlier accepted rows' corrections, the state is corrected (and renormalised) row by row, and P is corrected once, in one pass over the {} stored entries the rows touch. Rows switched off in [`Filter::rows`] give [`Reject::Disabled`]; with states inhibited, the rows run one after the other.",
+                    n, meas.name, rows[0].rank_one.len()
+                );
+                out.extend(quote! {
+                    #[doc = #doc]
+                    #ops
+                    #[allow(clippy::too_many_lines, clippy::similar_names, unused_variables)]
+                    pub fn #fname(&mut self, y: [Scalar; #n] #inputs_param) -> [Result<Innovation, Reject>; #n] {
+                        if !self.inhibit.is_empty() {
+                            #sequential
+                        } else {
+                            #body
+                        }
+                    }
+                });
+            } else {
+                let doc = format!(
+                    " Fuses the {} rows of `{}` in order, one scalar update each (rows switched off in [`Filter::rows`] give [`Reject::Disabled`]).",
+                    n, meas.name
+                );
+                out.extend(quote! {
+                    #[doc = #doc]
+                    pub fn #fname(&mut self, y: [Scalar; #n] #inputs_param) -> [Result<Innovation, Reject>; #n] {
+                        #sequential
+                    }
+                });
+            }
         }
         out
+    }
+
+    /// The body of a fused vector update ([`crate::lower::VectorFn::fused`]): one block per
+    /// row giving `(result, u, k)` (zeros when the row is not applied), then the single pass
+    /// `P −= Σᵣ uᵣ kᵣᵀ` in the order the row functions would apply the terms.
+    fn fused_vector_body(&mut self, v: &crate::lower::VectorFn, ys: &[Ident]) -> TokenStream {
+        let lf = self.lf;
+        let meas = &lf.spec.measurements[v.measurement];
+        let gate = format_ident!("gate_{}", meas.name);
+        let support: Vec<usize> = lf.rows[v.rows[0]].u.iter().map(|&(a, _)| a).collect();
+        let len = Literal::usize_unsuffixed(support.len());
+        let gains_u: Vec<Ident> = (0..v.rows.len())
+            .map(|r| format_ident!("gain_u{}", r))
+            .collect();
+        let gains_k: Vec<Ident> = (0..v.rows.len())
+            .map(|r| format_ident!("gain_k{}", r))
+            .collect();
+        let results: Vec<Ident> = (0..v.rows.len())
+            .map(|r| format_ident!("result{}", r))
+            .collect();
+        let all_states: Vec<usize> = (0..lf.spec.state_len()).collect();
+        let mut out = quote!(let [#(#ys),*] = y;);
+        for (r, &k) in v.rows.iter().enumerate() {
+            let row = &lf.rows[k];
+            let variant = format_ident!("{}", camel(&row.name));
+            let used = Self::used_symbols(&row.steps);
+            let prologue = self.prologue(&used, &all_states, &[]);
+            let inputs_prologue = self.inputs_prologue(&used);
+            let mut new_state = vec![None; lf.spec.state_len()];
+            let mut counter = 0;
+            let mut body = TokenStream::new();
+            for step in &row.steps {
+                body.extend(self.step(step, &mut counter, &mut new_state));
+            }
+            let h = self.namer.ident(row.h);
+            let s = self.namer.ident(row.s);
+            let u_names: Vec<Ident> = row
+                .u
+                .iter()
+                .map(|&(_, sym)| self.namer.ident(sym))
+                .collect();
+            // The earlier rows' pending corrections: cₚ = kₚ·Hᵣ, u −= uₚ cₚ, then s anew.
+            let mut correction = TokenStream::new();
+            if r > 0 {
+                for p in 0..r {
+                    let (gu, gk) = (&gains_u[p], &gains_k[p]);
+                    let terms: Vec<TokenStream> = row
+                        .h_entries
+                        .iter()
+                        .filter_map(|&(col, e)| {
+                            let pos =
+                                Literal::usize_unsuffixed(support.iter().position(|&a| a == col)?);
+                            Some(if lf.model.graph.is_one(e) {
+                                quote!(#gk[#pos])
+                            } else {
+                                let h = self.expr_operand(e);
+                                quote!(#h * #gk[#pos])
+                            })
+                        })
+                        .collect();
+                    let c = format_ident!("c{}", p);
+                    correction.extend(quote!(let #c: Scalar = #(#terms)+*;));
+                    for (pos, u) in u_names.iter().enumerate() {
+                        let pos = Literal::usize_unsuffixed(pos);
+                        correction.extend(quote!(let #u: Scalar = #u - #gu[#pos] * #c;));
+                    }
+                }
+                let mut terms: Vec<TokenStream> = row
+                    .h_entries
+                    .iter()
+                    .filter_map(|&(col, e)| {
+                        let u = &u_names[support.iter().position(|&a| a == col)?];
+                        Some(if lf.model.graph.is_one(e) {
+                            quote!(#u)
+                        } else {
+                            let h = self.expr_operand(e);
+                            quote!(#h * #u)
+                        })
+                    })
+                    .collect();
+                terms.push(self.expr_operand(lf.variance_params[v.measurement][row.row]));
+                correction.extend(quote!(let #s: Scalar = #(#terms)+*;));
+            }
+            let mut state_update = TokenStream::new();
+            for (pos, &(a, _)) in row.u.iter().enumerate() {
+                let x = self.state_ident(a);
+                let xn = format_ident!("{}_new", x);
+                let u = &u_names[pos];
+                state_update.extend(quote!(let #xn: Scalar = #x + #u * nu_over_s;));
+                new_state[a] = Some(xn);
+            }
+            let mut current = new_state.clone();
+            let renorm = self.renormalize(
+                &row.renormalize,
+                &mut |e: &mut Self, i| match &current[i] {
+                    Some(n) => n.clone(),
+                    None => e.state_ident(i),
+                },
+                &mut new_state,
+            );
+            current.clear();
+            let write = self.write_back(&new_state);
+            let y = &ys[r];
+            let (result, gu, gk) = (&results[r], &gains_u[r], &gains_k[r]);
+            out.extend(quote! {
+                let (#result, #gu, #gk): (Result<Innovation, Reject>, [Scalar; #len], [Scalar; #len]) =
+                    if !self.rows.contains(Row::#variant) {
+                        (Err(Reject::Disabled), [0.0; #len], [0.0; #len])
+                    } else if !#y.is_finite() {
+                        (Err(Reject::NonFiniteMeasurement), [0.0; #len], [0.0; #len])
+                    } else {
+                        let y: Scalar = #y;
+                        #inputs_prologue
+                        #prologue
+                        let gate: Scalar = self.params.#gate;
+                        #body
+                        #correction
+                        let nu: Scalar = y - #h;
+                        if !(#s > 0.0 && #s.is_finite()) {
+                            (Err(Reject::NonPositiveVariance), [0.0; #len], [0.0; #len])
+                        } else if nu * nu > gate * #s {
+                            (Err(Reject::Gate), [0.0; #len], [0.0; #len])
+                        } else {
+                            let inv_s: Scalar = 1.0 / #s;
+                            let nu_over_s: Scalar = nu * inv_s;
+                            #state_update
+                            #renorm
+                            #write
+                            (Ok(Innovation { nu, s: #s }), [#(#u_names),*], [#(#u_names * inv_s),*])
+                        }
+                    };
+            });
+        }
+        // One pass over the stored entries, the rows' terms in order (rejected rows' are 0·0),
+        // in column tiles: a tile's gains kᵣ stay in registers while its rows stream by
+        // (on a Cortex-M4F's 32 single registers, 8 columns × 3 rows of k plus one row's u).
+        const TILE: usize = 8;
+        let mut entries = lf.rows[v.rows[0]].rank_one.clone();
+        entries.sort_by_key(|&(slot, pa, pb)| (pb / TILE, pa, slot));
+        for &(slot, pa, pb) in &entries {
+            let slot = Literal::usize_unsuffixed(slot);
+            let (pa, pb) = (Literal::usize_unsuffixed(pa), Literal::usize_unsuffixed(pb));
+            let terms = gains_u
+                .iter()
+                .zip(&gains_k)
+                .map(|(gu, gk)| quote!(- #gu[#pa] * #gk[#pb]));
+            out.extend(quote!(self.cov.p[#slot] = self.cov.p[#slot] #(#terms)*;));
+        }
+        out.extend(quote!([#(#results),*]));
+        out
+    }
+
+    /// A constant or a symbol (an H entry, a variance) as an operand.
+    fn expr_operand(&mut self, e: crate::sym::ExprId) -> TokenStream {
+        match *self.lf.model.graph.node(e) {
+            crate::sym::Node::Const(v) => self.scalar_lit(v.get()),
+            _ => {
+                let sym = self
+                    .lf
+                    .model
+                    .graph
+                    .symbol_id(e)
+                    .expect("a constant or a symbol");
+                let id = self.namer.ident(sym);
+                quote!(#id)
+            }
+        }
+    }
+
+    /// `update_measurement`: every row of one measurement, chosen at run time, through its
+    /// vector update (or its one row function).
+    fn measurement_dispatch_fn(&mut self) -> TokenStream {
+        let lf = self.lf;
+        let any_inputs = lf.rows.iter().any(|r| self.row_needs_inputs(r));
+        let inputs_arg = if any_inputs {
+            quote!(inputs)
+        } else {
+            quote!(_inputs)
+        };
+        let arms: Vec<TokenStream> = lf
+            .spec
+            .measurements
+            .iter()
+            .enumerate()
+            .map(|(m, meas)| {
+                let rows: Vec<&RowFn> = lf.rows.iter().filter(|r| r.measurement == m).collect();
+                let index = Literal::usize_unsuffixed(m);
+                let needs_inputs = rows.iter().any(|r| self.row_needs_inputs(r));
+                let pass_inputs = if needs_inputs { quote!(, inputs) } else { quote!() };
+                let ys: Vec<Ident> = (0..rows.len()).map(|k| format_ident!("y{}", k)).collect();
+                let outs: Vec<Ident> = (0..rows.len()).map(|k| format_ident!("out{}", k)).collect();
+                let results: Vec<Ident> = (0..rows.len()).map(|k| format_ident!("r{}", k)).collect();
+                let call = if rows.len() == 1 {
+                    let f = format_ident!("update_{}", rows[0].name);
+                    let v = format_ident!("{}", camel(&rows[0].name));
+                    quote! {
+                        let r0 = if self.rows.contains(Row::#v) { self.#f(*y0 #pass_inputs) } else { Err(Reject::Disabled) };
+                    }
+                } else {
+                    let f = format_ident!("update_{}", meas.name);
+                    quote!(let [#(#results),*] = self.#f([#(*#ys),*] #pass_inputs);)
+                };
+                quote! {
+                    #index => match (y, out) {
+                        ([#(#ys),*], [#(#outs),*]) => {
+                            #call
+                            #(*#outs = #results;)*
+                            true
+                        }
+                        _ => false,
+                    },
+                }
+            })
+            .collect();
+        quote! {
+            /// Fuses every row of measurement `m` (an index into [`MEASUREMENT_NAMES`]):
+            /// `y[k]` is the value of its row `k`, whose result goes to `out[k]`. Returns
+            /// `false`, changing nothing, for an unknown `m` or slices of the wrong length.
+            pub fn update_measurement(&mut self, m: usize, y: &[Scalar], #inputs_arg: &Inputs, out: &mut [Result<Innovation, Reject>]) -> bool {
+                match m {
+                    #(#arms)*
+                    _ => false,
+                }
+            }
+        }
     }
 
     fn dispatch_fn(&mut self) -> TokenStream {

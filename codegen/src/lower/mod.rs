@@ -32,6 +32,10 @@ pub struct Step {
     pub label: &'static str,
     pub program: Program,
     pub targets: Vec<Target>,
+    /// The covariance symbols this step reads stand for the stored entries as they are when
+    /// the step starts (earlier steps may have rewritten them in place), not as they were
+    /// when the function started.
+    pub load_cov: bool,
 }
 
 /// A quaternion block renormalised after predict and update.
@@ -73,7 +77,24 @@ pub struct RowFn {
     pub rank_one: Vec<(usize, usize, usize)>,
     /// Columns of the state where this row's H is non-zero.
     pub h_support: Vec<usize>,
+    /// `(column, value)`: this row's H entries, each a constant, a model symbol or the
+    /// local that the first step computes.
+    pub h_entries: Vec<(usize, ExprId)>,
     pub renormalize: Vec<Renormalize>,
+}
+
+/// The vector update of one measurement with several rows (`update_gyro`).
+#[derive(Clone, Debug)]
+pub struct VectorFn {
+    pub measurement: usize,
+    /// Indices into [`LoweredFilter::rows`], in order.
+    pub rows: Vec<usize>,
+    /// Whether the rows are fused: each row's gain is computed against the covariance
+    /// less the earlier rows' pending corrections (`P⁽ʳ⁾ Hᵣᵀ = P Hᵣᵀ − Σₚ uₚ (kₚ·Hᵣ)`), the
+    /// state is corrected row by row, and P is corrected once, by the sum of the accepted
+    /// rows' rank-one terms, in one pass over the stored triangle. Possible when every row
+    /// has the same `u` support (then the same rank-one entries).
+    pub fused: bool,
 }
 
 /// Op counts of a function, split the way peers and reviewers need them.
@@ -105,6 +126,8 @@ pub struct LoweredFilter {
     pub fixed_params: Vec<usize>,
     pub predict: PredictFn,
     pub rows: Vec<RowFn>,
+    /// One per measurement with two rows or more.
+    pub vectors: Vec<VectorFn>,
 }
 
 /// Options of the lowering.
@@ -216,6 +239,7 @@ impl LoweredFilter {
                 renormalize: renormalize.clone(),
             },
             rows: Vec::new(),
+            vectors: Vec::new(),
         };
         lowered.predict = predict::lower(&mut lowered, &f_rows, renormalize.clone());
         let mut index = 0;
@@ -226,6 +250,23 @@ impl LoweredFilter {
                 index += 1;
             }
         }
+        lowered.vectors = (0..spec.measurements.len())
+            .filter_map(|m| {
+                let rows: Vec<usize> = (0..lowered.rows.len())
+                    .filter(|&k| lowered.rows[k].measurement == m)
+                    .collect();
+                if rows.len() < 2 {
+                    return None;
+                }
+                let support = |k: usize| lowered.rows[k].u.iter().map(|&(a, _)| a);
+                let fused = rows.iter().all(|&k| support(k).eq(support(rows[0])));
+                Some(VectorFn {
+                    measurement: m,
+                    rows,
+                    fused,
+                })
+            })
+            .collect();
         lowered
     }
 
@@ -249,6 +290,35 @@ impl LoweredFilter {
     /// Op counts of one update row with the unrolled correction.
     pub fn row_ops(&self, row: &RowFn) -> FunctionOps {
         self.row_ops_with(row, row.u.len(), row.rank_one.len())
+    }
+
+    /// Op counts of a fused vector update ([`VectorFn::fused`]): every row's `h`, H,
+    /// `u = P Hᵣᵀ` and `s` as in its own function; for row r, per earlier row p,
+    /// `cₚ = kₚ·Hᵣ` and `u −= uₚ cₚ`, then `s = Hᵣ u + r` again; each row's gain and state
+    /// correction; one pass `P −= Σᵣ uᵣ kᵣᵀ` over the rank-one entries.
+    pub fn vector_ops(&self, v: &VectorFn) -> FunctionOps {
+        let mut total = FunctionOps::default();
+        for (r, &k) in v.rows.iter().enumerate() {
+            let row = &self.rows[k];
+            let ops = self.row_ops_with(row, row.u.len(), 0);
+            total.core += ops.core;
+            total.renormalize += ops.renormalize;
+            total.checks += ops.checks;
+            if r > 0 {
+                let nh = row.h_entries.len();
+                let nu = row.u.len();
+                // cₚ and the u correction, per earlier row.
+                total.core.mul += r * (nh + nu);
+                total.core.add += r * (nh.saturating_sub(1) + nu);
+                // s = H u + r recomputed.
+                total.core.mul += nh;
+                total.core.add += nh;
+            }
+        }
+        let touched = self.rows[v.rows[0]].rank_one.len();
+        total.core.mul += v.rows.len() * touched;
+        total.core.add += v.rows.len() * touched;
+        total
     }
 
     /// Op counts of one update row with the looped correction, which runs over every

@@ -1,6 +1,8 @@
 //! Lowering of `predict`: `x ← f(x)`, `P ← F P Fᵀ + Qd` on the stored triangle only.
 //!
-//! Two strategies are built and the one with fewer ops is kept (deterministically):
+//! Three strategies are built and the one with fewer ops is kept (deterministically):
+//! - *chained*: F is factored into elementary factors, each the identity but for one group
+//!   of rows, applied one after the other to P in place (see [`chained`]);
 //! - *staged*: the non-trivial entries of F become locals, then the needed entries of
 //!   `M = F P` (only rows of F that are not unit rows), then each stored entry of the new P
 //!   is `Σ_k F_ak M_bk` over the sparser of its two rows `a`, `b` of F;
@@ -19,6 +21,7 @@ pub(super) fn lower(
     f_rows: &[SparseRow],
     renormalize: Vec<Renormalize>,
 ) -> PredictFn {
+    let chained = chained(lf, f_rows, renormalize.clone());
     let staged = staged(lf, f_rows, renormalize.clone());
     let expanded = expanded(lf, f_rows, renormalize);
     let cost = |p: &PredictFn| {
@@ -29,16 +32,23 @@ pub(super) fn lower(
     };
     if std::env::var_os("ESTC_DEBUG_PREDICT").is_some() {
         eprintln!(
-            "predict strategies: staged {} expanded {}",
+            "predict strategies: chained {} staged {} expanded {}",
+            chained.as_ref().map_or(0, cost),
             cost(&staged),
             cost(&expanded)
         );
     }
-    if cost(&expanded) < cost(&staged) {
-        expanded
-    } else {
-        staged
+    // Ties go to the earlier strategy of this list.
+    let mut best = staged;
+    if cost(&expanded) < cost(&best) {
+        best = expanded;
     }
+    if let Some(c) = chained {
+        if cost(&c) <= cost(&best) {
+            best = c;
+        }
+    }
+    best
 }
 
 /// States whose next value differs from their current value, and their `f`.
@@ -79,6 +89,303 @@ fn next_state_roots(lf: &LoweredFilter) -> (Vec<usize>, Vec<ExprId>, Vec<Target>
     (states, roots, targets)
 }
 
+/// Step 1 of the staged and chained strategies: x⁺ and the compound entries of F (as
+/// locals), evaluated at the prior state. Returns the moved states, F with its compound
+/// entries replaced by their locals, and the step.
+fn next_state_and_f(
+    lf: &mut LoweredFilter,
+    f_rows: &[SparseRow],
+) -> (Vec<usize>, Vec<SparseRow>, Step) {
+    let (moved, mut roots, mut targets) = next_state_roots(lf);
+    let mut f_local: Vec<SparseRow> = Vec::with_capacity(f_rows.len());
+    // An entry that is another's negation (Ω's skew-symmetry) reuses its local, negated:
+    // the sign goes into the additions that use it.
+    let mut local_of: BTreeMap<ExprId, ExprId> = BTreeMap::new();
+    for (i, row) in f_rows.iter().enumerate() {
+        let mut local_row = Vec::with_capacity(row.len());
+        for &(k, e) in row {
+            let simple = matches!(lf.model.graph.node(e), Node::Const(_) | Node::Symbol(_));
+            if simple {
+                local_row.push((k, e));
+                continue;
+            }
+            let negative =
+                matches!(lf.model.graph.node(e), Node::Mul { coef, .. } if coef.get() < 0.0);
+            let base = if negative { lf.model.graph.neg(e) } else { e };
+            let sym = match local_of.get(&base) {
+                Some(&sym) => sym,
+                None => {
+                    let sym = lf.model.graph.symbol(&format!("F{i}_{k}"));
+                    roots.push(base);
+                    targets.push(Target::Local(symbol_id(lf, sym)));
+                    local_of.insert(base, sym);
+                    sym
+                }
+            };
+            let value = if negative {
+                lf.model.graph.neg(sym)
+            } else {
+                sym
+            };
+            local_row.push((k, value));
+        }
+        f_local.push(local_row);
+    }
+    let step = Step {
+        label: "x⁺ = f(x) and the non-constant entries of F",
+        program: cse(&lf.model.graph, &roots),
+        targets,
+        load_cov: false,
+    };
+    (moved, f_local, step)
+}
+
+/// The *chained* strategy. The moved rows of F are grouped (rows that reference each
+/// other's columns, directly or not, form one group) and the groups ordered so that a
+/// group is applied while the columns it references still hold their prior values; then
+/// `F = F_last ⋯ F_first` where each factor is the identity but for one group's rows. A
+/// group whose own block is not the identity and that also references other columns is
+/// split once more, `[F_RR F_RC] = [I F_RC] · [F_RR 0]`: first `x_R ← F_RR x_R`, then
+/// `x_R ← x_R + F_RC x_C`. Each factor `A` updates P in place, `P ← A P Aᵀ`:
+/// 1. `U = A_R· P_·R` where the group's own block needs it (locals, from the prior P);
+/// 2. per column `j` outside the group, `P_Rj ← A_R· P_·j`;
+/// 3. the group's block, `P_RR ← U A_RRᵀ + P_RC A_RCᵀ` with the new `P_RC` of stage 2.
+///
+/// Then `P_ii += Qd_ii`. `None` when an intermediate product would leave the stored
+/// pattern (the pattern is closed under F, not necessarily under each factor).
+fn chained(
+    lf: &mut LoweredFilter,
+    f_rows: &[SparseRow],
+    renormalize: Vec<Renormalize>,
+) -> Option<PredictFn> {
+    let (moved, f_local, first) = next_state_and_f(lf, f_rows);
+    let mut steps = vec![first];
+    let n = f_local.len();
+    let is_moved: Vec<bool> = (0..n).map(|i| !is_unit_row(lf, i, &f_local[i])).collect();
+    // reach[i][k]: moved row i references moved row k's column, directly or not.
+    let mut reach = vec![vec![false; n]; n];
+    for i in (0..n).filter(|&i| is_moved[i]) {
+        for &(k, _) in &f_local[i] {
+            if k != i && is_moved[k] {
+                reach[i][k] = true;
+            }
+        }
+    }
+    for k in 0..n {
+        for i in 0..n {
+            if reach[i][k] {
+                for j in 0..n {
+                    if reach[k][j] {
+                        reach[i][j] = true;
+                    }
+                }
+            }
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut grouped = vec![false; n];
+    for i in (0..n).filter(|&i| is_moved[i]) {
+        if grouped[i] {
+            continue;
+        }
+        let group: Vec<usize> = (i..n)
+            .filter(|&k| k == i || (reach[i][k] && reach[k][i]))
+            .collect();
+        for &k in &group {
+            grouped[k] = true;
+        }
+        groups.push(group);
+    }
+    // A group is applied once no group still to apply references its columns.
+    let mut order: Vec<Vec<usize>> = Vec::with_capacity(groups.len());
+    while !groups.is_empty() {
+        let free = (0..groups.len()).find(|&g| {
+            groups.iter().enumerate().all(|(h, other)| {
+                h == g
+                    || !other
+                        .iter()
+                        .any(|&i| groups[g].iter().any(|&k| reach[i][k]))
+            })
+        })?;
+        order.push(groups.remove(free));
+    }
+    for (g, rows) in order.iter().enumerate() {
+        let own = |k: usize| rows.contains(&k);
+        let identity_block = rows.iter().all(|&i| {
+            f_local[i]
+                .iter()
+                .filter(|&&(k, _)| own(k))
+                .all(|&(k, e)| k == i && lf.model.graph.is_one(e))
+        });
+        let references_others = rows
+            .iter()
+            .any(|&i| f_local[i].iter().any(|&(k, _)| !own(k)));
+        let whole: Vec<SparseRow> = rows.iter().map(|&i| f_local[i].clone()).collect();
+        if identity_block || !references_others {
+            apply_factor(lf, &mut steps, &format!("{g}"), rows, &whole)?;
+        } else {
+            let one = lf.model.graph.one();
+            let block: Vec<SparseRow> = whole
+                .iter()
+                .map(|row| row.iter().copied().filter(|&(k, _)| own(k)).collect())
+                .collect();
+            let shear: Vec<SparseRow> = rows
+                .iter()
+                .zip(&whole)
+                .map(|(&i, row)| {
+                    let mut r = vec![(i, one)];
+                    r.extend(row.iter().copied().filter(|&(k, _)| !own(k)));
+                    r.sort_by_key(|&(k, _)| k);
+                    r
+                })
+                .collect();
+            apply_factor(lf, &mut steps, &format!("{g}a"), rows, &block)?;
+            apply_factor(lf, &mut steps, &format!("{g}b"), rows, &shear)?;
+        }
+    }
+    // Qd on the diagonal.
+    let mut roots = Vec::new();
+    let mut targets = Vec::new();
+    for i in 0..n {
+        if let (Some(q), Some(slot)) = (process_noise(lf, i), lf.covariance.slot(i, i)) {
+            let p = lf.cov(i, i);
+            roots.push(lf.model.graph.add(p, q));
+            targets.push(Target::Cov(slot));
+        }
+    }
+    if !roots.is_empty() {
+        steps.push(Step {
+            label: "P += Qd (diagonal)",
+            program: cse(&lf.model.graph, &roots),
+            targets,
+            load_cov: true,
+        });
+    }
+    Some(PredictFn {
+        steps,
+        moved_states: moved,
+        renormalize,
+    })
+}
+
+/// `P ← A P Aᵀ` in place for a factor `A`, the identity but for `rows` (whose entries are
+/// `a_rows`), as the three stages described at [`chained`].
+fn apply_factor(
+    lf: &mut LoweredFilter,
+    steps: &mut Vec<Step>,
+    tag: &str,
+    rows: &[usize],
+    a_rows: &[SparseRow],
+) -> Option<()> {
+    let n = lf.spec.state_len();
+    let own = |k: usize| rows.contains(&k);
+    let dot = |lf: &mut LoweredFilter, row: &SparseRow, j: usize| -> ExprId {
+        let terms: Vec<ExprId> = row
+            .iter()
+            .map(|&(l, a)| {
+                let p = lf.cov(l, j);
+                lf.model.graph.mul(a, p)
+            })
+            .collect();
+        lf.model.graph.sum(&terms)
+    };
+    // Stage 1: U_im = A_i· P_·m for the block entries that stage 3 needs.
+    let mut u_value: BTreeMap<(usize, usize), ExprId> = BTreeMap::new();
+    let mut roots = Vec::new();
+    let mut targets = Vec::new();
+    for (x, &i) in rows.iter().enumerate() {
+        for a_row in &a_rows[x..] {
+            for &(m, _) in a_row.iter().filter(|&&(m, _)| own(m)) {
+                if u_value.contains_key(&(i, m)) {
+                    continue;
+                }
+                let e = dot(lf, &a_rows[x], m);
+                let value = if matches!(lf.model.graph.node(e), Node::Const(_) | Node::Symbol(_)) {
+                    e
+                } else {
+                    let sym = lf.model.graph.symbol(&format!("U{tag}_{i}_{m}"));
+                    roots.push(e);
+                    targets.push(Target::Local(symbol_id(lf, sym)));
+                    sym
+                };
+                u_value.insert((i, m), value);
+            }
+        }
+    }
+    if !roots.is_empty() {
+        steps.push(Step {
+            label: "factor: U = A P (its own block)",
+            program: cse(&lf.model.graph, &roots),
+            targets,
+            load_cov: true,
+        });
+    }
+    // Stage 2: the group's rows, one column outside the group at a time.
+    for j in (0..n).filter(|&j| !own(j)) {
+        let mut roots = Vec::new();
+        let mut targets = Vec::new();
+        for (x, &i) in rows.iter().enumerate() {
+            let e = dot(lf, &a_rows[x], j);
+            match lf.covariance.slot(i, j) {
+                Some(slot) => {
+                    if e != lf.cov(i, j) {
+                        roots.push(e);
+                        targets.push(Target::Cov(slot));
+                    }
+                }
+                None if lf.model.graph.is_zero(e) => {}
+                None => return None,
+            }
+        }
+        if !roots.is_empty() {
+            steps.push(Step {
+                label: "factor: P_Rj = A_R P_j (one column)",
+                program: cse(&lf.model.graph, &roots),
+                targets,
+                load_cov: true,
+            });
+        }
+    }
+    // Stage 3: the block, P_RR = U A_RRᵀ + P_RC A_RCᵀ.
+    let mut roots = Vec::new();
+    let mut targets = Vec::new();
+    for (x, &i) in rows.iter().enumerate() {
+        for (y, &j) in rows.iter().enumerate().skip(x) {
+            let terms: Vec<ExprId> = a_rows[y]
+                .iter()
+                .map(|&(m, a)| {
+                    let v = if own(m) {
+                        u_value[&(i, m)]
+                    } else {
+                        lf.cov(i, m)
+                    };
+                    lf.model.graph.mul(v, a)
+                })
+                .collect();
+            let e = lf.model.graph.sum(&terms);
+            match lf.covariance.slot(i, j) {
+                Some(slot) => {
+                    if e != lf.cov(i, j) {
+                        roots.push(e);
+                        targets.push(Target::Cov(slot));
+                    }
+                }
+                None if lf.model.graph.is_zero(e) => {}
+                None => return None,
+            }
+        }
+    }
+    if !roots.is_empty() {
+        steps.push(Step {
+            label: "factor: P_RR = U A_RRᵀ + P_RC A_RCᵀ",
+            program: cse(&lf.model.graph, &roots),
+            targets,
+            load_cov: true,
+        });
+    }
+    Some(())
+}
+
 fn is_unit_row(lf: &LoweredFilter, i: usize, row: &SparseRow) -> bool {
     row.len() == 1 && row[0].0 == i && lf.model.graph.is_one(row[0].1)
 }
@@ -88,29 +395,8 @@ fn staged(
     f_rows: &[SparseRow],
     renormalize: Vec<Renormalize>,
 ) -> PredictFn {
-    // Step 1: x⁺ and the compound entries of F, evaluated at the prior state.
-    let (moved, mut roots, mut targets) = next_state_roots(lf);
-    let mut f_local: Vec<SparseRow> = Vec::with_capacity(f_rows.len());
-    for (i, row) in f_rows.iter().enumerate() {
-        let mut local_row = Vec::with_capacity(row.len());
-        for &(k, e) in row {
-            let simple = matches!(lf.model.graph.node(e), Node::Const(_) | Node::Symbol(_));
-            if simple {
-                local_row.push((k, e));
-            } else {
-                let sym = lf.model.graph.symbol(&format!("F{i}_{k}"));
-                roots.push(e);
-                targets.push(Target::Local(symbol_id(lf, sym)));
-                local_row.push((k, sym));
-            }
-        }
-        f_local.push(local_row);
-    }
-    let mut steps = vec![Step {
-        label: "x⁺ = f(x) and the non-constant entries of F",
-        program: cse(&lf.model.graph, &roots),
-        targets,
-    }];
+    let (moved, f_local, first) = next_state_and_f(lf, f_rows);
+    let mut steps = vec![first];
 
     // Step 2: the entries of M = F P that the new triangle needs.
     let entries = lf.covariance.entries.clone();
@@ -156,6 +442,7 @@ fn staged(
             label: "M = F P (entries used below)",
             program: cse(&lf.model.graph, &roots),
             targets,
+            load_cov: false,
         });
     }
 
@@ -188,6 +475,7 @@ fn staged(
         label: "P⁺ = M Fᵀ + Qd (stored triangle)",
         program: cse(&lf.model.graph, &roots),
         targets,
+        load_cov: false,
     });
     PredictFn {
         steps,
@@ -225,6 +513,7 @@ fn expanded(
             label: "x⁺ = f(x); P⁺ = F P Fᵀ + Qd expanded",
             program: cse(&lf.model.graph, &roots),
             targets,
+            load_cov: false,
         }],
         moved_states: moved,
         renormalize,

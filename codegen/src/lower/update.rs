@@ -44,6 +44,7 @@ pub(super) fn lower(
         label: "h(x) and the non-constant entries of H",
         program: cse(&lf.model.graph, &roots),
         targets,
+        load_cov: false,
     }];
 
     // Step 2: u = P Hᵀ where non-zero, then s = H u + r.
@@ -81,6 +82,7 @@ pub(super) fn lower(
         label: "u = P Hᵀ (non-zero entries)",
         program: cse(&lf.model.graph, &roots),
         targets,
+        load_cov: false,
     });
     let mut terms: Vec<ExprId> = h_local
         .iter()
@@ -93,6 +95,7 @@ pub(super) fn lower(
         label: "s = H u + r",
         program: cse(&lf.model.graph, &[s_expr]),
         targets: vec![Target::Local(symbol_id(lf, s_sym))],
+        load_cov: false,
     });
 
     // The rank-one correction: every stored entry of nz(u) × nz(u).
@@ -123,6 +126,7 @@ pub(super) fn lower(
         u,
         rank_one,
         h_support: h_row.iter().map(|&(k, _)| k).collect(),
+        h_entries: h_local,
         renormalize,
     }
 }

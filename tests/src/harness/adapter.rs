@@ -72,6 +72,17 @@ pub trait GeneratedFilter: Clone {
         y: f64,
         inputs: &[f64],
     ) -> Result<Result<(f64, f64), Rejection>, String>;
+    /// `MEASUREMENT_ROWS`: per measurement, its first row and number of rows.
+    fn measurement_rows() -> &'static [(usize, usize)];
+    /// `update_measurement(m, y, &Inputs::from_flat(inputs), ..)`: every row of
+    /// measurement `m` through its vector update; one result per row.
+    #[allow(clippy::type_complexity)]
+    fn update_measurement(
+        &mut self,
+        m: usize,
+        y: &[f64],
+        inputs: &[f64],
+    ) -> Result<Vec<Result<(f64, f64), Rejection>>, String>;
 }
 
 /// Copies `v` into a `[S; N]`, rounding each element with `as`.
@@ -219,19 +230,49 @@ macro_rules! generated_adapter {
                 use ::generated::$prec::$name::{Inputs, Reject, Row};
                 let u = $crate::__to_array!(inputs, ::generated::$prec::$name::N_INPUTS, $prec)?;
                 let r = *Row::ALL.get(row).ok_or_else(|| format!("no row {row}"))?;
-                Ok(
-                    match self.0.update_row(r, y as $prec, &Inputs::from_flat(&u)) {
-                        Ok(i) => Ok((i.nu as f64, i.s as f64)),
-                        Err(Reject::NonFiniteMeasurement) => {
-                            Err($crate::harness::Rejection::NonFiniteMeasurement)
-                        }
-                        Err(Reject::NonPositiveVariance) => {
-                            Err($crate::harness::Rejection::NonPositiveVariance)
-                        }
-                        Err(Reject::Gate) => Err($crate::harness::Rejection::Gate),
-                        Err(Reject::Disabled) => Err($crate::harness::Rejection::Disabled),
-                    },
-                )
+                Ok(Self::result(
+                    self.0.update_row(r, y as $prec, &Inputs::from_flat(&u)),
+                ))
+            }
+            fn measurement_rows() -> &'static [(usize, usize)] {
+                &::generated::$prec::$name::MEASUREMENT_ROWS
+            }
+            fn update_measurement(
+                &mut self,
+                m: usize,
+                y: &[f64],
+                inputs: &[f64],
+            ) -> Result<Vec<Result<(f64, f64), $crate::harness::Rejection>>, String> {
+                use ::generated::$prec::$name::{Inputs, Reject};
+                let u = $crate::__to_array!(inputs, ::generated::$prec::$name::N_INPUTS, $prec)?;
+                let y: Vec<$prec> = y.iter().map(|&v| v as $prec).collect();
+                let mut out = vec![Err(Reject::Disabled); y.len()];
+                if !self
+                    .0
+                    .update_measurement(m, &y, &Inputs::from_flat(&u), &mut out)
+                {
+                    return Err(format!("measurement {m} with {} values refused", y.len()));
+                }
+                Ok(out.into_iter().map(Self::result).collect())
+            }
+        }
+
+        impl $wrapper {
+            fn result(
+                r: Result<::generated::$prec::$name::Innovation, ::generated::$prec::$name::Reject>,
+            ) -> Result<(f64, f64), $crate::harness::Rejection> {
+                use ::generated::$prec::$name::Reject;
+                match r {
+                    Ok(i) => Ok((i.nu as f64, i.s as f64)),
+                    Err(Reject::NonFiniteMeasurement) => {
+                        Err($crate::harness::Rejection::NonFiniteMeasurement)
+                    }
+                    Err(Reject::NonPositiveVariance) => {
+                        Err($crate::harness::Rejection::NonPositiveVariance)
+                    }
+                    Err(Reject::Gate) => Err($crate::harness::Rejection::Gate),
+                    Err(Reject::Disabled) => Err($crate::harness::Rejection::Disabled),
+                }
             }
         }
     };

@@ -9,24 +9,15 @@ use super::elf::Image;
 use super::qemu::{self, Output};
 use super::{build, repo_root, require_tool, Config};
 
-/// The filter's entry points in the firmware (see `firmware-target/src/replay.rs`).
-pub const ENTRY_POINTS: [&str; 16] = [
+/// The filter's entry points in the firmware (see `firmware-target/src/replay.rs`):
+/// predict and the five vector updates the replay calls, which reach the fifteen rows.
+pub const ENTRY_POINTS: [&str; 6] = [
     "filter_predict",
-    "filter_gyro_x",
-    "filter_gyro_y",
-    "filter_gyro_z",
-    "filter_accel_x",
-    "filter_accel_y",
-    "filter_accel_z",
-    "filter_mag_x",
-    "filter_mag_y",
-    "filter_mag_z",
-    "filter_gps_pos_x",
-    "filter_gps_pos_y",
-    "filter_gps_pos_z",
-    "filter_gps_vel_x",
-    "filter_gps_vel_y",
-    "filter_gps_vel_z",
+    "filter_gyro",
+    "filter_accel",
+    "filter_mag",
+    "filter_gps_pos",
+    "filter_gps_vel",
 ];
 
 /// One entry point.
@@ -51,15 +42,15 @@ pub struct Figures {
     pub entries: Vec<EntryFigures>,
     /// Functions reached from more than one entry point, with their sizes.
     pub shared: BTreeMap<String, u64>,
-    /// Code bytes of everything reachable from the sixteen entry points (each once).
+    /// Code bytes of everything reachable from the entry points (each once).
     pub flash_bytes: u64,
     /// Deepest stack over the entry points.
     pub max_stack_bytes: u64,
-    /// Mean executed instructions: predict + 3 gyro + 3 accelerometer rows.
+    /// Mean executed instructions: predict + the gyro and accelerometer vector updates.
     pub imu_step_instructions: f64,
-    /// Mean executed instructions of the three magnetometer rows.
+    /// Mean executed instructions of the magnetometer vector update.
     pub mag_step_instructions: f64,
-    /// Mean executed instructions of the six GPS rows.
+    /// Mean executed instructions of the two GPS vector updates.
     pub gps_step_instructions: f64,
     /// Measurement overhead included in each timed call (two SysTick reads).
     pub overhead_per_call: f64,
@@ -183,7 +174,8 @@ pub fn budget_text(figures: &[Figures]) -> String {
         "# Firmware figures of the generated f32 tracking filter, recorded by\n\
          # `bash scripts/firmware-figures.sh`. tests/tests/firmware_budget.rs fails when a\n\
          # build exceeds one of them by more than 10%. Flash: code bytes reachable from the\n\
-         # sixteen filter entry points; instructions: executed per step under QEMU -icount.\n",
+         # filter entry points (predict and the 5 vector updates, which reach the 15 rows);\n\
+         # instructions: executed per step under QEMU -icount.\n",
     );
     for f in figures {
         let _ = writeln!(s, "\n[{}]", f.config.key());
@@ -238,9 +230,9 @@ pub fn markdown(figures: &[Figures]) -> String {
     for f in figures {
         let _ = writeln!(
             s,
-            "\n**{}** ({}): flash {} bytes for predict and all fifteen rows (shared: {}); \
+            "\n**{}** ({}): flash {} bytes for predict and the five vector updates with the fifteen rows they reach (shared: {}); \
              deepest stack {} bytes; filter RAM {} bytes; IMU step {:.0} instructions, \
-             three magnetometer rows {:.0}, six GPS rows {:.0} (each timed call includes \
+             magnetometer update {:.0}, GPS updates {:.0} (each timed call includes \
              ≈{:.1} instructions of SysTick reads); image text {} bytes.",
             f.config.key(),
             f.config.profile(),

@@ -1,0 +1,180 @@
+//! The generated vector updates (`update_gyro`, …, reached through `update_measurement`)
+//! against the reference fusing the same rows one scalar update after the other, for
+//! every spec and every measurement with several rows, in f64 and f32.
+//!
+//! Where the rows share their `u` support the generated code fuses them (each row's gain
+//! against P less the earlier rows' pending corrections, P corrected once at the end), so
+//! this is the test of that algebra: same verdicts row by row, same state, same P. The
+//! cases cover a row rejected in the middle of the vector (a non-finite value, a gate
+//! failure) and a row switched off, which the later rows must not see.
+
+use estimator_tests::harness::cases::{measurement, spec_for};
+use estimator_tests::harness::compare::filter_deviation;
+use estimator_tests::harness::{Deviation, EquivCase, GeneratedFilter, Rejection, Tolerance};
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+
+mod adapters {
+    use estimator_tests::generated_adapter;
+    generated::for_each_filter!(generated_adapter);
+}
+
+/// Random configurations per vector measurement.
+const CASES: u64 = 200;
+/// As for the single rows (`equivalence.rs`): the two sides differ in evaluation order
+/// only. The fused gain `P Hᵀ − Σ uₚ (kₚ·Hᵀ)` is the same sum as `P⁽ʳ⁾ Hᵀ`, regrouped.
+const TOL_F64: Tolerance = Tolerance(1e-9);
+const TOL_F32: Tolerance = Tolerance(1e-4);
+
+/// What happens to the middle row (row 1) of the vector in a case.
+#[derive(Clone, Copy, Debug)]
+enum Middle {
+    /// A measurement like the others.
+    Plain,
+    /// A NaN: rejected as non-finite.
+    NotFinite,
+    /// Far off with a gate of 9: rejected by the gate.
+    Outlier,
+    /// Switched off in `Filter::rows`.
+    Disabled,
+}
+
+fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
+    let (model, pattern, _) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+    let rows =
+        estimator_tests::harness::cases::RowRef::all::<G>(&model).unwrap_or_else(|e| panic!("{e}"));
+    for (m, &(first, len)) in G::measurement_rows().iter().enumerate() {
+        if len < 2 {
+            continue;
+        }
+        let meas_name = &model.measurements[m].name;
+        let mut worst = Deviation::default();
+        let mut verdicts = [0usize; 2];
+        for seed in 0..CASES {
+            let middle = match seed % 5 {
+                1 => Middle::NotFinite,
+                2 => Middle::Outlier,
+                3 => Middle::Disabled,
+                _ => Middle::Plain,
+            };
+            let case_seed = 7_000_000 + 1000 * m as u64 + seed;
+            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<G>();
+            let mut reference = case.reference(&model);
+            let mut gen: G = case
+                .generated(&model, &pattern)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let mut gate = case.gate[m];
+            if let Middle::Outlier = middle {
+                gate = Some(9.0);
+                gen.set_param_field(&format!("gate_{meas_name}"), &[9.0])
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
+            if let Middle::Disabled = middle {
+                gen.set_row_enabled(first + 1, false)
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
+            // The vector sample: every row measured at the prior state.
+            let mut rng = StdRng::seed_from_u64(case_seed);
+            let mut y: Vec<f64> = (0..len)
+                .map(|k| {
+                    let row = rows[first + k];
+                    let r = case.r[row.meas][row.row];
+                    G::round(
+                        measurement(&reference, row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")),
+                    )
+                })
+                .collect();
+            match middle {
+                Middle::NotFinite => y[1] = f64::NAN,
+                Middle::Outlier => {
+                    let r = case.r[m][1];
+                    let spread = (r + reference.p.max()).sqrt();
+                    y[1] = G::round(y[1] + 1e3 * spread);
+                }
+                _ => {}
+            }
+            let what = format!(
+                "{name} {} {meas_name} seed {case_seed} ({middle:?})",
+                G::PRECISION
+            );
+            // The reference: the rows one after the other.
+            let want: Vec<Result<(f64, f64), Rejection>> = (0..len)
+                .map(|k| {
+                    if k == 1 && matches!(middle, Middle::Disabled) {
+                        return Err(Rejection::Disabled);
+                    }
+                    let r = case.r[m][k];
+                    match reference.update_scalar(m, k, y[k], r, gate) {
+                        Ok(i) => Ok((i.nu, i.s)),
+                        Err(e) => Err(Rejection::of_reference(&e)
+                            .unwrap_or_else(|| panic!("{what}: reference error {e}"))),
+                    }
+                })
+                .collect();
+            let got = gen
+                .update_measurement(m, &y, &case.inputs)
+                .unwrap_or_else(|e| panic!("{what}: {e}"));
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                match (g, w) {
+                    (Ok((gnu, gs)), Ok((wnu, ws))) => {
+                        let nu_scale = y[k].abs().max(ws.sqrt());
+                        assert!(
+                            (gnu - wnu).abs() <= tol.0 * nu_scale && (gs - ws).abs() <= tol.0 * ws,
+                            "{what}: row {k}: (ν, s) = ({gnu}, {gs}), reference ({wnu}, {ws})"
+                        );
+                        verdicts[0] += 1;
+                    }
+                    (Err(a), Err(b)) => {
+                        assert_eq!(a, b, "{what}: row {k}");
+                        verdicts[1] += 1;
+                    }
+                    _ => panic!("{what}: row {k}: generated {g:?}, reference {w:?}"),
+                }
+            }
+            if !matches!(middle, Middle::Plain) {
+                assert!(got[1].is_err(), "{what}: the middle row should be rejected");
+            }
+            let d = filter_deviation(&gen, &reference, &case, &pattern);
+            assert!(
+                d.within(tol),
+                "{what}: relative error {:e} at {}",
+                d.max_rel,
+                d.at
+            );
+            worst = worst.max(d);
+        }
+        // Most rows are accepted: the fused path, not only its rejections, is what ran.
+        assert!(
+            verdicts[0] > verdicts[1],
+            "{name} {meas_name}: {} accepted, {} rejected",
+            verdicts[0],
+            verdicts[1]
+        );
+        eprintln!(
+            "{name} {} {meas_name}: worst relative error {:e} at {} ({} rows accepted, {} rejected)",
+            G::PRECISION,
+            worst.max_rel,
+            worst.at,
+            verdicts[0],
+            verdicts[1]
+        );
+    }
+}
+
+macro_rules! vector_tests {
+    ($name:ident) => {
+        mod $name {
+            use super::*;
+            #[test]
+            fn vectors_f64() {
+                check_vectors::<super::adapters::$name::F64>(stringify!($name), TOL_F64);
+            }
+            #[test]
+            fn vectors_f32() {
+                check_vectors::<super::adapters::$name::F32>(stringify!($name), TOL_F32);
+            }
+        }
+    };
+}
+
+generated::for_each_filter!(vector_tests);
