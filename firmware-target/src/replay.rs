@@ -83,8 +83,11 @@ vector_wrappers! {
     filter_gps_vel = update_gps_vel,
 }
 
+/// A three-row vector update.
+type VectorUpdate = fn(&mut Filter, [f32; 3]) -> [Result<Innovation, Reject>; 3];
+
 /// The vector updates, in [`FUNCTIONS`] order from [`FIRST_VECTOR`].
-const VECTORS: [fn(&mut Filter, [f32; 3]) -> [Result<Innovation, Reject>; 3]; 5] = [
+const VECTORS: [VectorUpdate; 5] = [
     filter_gyro,
     filter_accel,
     filter_mag,
