@@ -1445,13 +1445,8 @@ impl Emitter<'_> {
             .iter()
             .map(|&(a, _)| format_ident!("k{}", a))
             .collect();
-        for (pos, &(a, _)) in row.u.iter().enumerate() {
-            let x = self.state_ident(a);
-            let xn = format_ident!("{}_new", x);
-            let u = &u_names[pos];
-            correction.extend(quote!(let #xn: Scalar = #x + #u * nu_over_s;));
-            new_state[a] = Some(xn);
-        }
+        let (state_update, renorm, write) = self.state_correction(row, &u_names, &mut new_state);
+        correction.extend(state_update);
         for (pos, k) in k_names.iter().enumerate() {
             let u = &u_names[pos];
             correction.extend(quote!(let #k: Scalar = #u * inv_s;));
@@ -1463,17 +1458,6 @@ impl Emitter<'_> {
             let slot = Literal::usize_unsuffixed(slot);
             correction.extend(quote!(self.cov.p[#slot] -= #u * #k;));
         }
-        let mut current = new_state.clone();
-        let renorm = self.renormalize(
-            &row.renormalize,
-            &mut |e: &mut Self, i| match &current[i] {
-                Some(n) => n.clone(),
-                None => e.state_ident(i),
-            },
-            &mut new_state,
-        );
-        current.clear();
-        let write = self.write_back(&new_state);
         let u_full: Vec<TokenStream> = (0..n)
             .map(|a| match row.u.iter().position(|&(b, _)| b == a) {
                 Some(pos) => {
@@ -1701,25 +1685,8 @@ impl Emitter<'_> {
                 terms.push(self.expr_operand(lf.variance_params[v.measurement][row.row]));
                 correction.extend(quote!(let #s: Scalar = #(#terms)+*;));
             }
-            let mut state_update = TokenStream::new();
-            for (pos, &(a, _)) in row.u.iter().enumerate() {
-                let x = self.state_ident(a);
-                let xn = format_ident!("{}_new", x);
-                let u = &u_names[pos];
-                state_update.extend(quote!(let #xn: Scalar = #x + #u * nu_over_s;));
-                new_state[a] = Some(xn);
-            }
-            let mut current = new_state.clone();
-            let renorm = self.renormalize(
-                &row.renormalize,
-                &mut |e: &mut Self, i| match &current[i] {
-                    Some(n) => n.clone(),
-                    None => e.state_ident(i),
-                },
-                &mut new_state,
-            );
-            current.clear();
-            let write = self.write_back(&new_state);
+            let (state_update, renorm, write) =
+                self.state_correction(row, &u_names, &mut new_state);
             let y = &ys[r];
             let (result, gu, gk) = (&results[r], &gains_u[r], &gains_k[r]);
             out.extend(quote! {
@@ -1768,6 +1735,34 @@ impl Emitter<'_> {
         }
         out.extend(quote!([#(#results),*]));
         out
+    }
+
+    /// A row's state correction `x += u·(ν/s)`, the renormalisation of its quaternion
+    /// blocks, and the write-back of the state, as three pieces of code.
+    fn state_correction(
+        &mut self,
+        row: &RowFn,
+        u_names: &[Ident],
+        new_state: &mut [Option<Ident>],
+    ) -> (TokenStream, TokenStream, TokenStream) {
+        let mut update = TokenStream::new();
+        for (u, &(a, _)) in u_names.iter().zip(&row.u) {
+            let x = self.state_ident(a);
+            let xn = format_ident!("{}_new", x);
+            update.extend(quote!(let #xn: Scalar = #x + #u * nu_over_s;));
+            new_state[a] = Some(xn);
+        }
+        let current = new_state.to_vec();
+        let renorm = self.renormalize(
+            &row.renormalize,
+            &mut |e: &mut Self, i| match &current[i] {
+                Some(n) => n.clone(),
+                None => e.state_ident(i),
+            },
+            new_state,
+        );
+        let write = self.write_back(new_state);
+        (update, renorm, write)
     }
 
     /// A constant or a symbol (an H entry, a variance) as an operand.

@@ -250,14 +250,7 @@ fn chained(
             targets.push(Target::Cov(slot));
         }
     }
-    if !roots.is_empty() {
-        steps.push(Step {
-            label: "P += Qd (diagonal)",
-            program: cse(&lf.model.graph, &roots),
-            targets,
-            load_cov: true,
-        });
-    }
+    push_in_place(lf, &mut steps, "P += Qd (diagonal)", roots, targets);
     Some(PredictFn {
         steps,
         moved_states: moved,
@@ -309,39 +302,22 @@ fn apply_factor(
             }
         }
     }
-    if !roots.is_empty() {
-        steps.push(Step {
-            label: "factor: U = A P (its own block)",
-            program: cse(&lf.model.graph, &roots),
-            targets,
-            load_cov: true,
-        });
-    }
+    push_in_place(lf, steps, "factor: U = A P (its own block)", roots, targets);
     // Stage 2: the group's rows, one column outside the group at a time.
     for j in (0..n).filter(|&j| !own(j)) {
         let mut roots = Vec::new();
         let mut targets = Vec::new();
         for (x, &i) in rows.iter().enumerate() {
             let e = dot(lf, &a_rows[x], j);
-            match lf.covariance.slot(i, j) {
-                Some(slot) => {
-                    if e != lf.cov(i, j) {
-                        roots.push(e);
-                        targets.push(Target::Cov(slot));
-                    }
-                }
-                None if lf.model.graph.is_zero(e) => {}
-                None => return None,
-            }
+            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
         }
-        if !roots.is_empty() {
-            steps.push(Step {
-                label: "factor: P_Rj = A_R P_j (one column)",
-                program: cse(&lf.model.graph, &roots),
-                targets,
-                load_cov: true,
-            });
-        }
+        push_in_place(
+            lf,
+            steps,
+            "factor: P_Rj = A_R P_j (one column)",
+            roots,
+            targets,
+        );
     }
     // Stage 3: the block, P_RR = U A_RRᵀ + P_RC A_RCᵀ.
     let mut roots = Vec::new();
@@ -360,27 +336,58 @@ fn apply_factor(
                 })
                 .collect();
             let e = lf.model.graph.sum(&terms);
-            match lf.covariance.slot(i, j) {
-                Some(slot) => {
-                    if e != lf.cov(i, j) {
-                        roots.push(e);
-                        targets.push(Target::Cov(slot));
-                    }
-                }
-                None if lf.model.graph.is_zero(e) => {}
-                None => return None,
-            }
+            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
         }
     }
+    push_in_place(
+        lf,
+        steps,
+        "factor: P_RR = U A_RRᵀ + P_RC A_RCᵀ",
+        roots,
+        targets,
+    );
+    Some(())
+}
+
+/// Records `e` as the new value of entry (i, j): nothing when it is the entry itself;
+/// `None` when the entry is not stored but `e` is not structurally zero.
+fn new_entry(
+    lf: &mut LoweredFilter,
+    roots: &mut Vec<ExprId>,
+    targets: &mut Vec<Target>,
+    i: usize,
+    j: usize,
+    e: ExprId,
+) -> Option<()> {
+    match lf.covariance.slot(i, j) {
+        Some(slot) => {
+            if e != lf.cov(i, j) {
+                roots.push(e);
+                targets.push(Target::Cov(slot));
+            }
+            Some(())
+        }
+        None if lf.model.graph.is_zero(e) => Some(()),
+        None => None,
+    }
+}
+
+/// Appends a step that reads the covariance as it is when the step starts.
+fn push_in_place(
+    lf: &LoweredFilter,
+    steps: &mut Vec<Step>,
+    label: &'static str,
+    roots: Vec<ExprId>,
+    targets: Vec<Target>,
+) {
     if !roots.is_empty() {
         steps.push(Step {
-            label: "factor: P_RR = U A_RRᵀ + P_RC A_RCᵀ",
+            label,
             program: cse(&lf.model.graph, &roots),
             targets,
             load_cov: true,
         });
     }
-    Some(())
 }
 
 fn is_unit_row(lf: &LoweredFilter, i: usize, row: &SparseRow) -> bool {

@@ -125,6 +125,25 @@ fn step_generated(f: &mut Filter, ys: &[f64; gen::N_ROWS]) {
     }
 }
 
+/// The same period through the vector updates (each sensor's rows fused together).
+fn step_generated_vector(f: &mut Filter, ys: &[f64; gen::N_ROWS]) {
+    f.predict(DT, &Inputs::default());
+    for sensor in ["gyro", "accel", "mag"] {
+        let m = gen::MEASUREMENT_NAMES
+            .iter()
+            .position(|&n| n == sensor)
+            .expect("the spec has this sensor");
+        let (first, len) = gen::MEASUREMENT_ROWS[m];
+        let mut out = [Err(gen::Reject::Disabled); 3];
+        let _ = f.update_measurement(
+            m,
+            &ys[first..first + len],
+            &Inputs::default(),
+            &mut out[..len],
+        );
+    }
+}
+
 /// The same period in f32.
 fn step_generated_f32(f: &mut gen32::Filter, ys: &[f32; gen::N_ROWS]) {
     f.predict(DT as f32, &gen32::Inputs::default());
@@ -231,6 +250,13 @@ fn check_agreement(
         dx < 1e-9 && dp < 1e-9 * p_scale,
         "generated and reference disagree"
     );
+    let mut v = *posterior;
+    step_generated_vector(&mut v, ys);
+    let dv = (0..gen::N_STATES)
+        .map(|i| (v.state.x[i] - f.state.x[i]).abs())
+        .chain(v.cov.p.iter().zip(&f.cov.p).map(|(a, b)| (a - b).abs() / p_scale))
+        .fold(0.0, f64::max);
+    assert!(dv < 1e-12, "the vector updates and the rows disagree: {dv:e}");
     assert!(
         r.p.clone().cholesky().is_some(),
         "the warmed-up P is not positive definite"
@@ -304,6 +330,13 @@ fn benches(c: &mut Criterion) {
         b.iter_batched_ref(
             || s.posterior,
             |f| step_generated(f, black_box(&s.ys)),
+            BatchSize::SmallInput,
+        )
+    });
+    g.bench_function("generated_vector", |b| {
+        b.iter_batched_ref(
+            || s.posterior,
+            |f| step_generated_vector(f, black_box(&s.ys)),
             BatchSize::SmallInput,
         )
     });
