@@ -72,6 +72,16 @@ pub trait DynFilter {
     fn predict(&mut self, dt: f64, inputs: &[f64]);
     /// Fuses row `row` (index into [`DynFilter::row_names`]).
     fn update_row(&mut self, row: usize, y: f64, inputs: &[f64]) -> Result<Innovation, Reject>;
+    /// Fuses every row of measurement `name` through its vector update (the rows in order,
+    /// the covariance corrected once): `out[k]` gets row `k`'s result. `false`, nothing
+    /// done, for an unknown name, slices of the wrong length, or more than 8 rows.
+    fn update_measurement(
+        &mut self,
+        name: &str,
+        ys: &[f64],
+        inputs: &[f64],
+        out: &mut [Result<Innovation, Reject>],
+    ) -> bool;
     /// Switches a row on or off (`Filter::rows`).
     fn set_row_enabled(&mut self, row: usize, on: bool);
     /// Freezes a state element or releases it (`Filter::inhibit`).
@@ -148,18 +158,41 @@ macro_rules! impl_dyn_filter {
                 y: f64,
                 inputs: &[f64],
             ) -> Result<Innovation, Reject> {
-                use ::generated::f64::$name::{Reject as R, Row};
+                use ::generated::f64::$name::Row;
                 let Some(&r) = Row::ALL.get(row) else {
                     return Err(Reject::Disabled);
                 };
                 let inputs = $name::inputs(inputs);
-                match ::generated::f64::$name::Filter::update_row(self, r, y, &inputs) {
-                    Ok(i) => Ok(Innovation { nu: i.nu, s: i.s }),
-                    Err(R::NonFiniteMeasurement) => Err(Reject::NonFiniteMeasurement),
-                    Err(R::NonPositiveVariance) => Err(Reject::NonPositiveVariance),
-                    Err(R::Gate) => Err(Reject::Gate),
-                    Err(R::Disabled) => Err(Reject::Disabled),
+                $name::result(::generated::f64::$name::Filter::update_row(
+                    self, r, y, &inputs,
+                ))
+            }
+            fn update_measurement(
+                &mut self,
+                name: &str,
+                ys: &[f64],
+                inputs: &[f64],
+                out: &mut [Result<Innovation, Reject>],
+            ) -> bool {
+                use ::generated::f64::$name::{Reject as R, MEASUREMENT_NAMES};
+                let Some(m) = MEASUREMENT_NAMES.iter().position(|&n| n == name) else {
+                    return false;
+                };
+                let mut results = [Err(R::Disabled); 8];
+                let (Some(results), true) = (results.get_mut(..ys.len()), ys.len() == out.len())
+                else {
+                    return false;
+                };
+                let inputs = $name::inputs(inputs);
+                if !::generated::f64::$name::Filter::update_measurement(
+                    self, m, ys, &inputs, results,
+                ) {
+                    return false;
                 }
+                for (o, r) in out.iter_mut().zip(results.iter()) {
+                    *o = $name::result(*r);
+                }
+                true
             }
             fn set_row_enabled(&mut self, row: usize, on: bool) {
                 use ::generated::f64::$name::Row;
@@ -184,6 +217,20 @@ macro_rules! impl_dyn_filter {
         }
 
         mod $name {
+            /// The generated row result in the runtime's terms.
+            pub(super) fn result(
+                r: Result<::generated::f64::$name::Innovation, ::generated::f64::$name::Reject>,
+            ) -> Result<super::Innovation, super::Reject> {
+                use ::generated::f64::$name::Reject as R;
+                match r {
+                    Ok(i) => Ok(super::Innovation { nu: i.nu, s: i.s }),
+                    Err(R::NonFiniteMeasurement) => Err(super::Reject::NonFiniteMeasurement),
+                    Err(R::NonPositiveVariance) => Err(super::Reject::NonPositiveVariance),
+                    Err(R::Gate) => Err(super::Reject::Gate),
+                    Err(R::Disabled) => Err(super::Reject::Disabled),
+                }
+            }
+
             /// The generated `Inputs` from a flat slice (missing elements are zero).
             pub(super) fn inputs(flat: &[f64]) -> ::generated::f64::$name::Inputs {
                 let mut a = [0.0; ::generated::f64::$name::N_INPUTS];

@@ -28,7 +28,7 @@ use std::fmt;
 
 use serde::Deserialize;
 
-use crate::filter::{select_rows, select_states, DynFilter, Reject};
+use crate::filter::{select_rows, select_states, DynFilter, Innovation, Reject};
 use crate::log::{estimate_columns, SensorLog, Table};
 
 /// One number (filling the whole field) or one per element.
@@ -197,6 +197,20 @@ impl RowStats {
             self.nis_sum / self.accepted as f64
         }
     }
+
+    /// Counts one update's outcome.
+    fn count(&mut self, r: Result<Innovation, Reject>) {
+        match r {
+            Ok(i) => {
+                self.accepted += 1;
+                self.nis_sum += i.nu * i.nu / i.s;
+            }
+            Err(Reject::Gate) => self.gated += 1,
+            Err(Reject::Disabled) => self.disabled += 1,
+            Err(Reject::NonFiniteMeasurement) => self.non_finite += 1,
+            Err(Reject::NonPositiveVariance) => self.non_positive_variance += 1,
+        }
+    }
 }
 
 /// The outcome of a run.
@@ -244,8 +258,16 @@ impl fmt::Display for RunResult {
 /// Where a log sensor goes.
 #[derive(Clone, Copy, Debug)]
 enum Route {
-    Rows { first: usize, len: usize },
-    Input { offset: usize, len: usize },
+    /// Measurement `meas` (an index into the filter's `measurements()`), rows `first..first + len`.
+    Rows {
+        meas: usize,
+        first: usize,
+        len: usize,
+    },
+    Input {
+        offset: usize,
+        len: usize,
+    },
     Ignored,
 }
 
@@ -303,10 +325,11 @@ pub fn run(
         .sensors
         .iter()
         .map(|s| {
-            if let Some(m) = meas.iter().find(|m| m.name == s) {
+            if let Some(k) = meas.iter().position(|m| m.name == s) {
                 Route::Rows {
-                    first: m.offset,
-                    len: m.len,
+                    meas: k,
+                    first: meas[k].offset,
+                    len: meas[k].len,
                 }
             } else if let Some(i) = inputs.iter().find(|i| i.name == s) {
                 Route::Input {
@@ -404,7 +427,31 @@ pub fn run(
                     }
                 }
             }
-            Route::Rows { first, len } => {
+            Route::Rows {
+                meas: k,
+                first,
+                len,
+            } => {
+                // Every row due and present: the vector update (the rows in order, P
+                // corrected once); otherwise row by row.
+                let ys = &s.v[..len.min(s.v.len())];
+                let all_due = ys.len() == len
+                    && len > 1
+                    && ys.iter().all(|y| !y.is_nan())
+                    && (first..first + len).all(|row| {
+                        schedule.get(row).is_none_or(|e| {
+                            (tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
+                        })
+                    });
+                let mut out = [Err(Reject::Disabled); 3];
+                if all_due && f.update_measurement(meas[k].name, ys, &u, &mut out[..len]) {
+                    for (j, r) in out[..len].iter().enumerate() {
+                        if let Some(st) = result.rows.get_mut(first + j) {
+                            st.count(*r);
+                        }
+                    }
+                    continue;
+                }
                 for (j, &y) in s.v.iter().take(len).enumerate() {
                     let row = first + j;
                     let Some(st) = result.rows.get_mut(row) else {
@@ -421,16 +468,7 @@ pub fn run(
                         st.missing += 1;
                         continue;
                     }
-                    match f.update_row(row, y, &u) {
-                        Ok(i) => {
-                            st.accepted += 1;
-                            st.nis_sum += i.nu * i.nu / i.s;
-                        }
-                        Err(Reject::Gate) => st.gated += 1,
-                        Err(Reject::Disabled) => st.disabled += 1,
-                        Err(Reject::NonFiniteMeasurement) => st.non_finite += 1,
-                        Err(Reject::NonPositiveVariance) => st.non_positive_variance += 1,
-                    }
+                    st.count(f.update_row(row, y, &u));
                 }
             }
         }
