@@ -17,7 +17,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
-use codegen::lower::{LowerOptions, LoweredFilter};
+use codegen::lower::{LowerOptions, LoweredFilter, PredictStrategy};
 use estimator_spec::model::{Estimator, Precision};
 
 #[derive(Parser)]
@@ -44,6 +44,25 @@ enum RankOneArg {
     Auto,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum PredictArg {
+    Cheapest,
+    Chained,
+    Staged,
+    Expanded,
+}
+
+impl PredictArg {
+    fn strategy(self) -> PredictStrategy {
+        match self {
+            PredictArg::Cheapest => PredictStrategy::Cheapest,
+            PredictArg::Chained => PredictStrategy::Chained,
+            PredictArg::Staged => PredictStrategy::Staged,
+            PredictArg::Expanded => PredictStrategy::Expanded,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Parse and validate a spec; print all diagnostics (exit 1 if any).
@@ -66,6 +85,9 @@ enum Command {
         /// Parameters to fix at their defaults at generation time (comma-separated).
         #[arg(long, value_delimiter = ',')]
         fix: Vec<String>,
+        /// How predict computes F P Fᵀ: the cheapest of the strategies, or one of them.
+        #[arg(long, value_enum, default_value = "cheapest")]
+        predict: PredictArg,
     },
     /// Op counts per generated function, against the dense formulation.
     Ops {
@@ -73,6 +95,9 @@ enum Command {
         /// Parameters to fix at their defaults at generation time (comma-separated).
         #[arg(long, value_delimiter = ',')]
         fix: Vec<String>,
+        /// How predict computes F P Fᵀ: the cheapest of the strategies, or one of them.
+        #[arg(long, value_enum, default_value = "cheapest")]
+        predict: PredictArg,
         /// Also break every function down by step.
         #[arg(long)]
         steps: bool,
@@ -150,8 +175,16 @@ fn load(file: &Path) -> Result<Estimator, ExitCode> {
     }
 }
 
-fn lower(spec: &Estimator, fixed_params: Vec<String>) -> Result<LoweredFilter, ExitCode> {
-    LoweredFilter::with_options(spec, &LowerOptions { fixed_params }).map_err(|e| {
+fn lower(
+    spec: &Estimator,
+    fixed_params: Vec<String>,
+    predict: PredictArg,
+) -> Result<LoweredFilter, ExitCode> {
+    let opts = LowerOptions {
+        fixed_params,
+        predict: predict.strategy(),
+    };
+    LoweredFilter::with_options(spec, &opts).map_err(|e| {
         eprintln!("error: {e}");
         ExitCode::from(1)
     })
@@ -179,6 +212,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             output,
             rank_one,
             fix,
+            predict,
         } => {
             let spec = load(&file)?;
             let precision = match precision {
@@ -186,7 +220,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 Some(PrecisionArg::F64) => Precision::F64,
                 None => spec.precision,
             };
-            let lowered = lower(&spec, fix)?;
+            let lowered = lower(&spec, fix, predict)?;
             let source_name = file.file_name().map_or_else(
                 || file.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
@@ -213,9 +247,14 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 None => print!("{text}"),
             }
         }
-        Command::Ops { file, steps, fix } => {
+        Command::Ops {
+            file,
+            steps,
+            fix,
+            predict,
+        } => {
             let spec = load(&file)?;
-            let lowered = lower(&spec, fix)?;
+            let lowered = lower(&spec, fix, predict)?;
             print!("{}", codegen::report::ops_text(&lowered));
             if steps {
                 print!("{}", codegen::report::steps_text(&lowered));

@@ -130,18 +130,36 @@ pub struct LoweredFilter {
     pub vectors: Vec<VectorFn>,
 }
 
+/// How `predict` computes `F P Fᵀ` (see [`predict`](self) for the strategies).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PredictStrategy {
+    /// Every strategy built, the one with the fewest ops kept.
+    #[default]
+    Cheapest,
+    /// F factored into elementary row-group factors applied to P in place.
+    Chained,
+    /// `M = F P` where needed, then `M Fᵀ` on the stored triangle.
+    Staged,
+    /// Every new entry `Σ F_ik P_kl F_jl` expanded and CSE'd at once.
+    Expanded,
+}
+
 /// Options of the lowering.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct LowerOptions {
     /// Parameters fixed at their defaults at generation time (by name): they leave the
     /// runtime `Params` and fold into the code.
     pub fixed_params: Vec<String>,
+    /// How `predict` is computed.
+    pub predict: PredictStrategy,
 }
 
 impl LoweredFilter {
     /// Lowers a checked spec with every parameter a runtime value.
     pub fn new(spec: &Estimator) -> Self {
-        Self::lower(spec, Vec::new())
+        // The cheapest strategy always exists (staged and expanded always apply).
+        Self::lower_with(spec, Vec::new(), PredictStrategy::Cheapest)
+            .unwrap_or_else(|e| unreachable!("{e}"))
     }
 
     /// Lowers a checked spec with options; an unknown parameter name is an error.
@@ -162,7 +180,7 @@ impl LoweredFilter {
         }
         fixed.sort_unstable();
         fixed.dedup();
-        Ok(Self::lower(spec, fixed))
+        Self::lower_with(spec, fixed, opts.predict)
     }
 
     /// Whether parameter `k` is fixed at generation time.
@@ -170,7 +188,11 @@ impl LoweredFilter {
         self.fixed_params.contains(&k)
     }
 
-    fn lower(spec: &Estimator, fixed_params: Vec<usize>) -> Self {
+    fn lower_with(
+        spec: &Estimator,
+        fixed_params: Vec<usize>,
+        strategy: PredictStrategy,
+    ) -> Result<Self, String> {
         let mut model = SymbolicModel::with_fixed(spec, &fixed_params);
         let f_rows: Vec<SparseRow> = model.process_jacobian();
         let h_rows: Vec<Vec<SparseRow>> = (0..spec.measurements.len())
@@ -241,7 +263,14 @@ impl LoweredFilter {
             rows: Vec::new(),
             vectors: Vec::new(),
         };
-        lowered.predict = predict::lower(&mut lowered, &f_rows, renormalize.clone());
+        lowered.predict = predict::lower(&mut lowered, &f_rows, renormalize.clone(), strategy)
+            .ok_or_else(|| {
+                format!(
+                    "the {strategy:?} predict does not apply to `{}`: an intermediate factor \
+                     would leave the stored covariance pattern",
+                    spec.name
+                )
+            })?;
         let mut index = 0;
         for (m, rows) in h_rows.iter().enumerate() {
             for (r, h_row) in rows.iter().enumerate() {
@@ -267,7 +296,7 @@ impl LoweredFilter {
                 })
             })
             .collect();
-        lowered
+        Ok(lowered)
     }
 
     /// The covariance entry (i, j) as an expression: its slot's symbol, or zero.

@@ -12,15 +12,23 @@ use std::collections::BTreeMap;
 
 use estimator_spec::model::NoiseKind;
 
-use super::{LoweredFilter, PredictFn, Renormalize, Step, Target};
+use super::{LoweredFilter, PredictFn, PredictStrategy, Renormalize, Step, Target};
 use crate::elaborate::SparseRow;
 use crate::sym::{cse, ExprId, Node, SymbolId};
 
+/// `predict` by `strategy` (`None`: the chained strategy asked for, and not applicable).
 pub(super) fn lower(
     lf: &mut LoweredFilter,
     f_rows: &[SparseRow],
     renormalize: Vec<Renormalize>,
-) -> PredictFn {
+    strategy: PredictStrategy,
+) -> Option<PredictFn> {
+    match strategy {
+        PredictStrategy::Chained => return chained(lf, f_rows, renormalize),
+        PredictStrategy::Staged => return Some(staged(lf, f_rows, renormalize)),
+        PredictStrategy::Expanded => return Some(expanded(lf, f_rows, renormalize)),
+        PredictStrategy::Cheapest => {}
+    }
     let chained = chained(lf, f_rows, renormalize.clone());
     let staged = staged(lf, f_rows, renormalize.clone());
     let expanded = expanded(lf, f_rows, renormalize);
@@ -48,7 +56,7 @@ pub(super) fn lower(
             best = c;
         }
     }
-    best
+    Some(best)
 }
 
 /// States whose next value differs from their current value, and their `f`.
