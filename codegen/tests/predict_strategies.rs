@@ -84,7 +84,7 @@ impl Rng {
 fn environment(lf: &LoweredFilter, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     let n = lf.spec.state_len();
     let mut env = vec![f64::NAN; lf.model.graph.symbol_count()];
-    let mut set = |env: &mut Vec<f64>, e, v| {
+    let set = |env: &mut Vec<f64>, e, v| {
         let s = lf.model.graph.symbol_id(e).expect("a symbol");
         env[s.index()] = v;
     };
