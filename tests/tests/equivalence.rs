@@ -58,12 +58,7 @@ fn check_predict<G: GeneratedFilter>(name: &str, tol: Tolerance) {
         let what = format!("{name} {} predict seed {seed}", G::PRECISION);
         assert_no_leak(&pattern, &reference.p, &what);
         let d = filter_deviation(&gen, &reference, &case, &pattern);
-        assert!(
-            d.within(tol),
-            "{what}: relative error {:e} at {}",
-            d.max_rel,
-            d.at
-        );
+        d.assert_within(tol, &what);
         worst = worst.max(d);
     }
     eprintln!(
@@ -111,12 +106,7 @@ fn check_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
             ));
             assert!(d.within(tol), "{what}: innovation (ν, s) off: {}", d.at);
             let d = filter_deviation(&gen, &reference, &case, &pattern);
-            assert!(
-                d.within(tol),
-                "{what}: relative error {:e} at {}",
-                d.max_rel,
-                d.at
-            );
+            d.assert_within(tol, &what);
             worst = worst.max(d);
         }
         eprintln!(

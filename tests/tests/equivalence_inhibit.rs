@@ -78,12 +78,7 @@ fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 .unwrap_or_else(|e| panic!("{what}: {e}"))
                 .unwrap_or_else(|e| panic!("{what}: the generated code rejects: {e:?}"));
             let d = filter_deviation(&gen, &reference, &case, &pattern);
-            assert!(
-                d.within(tol),
-                "{what}: relative error {:e} at {}",
-                d.max_rel,
-                d.at
-            );
+            d.assert_within(tol, &what);
             // Frozen states do not move. A quaternion block is renormalised after the
             // update: wholly frozen, that moves it by rounding only; partly frozen, its
             // frozen elements are rescaled with the others (the reference does the same,

@@ -135,12 +135,7 @@ fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 assert!(got[1].is_err(), "{what}: the middle row should be rejected");
             }
             let d = filter_deviation(&gen, &reference, &case, &pattern);
-            assert!(
-                d.within(tol),
-                "{what}: relative error {:e} at {}",
-                d.max_rel,
-                d.at
-            );
+            d.assert_within(tol, &what);
             worst = worst.max(d);
         }
         // Most rows are accepted: the fused path, not only its rejections, is what ran.

@@ -1084,6 +1084,17 @@ impl Emitter<'_> {
         quote!(libm::#f)
     }
 
+    /// The statements of a function's steps, in order, and the new state values they bind.
+    fn steps_body(&mut self, steps: &[Step]) -> (TokenStream, Vec<Option<Ident>>) {
+        let mut new_state = vec![None; self.lf.spec.state_len()];
+        let mut counter = 0;
+        let mut body = TokenStream::new();
+        for step in steps {
+            body.extend(self.step(step, &mut counter, &mut new_state));
+        }
+        (body, new_state)
+    }
+
     /// The statements of one step. Outputs bound to locals get the local's name; outputs
     /// bound to new state or covariance values get `xn_*` / `pn_*` names.
     fn step(
@@ -1338,12 +1349,7 @@ impl Emitter<'_> {
         } else {
             quote!(_inputs)
         };
-        let mut new_state = vec![None; n];
-        let mut counter = 0;
-        let mut body = TokenStream::new();
-        for step in &pred.steps {
-            body.extend(self.step(step, &mut counter, &mut new_state));
-        }
+        let (body, mut new_state) = self.steps_body(&pred.steps);
         let moved: Vec<Renormalize> = pred
             .renormalize
             .iter()
@@ -1425,12 +1431,7 @@ impl Emitter<'_> {
             quote!()
         };
         let n = lf.spec.state_len();
-        let mut new_state = vec![None; n];
-        let mut counter = 0;
-        let mut body = TokenStream::new();
-        for step in &row.steps {
-            body.extend(self.step(step, &mut counter, &mut new_state));
-        }
+        let (body, mut new_state) = self.steps_body(&row.steps);
         let h = self.namer.ident(row.h);
         let s = self.namer.ident(row.s);
         let gate = format_ident!("gate_{}", meas.name);
@@ -1630,12 +1631,7 @@ impl Emitter<'_> {
             let used = Self::used_symbols(&row.steps);
             let prologue = self.prologue(&used, &all_states, &[]);
             let inputs_prologue = self.inputs_prologue(&used);
-            let mut new_state = vec![None; lf.spec.state_len()];
-            let mut counter = 0;
-            let mut body = TokenStream::new();
-            for step in &row.steps {
-                body.extend(self.step(step, &mut counter, &mut new_state));
-            }
+            let (body, mut new_state) = self.steps_body(&row.steps);
             let h = self.namer.ident(row.h);
             let s = self.namer.ident(row.s);
             let u_names: Vec<Ident> = row

@@ -57,6 +57,17 @@ impl Deviation {
     pub fn within(&self, tol: Tolerance) -> bool {
         self.max_rel <= tol.0
     }
+
+    /// Panics, naming `what`, the error and where it is, unless within `tol`.
+    #[track_caller]
+    pub fn assert_within(&self, tol: Tolerance, what: &str) {
+        assert!(
+            self.within(tol),
+            "{what}: relative error {:e} at {}",
+            self.max_rel,
+            self.at
+        );
+    }
 }
 
 /// Relative deviation of the generated state `got` from the reference `want`.
