@@ -287,6 +287,18 @@ fn apply_factor(
             .collect();
         lf.model.graph.sum(&terms)
     };
+    // A shear (`x_R += A_RC x_C`, the group's own block the identity) has a cheaper
+    // block: `P_ij + Σ A_ic P_cj + Σ A_jc P'_ic`, old `P_cj` and new `P'_ic`, with the
+    // terms of equal coefficients (up to sign) summed before their one product.
+    let is_shear = rows.iter().zip(a_rows).all(|(&i, row)| {
+        row.iter()
+            .filter(|&&(m, _)| own(m))
+            .map(|&(m, a)| (m, lf.model.graph.is_one(a)))
+            .eq([(i, true)])
+    });
+    if is_shear {
+        return apply_shear(lf, steps, tag, rows, a_rows);
+    }
     // Stage 1: U_im = A_i· P_·m for the block entries that stage 3 needs.
     let mut u_value: BTreeMap<(usize, usize), ExprId> = BTreeMap::new();
     let mut roots = Vec::new();
@@ -355,6 +367,127 @@ fn apply_factor(
         targets,
     );
     Some(())
+}
+
+/// [`apply_factor`] for a shear: stage 1 keeps the old `P_cj` that stage 2 overwrites
+/// and stage 3 needs; stage 3 groups the terms by coefficient.
+fn apply_shear(
+    lf: &mut LoweredFilter,
+    steps: &mut Vec<Step>,
+    tag: &str,
+    rows: &[usize],
+    a_rows: &[SparseRow],
+) -> Option<()> {
+    let n = lf.spec.state_len();
+    let own = |k: usize| rows.contains(&k);
+    let outside = |row: &SparseRow| -> Vec<(usize, ExprId)> {
+        row.iter().copied().filter(|&(m, _)| !own(m)).collect()
+    };
+    // Stage 1: the old P_cj (c outside the group, j in it) that stage 3 reads.
+    let mut saved: BTreeMap<(usize, usize), ExprId> = BTreeMap::new();
+    let mut roots = Vec::new();
+    let mut targets = Vec::new();
+    for (x, _) in rows.iter().enumerate() {
+        for &j in &rows[x..] {
+            for (c, _) in outside(&a_rows[x]) {
+                let old = lf.cov(c, j);
+                if saved.contains_key(&(c, j)) || lf.model.graph.is_zero(old) {
+                    continue;
+                }
+                let sym = lf.model.graph.symbol(&format!("S{tag}_{c}_{j}"));
+                roots.push(old);
+                targets.push(Target::Local(symbol_id(lf, sym)));
+                saved.insert((c, j), sym);
+            }
+        }
+    }
+    push_in_place(
+        lf,
+        steps,
+        "shear: the old entries its block needs",
+        roots,
+        targets,
+    );
+    // Stage 2: the group's rows, one column outside the group at a time.
+    for j in (0..n).filter(|&j| !own(j)) {
+        let mut roots = Vec::new();
+        let mut targets = Vec::new();
+        for (x, &i) in rows.iter().enumerate() {
+            let mut terms = vec![lf.cov(i, j)];
+            for (c, a) in outside(&a_rows[x]) {
+                let p = lf.cov(c, j);
+                terms.push(lf.model.graph.mul(a, p));
+            }
+            let e = lf.model.graph.sum(&terms);
+            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
+        }
+        push_in_place(
+            lf,
+            steps,
+            "shear: P_Rj += A_RC P_Cj (one column)",
+            roots,
+            targets,
+        );
+    }
+    // Stage 3: the block.
+    let mut roots = Vec::new();
+    let mut targets = Vec::new();
+    for (x, &i) in rows.iter().enumerate() {
+        for (y, &j) in rows.iter().enumerate().skip(x) {
+            // coefficient base → Σ sign · value
+            let mut groups: BTreeMap<ExprId, Vec<(ExprId, f64)>> = BTreeMap::new();
+            for (c, a) in outside(&a_rows[x]) {
+                if let Some(&old) = saved.get(&(c, j)) {
+                    let (base, sign) = sign_split(lf, a);
+                    groups.entry(base).or_default().push((old, sign));
+                }
+            }
+            for (c, a) in outside(&a_rows[y]) {
+                let new = lf.cov(i, c);
+                if !lf.model.graph.is_zero(new) {
+                    let (base, sign) = sign_split(lf, a);
+                    groups.entry(base).or_default().push((new, sign));
+                }
+            }
+            let mut terms = vec![lf.cov(i, j)];
+            for (base, mut values) in groups {
+                // Keep the inner sum's first term positive: the sign goes into the outer sum.
+                let flip = values.first().is_some_and(|&(_, sign)| sign < 0.0);
+                if flip {
+                    for v in &mut values {
+                        v.1 = -v.1;
+                    }
+                }
+                let inner = lf.model.graph.linear(0.0, &values);
+                let term = lf.model.graph.mul(base, inner);
+                terms.push(if flip { lf.model.graph.neg(term) } else { term });
+            }
+            let e = lf.model.graph.sum(&terms);
+            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
+        }
+    }
+    push_in_place(
+        lf,
+        steps,
+        "shear: P_RR += A_RC P_CR + P_RC A_RCᵀ",
+        roots,
+        targets,
+    );
+    Some(())
+}
+
+/// `(base, sign)` with `a = sign · base` and `base` not a negated product.
+fn sign_split(lf: &mut LoweredFilter, a: ExprId) -> (ExprId, f64) {
+    let negative = match lf.model.graph.node(a) {
+        Node::Mul { coef, .. } => coef.get() < 0.0,
+        Node::Const(v) => v.get() < 0.0,
+        _ => false,
+    };
+    if negative {
+        (lf.model.graph.neg(a), -1.0)
+    } else {
+        (a, 1.0)
+    }
 }
 
 /// Records `e` as the new value of entry (i, j): nothing when it is the entry itself;
