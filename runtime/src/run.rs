@@ -434,15 +434,16 @@ pub fn run(
             } => {
                 // Every row due and present: the vector update (the rows in order, P
                 // corrected once); otherwise row by row.
+                let due = |row: usize| {
+                    schedule.get(row).is_none_or(|e| {
+                        (tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
+                    })
+                };
                 let ys = &s.v[..len.min(s.v.len())];
                 let all_due = ys.len() == len
                     && len > 1
                     && ys.iter().all(|y| !y.is_nan())
-                    && (first..first + len).all(|row| {
-                        schedule.get(row).is_none_or(|e| {
-                            (tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
-                        })
-                    });
+                    && (first..first + len).all(due);
                 let mut out = [Err(Reject::Disabled); 3];
                 if all_due && f.update_measurement(meas[k].name, ys, &u, &mut out[..len]) {
                     for (j, r) in out[..len].iter().enumerate() {
@@ -457,10 +458,7 @@ pub fn run(
                     let Some(st) = result.rows.get_mut(row) else {
                         continue;
                     };
-                    let due = schedule.get(row).is_none_or(|e| {
-                        (tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
-                    });
-                    if !due {
+                    if !due(row) {
                         st.not_due += 1;
                         continue;
                     }

@@ -879,7 +879,7 @@ impl Emitter<'_> {
     }
 
     /// Locals read by the steps (symbols of the model and of the covariance).
-    fn used_symbols(steps: &[Step]) -> BTreeSet<SymbolId> {
+    fn used_symbols<'s>(steps: impl IntoIterator<Item = &'s Step>) -> BTreeSet<SymbolId> {
         let mut used = BTreeSet::new();
         for step in steps {
             for instr in &step.program.temps {
@@ -1107,7 +1107,7 @@ impl Emitter<'_> {
         let mut out = TokenStream::new();
         if step.load_cov {
             // The entries as they are now, read where the step starts.
-            for sym in Self::used_symbols(std::slice::from_ref(step)) {
+            for sym in Self::used_symbols([step]) {
                 if let Some(&slot) = self.cov_slot_of.get(&sym) {
                     let name = self.namer.ident(sym);
                     let slot = Literal::usize_unsuffixed(slot);
@@ -1319,8 +1319,7 @@ impl Emitter<'_> {
         let pred = &lf.predict;
         let mut used = Self::used_symbols(&pred.steps);
         // Steps that read the covariance as it is when they start load it themselves.
-        let plain: Vec<Step> = pred.steps.iter().filter(|s| !s.load_cov).cloned().collect();
-        let read_up_front = Self::used_symbols(&plain);
+        let read_up_front = Self::used_symbols(pred.steps.iter().filter(|s| !s.load_cov));
         used.retain(|s| !self.cov_slot_of.contains_key(s) || read_up_front.contains(s));
         let n = lf.spec.state_len();
         // Unmoved states are needed in the write-back; renormalised blocks are read.
@@ -1337,14 +1336,8 @@ impl Emitter<'_> {
         } else {
             format_ident!("_{}", dt).into_token_stream_ident()
         };
-        let inputs_used = lf.model.symbols.inputs.iter().any(|&e| {
-            lf.model
-                .graph
-                .symbol_id(e)
-                .is_some_and(|s| used.contains(&s))
-        });
         let inputs_prologue = self.inputs_prologue(&used);
-        let inputs_arg = if inputs_used {
+        let inputs_arg = if self.reads_inputs(&used) {
             quote!(inputs)
         } else {
             quote!(_inputs)
@@ -1418,14 +1411,8 @@ impl Emitter<'_> {
         let used = Self::used_symbols(&row.steps);
         let all_states: Vec<usize> = (0..lf.spec.state_len()).collect();
         let prologue = self.prologue(&used, &all_states, &[]);
-        let inputs_used = lf.model.symbols.inputs.iter().any(|&e| {
-            lf.model
-                .graph
-                .symbol_id(e)
-                .is_some_and(|s| used.contains(&s))
-        });
         let inputs_prologue = self.inputs_prologue(&used);
-        let inputs_param = if inputs_used {
+        let inputs_param = if self.reads_inputs(&used) {
             quote!(, inputs: &Inputs)
         } else {
             quote!()
@@ -1524,7 +1511,11 @@ impl Emitter<'_> {
     }
 
     fn row_needs_inputs(&self, row: &RowFn) -> bool {
-        let used = Self::used_symbols(&row.steps);
+        self.reads_inputs(&Self::used_symbols(&row.steps))
+    }
+
+    /// Whether any input symbol is among `used`.
+    fn reads_inputs(&self, used: &BTreeSet<SymbolId>) -> bool {
         self.lf.model.symbols.inputs.iter().any(|&e| {
             self.lf
                 .model

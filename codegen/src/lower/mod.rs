@@ -334,13 +334,22 @@ impl LoweredFilter {
             total.renormalize += ops.renormalize;
             total.checks += ops.checks;
             if r > 0 {
-                let nh = row.h_entries.len();
+                // The H entries on the u support, and those of them that need a product
+                // (a unit entry is an operand as it is), as the emitter writes them.
+                let met: Vec<ExprId> = row
+                    .h_entries
+                    .iter()
+                    .filter(|&&(c, _)| row.u.iter().any(|&(a, _)| a == c))
+                    .map(|&(_, e)| e)
+                    .collect();
+                let nh = met.len();
+                let nh_mul = met.iter().filter(|&&e| !self.model.graph.is_one(e)).count();
                 let nu = row.u.len();
                 // cₚ and the u correction, per earlier row.
-                total.core.mul += r * (nh + nu);
+                total.core.mul += r * (nh_mul + nu);
                 total.core.add += r * (nh.saturating_sub(1) + nu);
                 // s = H u + r recomputed.
-                total.core.mul += nh;
+                total.core.mul += nh_mul;
                 total.core.add += nh;
             }
         }

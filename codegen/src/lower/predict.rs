@@ -117,9 +117,8 @@ fn next_state_and_f(
                 local_row.push((k, e));
                 continue;
             }
-            let negative =
-                matches!(lf.model.graph.node(e), Node::Mul { coef, .. } if coef.get() < 0.0);
-            let base = if negative { lf.model.graph.neg(e) } else { e };
+            let (base, sign) = sign_split(lf, e);
+            let negative = sign < 0.0;
             let sym = match local_of.get(&base) {
                 Some(&sym) => sym,
                 None => {
@@ -216,6 +215,8 @@ fn chained(
     }
     for (g, rows) in order.iter().enumerate() {
         let own = |k: usize| rows.contains(&k);
+        // True as well for rows with no entry in their own block (`x⁺ = F_RC x_C`): such a
+        // group is applied whole, never split (its "block" factor would zero the rows).
         let identity_block = rows.iter().all(|&i| {
             f_local[i]
                 .iter()
@@ -275,18 +276,7 @@ fn apply_factor(
     rows: &[usize],
     a_rows: &[SparseRow],
 ) -> Option<()> {
-    let n = lf.spec.state_len();
     let own = |k: usize| rows.contains(&k);
-    let dot = |lf: &mut LoweredFilter, row: &SparseRow, j: usize| -> ExprId {
-        let terms: Vec<ExprId> = row
-            .iter()
-            .map(|&(l, a)| {
-                let p = lf.cov(l, j);
-                lf.model.graph.mul(a, p)
-            })
-            .collect();
-        lf.model.graph.sum(&terms)
-    };
     // A shear (`x_R += A_RC x_C`, the group's own block the identity) has a cheaper
     // block: `P_ij + Σ A_ic P_cj + Σ A_jc P'_ic`, old `P_cj` and new `P'_ic`, with the
     // terms of equal coefficients (up to sign) summed before their one product.
@@ -309,7 +299,7 @@ fn apply_factor(
                 if u_value.contains_key(&(i, m)) {
                     continue;
                 }
-                let e = dot(lf, &a_rows[x], m);
+                let e = row_times_column(lf, &a_rows[x], m);
                 let value = if matches!(lf.model.graph.node(e), Node::Const(_) | Node::Symbol(_)) {
                     e
                 } else {
@@ -324,21 +314,13 @@ fn apply_factor(
     }
     push_in_place(lf, steps, "factor: U = A P (its own block)", roots, targets);
     // Stage 2: the group's rows, one column outside the group at a time.
-    for j in (0..n).filter(|&j| !own(j)) {
-        let mut roots = Vec::new();
-        let mut targets = Vec::new();
-        for (x, &i) in rows.iter().enumerate() {
-            let e = dot(lf, &a_rows[x], j);
-            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
-        }
-        push_in_place(
-            lf,
-            steps,
-            "factor: P_Rj = A_R P_j (one column)",
-            roots,
-            targets,
-        );
-    }
+    update_columns(
+        lf,
+        steps,
+        rows,
+        a_rows,
+        "factor: P_Rj = A_R P_j (one column)",
+    )?;
     // Stage 3: the block, P_RR = U A_RRᵀ + P_RC A_RCᵀ.
     let mut roots = Vec::new();
     let mut targets = Vec::new();
@@ -378,7 +360,6 @@ fn apply_shear(
     rows: &[usize],
     a_rows: &[SparseRow],
 ) -> Option<()> {
-    let n = lf.spec.state_len();
     let own = |k: usize| rows.contains(&k);
     let outside = |row: &SparseRow| -> Vec<(usize, ExprId)> {
         row.iter().copied().filter(|&(m, _)| !own(m)).collect()
@@ -408,27 +389,15 @@ fn apply_shear(
         roots,
         targets,
     );
-    // Stage 2: the group's rows, one column outside the group at a time.
-    for j in (0..n).filter(|&j| !own(j)) {
-        let mut roots = Vec::new();
-        let mut targets = Vec::new();
-        for (x, &i) in rows.iter().enumerate() {
-            let mut terms = vec![lf.cov(i, j)];
-            for (c, a) in outside(&a_rows[x]) {
-                let p = lf.cov(c, j);
-                terms.push(lf.model.graph.mul(a, p));
-            }
-            let e = lf.model.graph.sum(&terms);
-            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
-        }
-        push_in_place(
-            lf,
-            steps,
-            "shear: P_Rj += A_RC P_Cj (one column)",
-            roots,
-            targets,
-        );
-    }
+    // Stage 2: the group's rows, one column outside the group at a time (the row's own
+    // unit entry gives the `P_ij` term).
+    update_columns(
+        lf,
+        steps,
+        rows,
+        a_rows,
+        "shear: P_Rj += A_RC P_Cj (one column)",
+    )?;
     // Stage 3: the block.
     let mut roots = Vec::new();
     let mut targets = Vec::new();
@@ -473,6 +442,39 @@ fn apply_shear(
         roots,
         targets,
     );
+    Some(())
+}
+
+/// `Σ_l A_il P_lj` for one row of a factor and one column of the current P.
+fn row_times_column(lf: &mut LoweredFilter, row: &SparseRow, j: usize) -> ExprId {
+    let terms: Vec<ExprId> = row
+        .iter()
+        .map(|&(l, a)| {
+            let p = lf.cov(l, j);
+            lf.model.graph.mul(a, p)
+        })
+        .collect();
+    lf.model.graph.sum(&terms)
+}
+
+/// Stage 2 of a factor: `P_Rj ← A_R P_·j` for every column j outside the group, one step
+/// per column; `None` when an entry would leave the stored pattern.
+fn update_columns(
+    lf: &mut LoweredFilter,
+    steps: &mut Vec<Step>,
+    rows: &[usize],
+    a_rows: &[SparseRow],
+    label: &'static str,
+) -> Option<()> {
+    for j in (0..lf.spec.state_len()).filter(|j| !rows.contains(j)) {
+        let mut roots = Vec::new();
+        let mut targets = Vec::new();
+        for (row, &i) in a_rows.iter().zip(rows) {
+            let e = row_times_column(lf, row, j);
+            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
+        }
+        push_in_place(lf, steps, label, roots, targets);
+    }
     Some(())
 }
 

@@ -1,0 +1,107 @@
+//! The op-count comment of every generated function (`/// Ops: …`) against the arithmetic
+//! the function's body actually contains: products, additions and subtractions, divisions
+//! and negations, counted in the emitted text, must equal the comment's core,
+//! renormalisation and check counts added up. Specs whose rows use the looped correction
+//! are left out: their correction's ops live in a shared helper, not in the row's body.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
+use codegen::lower::LoweredFilter;
+use estimator_spec::model::Precision;
+
+const SPECS: [&str; 4] = ["tracking", "orientation", "localisation", "tracking_split"];
+
+/// Operator counts of one piece of Rust text (one statement per line, as prettyplease
+/// writes it; binary operators are surrounded by spaces, unary minus is not).
+fn count(body: &str) -> BTreeMap<&'static str, usize> {
+    let mut c = BTreeMap::new();
+    for line in body.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        *c.entry("mul").or_default() += code.matches(" * ").count();
+        // `p -= u * k`: the rank-one correction's subtraction.
+        *c.entry("add").or_default() += code.matches(" + ").count()
+            + code.matches(" - ").count()
+            + code.matches(" -= ").count();
+        *c.entry("div").or_default() += code.matches(" / ").count();
+        let unary = ["= -", "(-", ", -", "[-"];
+        let negs = unary
+            .iter()
+            .map(|u| {
+                code.match_indices(u)
+                    .filter(|(i, _)| {
+                        // `-x` of a name, not a negative literal such as `(-0.5)`.
+                        code[i + u.len()..]
+                            .chars()
+                            .next()
+                            .is_some_and(|ch| ch.is_ascii_alphabetic() || ch == '_')
+                    })
+                    .count()
+            })
+            .sum::<usize>();
+        *c.entry("neg").or_default() += negs;
+    }
+    c
+}
+
+/// The sum of every `N kind` of an `Ops:` comment (core, renormalisation, checks).
+fn claimed(doc: &str) -> BTreeMap<&'static str, usize> {
+    let mut c: BTreeMap<&'static str, usize> = ["mul", "add", "div", "neg"]
+        .into_iter()
+        .map(|k| (k, 0))
+        .collect();
+    let words: Vec<&str> = doc
+        .split(|ch: char| ch.is_whitespace() || ",;.()".contains(ch))
+        .filter(|w| !w.is_empty())
+        .collect();
+    for pair in words.windows(2) {
+        if let (Ok(n), Some(slot)) = (pair[0].parse::<usize>(), c.get_mut(pair[1])) {
+            *slot += n;
+        }
+    }
+    c
+}
+
+#[test]
+fn every_op_comment_counts_the_emitted_arithmetic() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs");
+    let mut checked = 0;
+    for name in SPECS {
+        let spec = estimator_spec::load_file(&root.join(format!("{name}.est")))
+            .unwrap_or_else(|d| panic!("{name}: {d:?}"));
+        let lf = LoweredFilter::new(&spec);
+        let text = emit_rust(
+            &lf,
+            &RustOptions {
+                precision: Precision::F64,
+                source_name: format!("{name}.est"),
+                rank_one: RankOneStyle::DEFAULT,
+            },
+        );
+        let mut rest = text.as_str();
+        while let Some(at) = rest.find("/// Ops: ") {
+            let doc_line = rest[at..].lines().next().unwrap_or("");
+            let fn_at = rest[at..]
+                .find("pub fn ")
+                .expect("a function after its comment")
+                + at;
+            let fn_name: String = rest[fn_at + 7..]
+                .chars()
+                .take_while(|ch| ch.is_alphanumeric() || *ch == '_')
+                .collect();
+            let end = rest[fn_at..].find("\n    }\n").expect("the function's end") + fn_at;
+            let body = &rest[fn_at..end];
+            let got = count(body);
+            let want = claimed(&doc_line["/// Ops: ".len()..]);
+            assert_eq!(
+                got, want,
+                "{name}::{fn_name}: emitted arithmetic vs its comment"
+            );
+            checked += 1;
+            rest = &rest[end..];
+        }
+    }
+    // predict and every row and fused vector update of the four specs.
+    assert!(checked >= 50, "only {checked} functions checked");
+}
