@@ -154,13 +154,13 @@ fn op_counts_of_known_programs() {
             count(0, 1, 1, 0),
         ),
         (
-            "2abc and 2abd share the prefix a*b",
+            "2abc and 2abd share the prefix 2*a*b (the coefficient is a shared factor)",
             |g, s| {
                 let x = g.product(&[s.a, s.b, s.c]);
                 let y = g.product(&[s.a, s.b, s.d]);
                 vec![g.scale(x, 2.0), g.scale(y, 2.0)]
             },
-            count(0, 5, 0, 0),
+            count(0, 4, 0, 0),
         ),
         (
             "a/c and b/c: one reciprocal 1/c, two muls",

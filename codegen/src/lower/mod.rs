@@ -4,6 +4,7 @@
 //! Emitters walk these programs; op counts are computed from them.
 
 mod predict;
+mod quaternion_basis;
 pub mod structure;
 mod update;
 

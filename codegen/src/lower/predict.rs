@@ -12,7 +12,9 @@ use std::collections::BTreeMap;
 
 use estimator_spec::model::NoiseKind;
 
-use super::{LoweredFilter, PredictFn, PredictStrategy, Renormalize, Step, Target};
+use super::{
+    quaternion_basis, LoweredFilter, PredictFn, PredictStrategy, Renormalize, Step, Target,
+};
 use crate::elaborate::SparseRow;
 use crate::sym::{cse, ExprId, Node, SymbolId};
 
@@ -97,13 +99,13 @@ fn next_state_roots(lf: &LoweredFilter) -> (Vec<usize>, Vec<ExprId>, Vec<Target>
     (states, roots, targets)
 }
 
-/// Step 1 of the staged and chained strategies: x⁺ and the compound entries of F (as
-/// locals), evaluated at the prior state. Returns the moved states, F with its compound
-/// entries replaced by their locals, and the step.
+/// The first steps of the staged and chained strategies: x⁺ and the compound entries of
+/// F (as locals), evaluated at the prior state. Returns the moved states, F with its
+/// compound entries replaced by their locals, and the steps.
 fn next_state_and_f(
     lf: &mut LoweredFilter,
     f_rows: &[SparseRow],
-) -> (Vec<usize>, Vec<SparseRow>, Step) {
+) -> (Vec<usize>, Vec<SparseRow>, Vec<Step>) {
     let (moved, mut roots, mut targets) = next_state_roots(lf);
     let mut f_local: Vec<SparseRow> = Vec::with_capacity(f_rows.len());
     // An entry that is another's negation (Ω's skew-symmetry) reuses its local, negated:
@@ -138,13 +140,69 @@ fn next_state_and_f(
         }
         f_local.push(local_row);
     }
-    let step = Step {
+    // A row linear in its own block's states (`q⁺ = (I + Te/2 Ω(w)) q`) is `F_RR x_R`:
+    // with the entries of F as locals, one product per entry (a step of its own, after
+    // the one computing them).
+    let mut linear_roots = Vec::new();
+    let mut linear_targets = Vec::new();
+    let mut k = 0;
+    while k < roots.len() {
+        let linear = match targets[k] {
+            Target::State(i) => linear_in_own_block(lf, f_rows, &f_local, i),
+            _ => None,
+        };
+        match linear {
+            Some(e) => {
+                roots.remove(k);
+                linear_roots.push(e);
+                linear_targets.push(targets.remove(k));
+            }
+            None => k += 1,
+        }
+    }
+    let mut steps = vec![Step {
         label: "x⁺ = f(x) and the non-constant entries of F",
         program: cse(&lf.model.graph, &roots),
         targets,
         load_cov: false,
-    };
-    (moved, f_local, step)
+    }];
+    if !linear_roots.is_empty() {
+        steps.push(Step {
+            label: "x⁺ = F_RR x_R (rows linear in their own block)",
+            program: cse(&lf.model.graph, &linear_roots),
+            targets: linear_targets,
+            load_cov: false,
+        });
+    }
+    (moved, f_local, steps)
+}
+
+/// `Σ_k F_ik x_k` over the states k of row i's own block, with F's entries as `f_local`
+/// has them, when that sum is `f_i` itself (f_i homogeneous of degree one in the block:
+/// Euler's identity); `None` otherwise.
+fn linear_in_own_block(
+    lf: &mut LoweredFilter,
+    f_rows: &[SparseRow],
+    f_local: &[SparseRow],
+    i: usize,
+) -> Option<ExprId> {
+    let block = lf
+        .spec
+        .states
+        .iter()
+        .find(|b| b.offset <= i && i < b.offset + b.len())?;
+    let own = block.offset..block.offset + block.len();
+    let states = lf.model.symbols.states.clone();
+    let mut exact = Vec::new();
+    let mut with_locals = Vec::new();
+    for (&(k, e), &(_, local)) in f_rows[i].iter().zip(&f_local[i]) {
+        if own.contains(&k) {
+            exact.push(lf.model.graph.mul(e, states[k]));
+            with_locals.push(lf.model.graph.mul(local, states[k]));
+        }
+    }
+    let exact = lf.model.graph.sum(&exact);
+    (exact == lf.model.next_state[i]).then(|| lf.model.graph.sum(&with_locals))
 }
 
 /// The *chained* strategy. The moved rows of F are grouped (rows that reference each
@@ -166,7 +224,8 @@ fn chained(
     renormalize: Vec<Renormalize>,
 ) -> Option<PredictFn> {
     let (moved, f_local, first) = next_state_and_f(lf, f_rows);
-    let mut steps = vec![first];
+    let mut in_place: Vec<InPlace> = Vec::new();
+    let steps = &mut in_place;
     let n = f_local.len();
     let is_moved: Vec<bool> = (0..n).map(|i| !is_unit_row(lf, i, &f_local[i])).collect();
     // reach[i][k]: moved row i references moved row k's column, directly or not.
@@ -228,7 +287,7 @@ fn chained(
             .any(|&i| f_local[i].iter().any(|&(k, _)| !own(k)));
         let whole: Vec<SparseRow> = rows.iter().map(|&i| f_local[i].clone()).collect();
         if identity_block || !references_others {
-            apply_factor(lf, &mut steps, &format!("{g}"), rows, &whole)?;
+            apply_factor(lf, steps, &format!("{g}"), rows, &whole)?;
         } else {
             let one = lf.model.graph.one();
             let block: Vec<SparseRow> = whole
@@ -245,8 +304,8 @@ fn chained(
                     r
                 })
                 .collect();
-            apply_factor(lf, &mut steps, &format!("{g}a"), rows, &block)?;
-            apply_factor(lf, &mut steps, &format!("{g}b"), rows, &shear)?;
+            apply_factor(lf, steps, &format!("{g}a"), rows, &block)?;
+            apply_factor(lf, steps, &format!("{g}b"), rows, &shear)?;
         }
     }
     // Qd on the diagonal.
@@ -259,7 +318,15 @@ fn chained(
             targets.push(Target::Cov(slot));
         }
     }
-    push_in_place(lf, &mut steps, "P += Qd (diagonal)", roots, targets);
+    push_in_place(lf, steps, "P += Qd (diagonal)", roots, targets);
+    share_products(lf, &mut in_place);
+    let mut steps = first;
+    steps.extend(in_place.into_iter().map(|s| Step {
+        label: s.label,
+        program: cse(&lf.model.graph, &s.roots),
+        targets: s.targets,
+        load_cov: true,
+    }));
     Some(PredictFn {
         steps,
         moved_states: moved,
@@ -271,7 +338,7 @@ fn chained(
 /// `a_rows`), as the three stages described at [`chained`].
 fn apply_factor(
     lf: &mut LoweredFilter,
-    steps: &mut Vec<Step>,
+    steps: &mut Vec<InPlace>,
     tag: &str,
     rows: &[usize],
     a_rows: &[SparseRow],
@@ -291,8 +358,8 @@ fn apply_factor(
     }
     // Stage 1: U_im = A_i· P_·m for the block entries that stage 3 needs.
     let mut u_value: BTreeMap<(usize, usize), ExprId> = BTreeMap::new();
-    let mut roots = Vec::new();
-    let mut targets = Vec::new();
+    let mut u_roots = Vec::new();
+    let mut u_targets = Vec::new();
     for (x, &i) in rows.iter().enumerate() {
         for a_row in &a_rows[x..] {
             for &(m, _) in a_row.iter().filter(|&&(m, _)| own(m)) {
@@ -304,26 +371,18 @@ fn apply_factor(
                     e
                 } else {
                     let sym = lf.model.graph.symbol(&format!("U{tag}_{i}_{m}"));
-                    roots.push(e);
-                    targets.push(Target::Local(symbol_id(lf, sym)));
+                    u_roots.push(e);
+                    u_targets.push(Target::Local(symbol_id(lf, sym)));
                     sym
                 };
                 u_value.insert((i, m), value);
             }
         }
     }
-    push_in_place(lf, steps, "factor: U = A P (its own block)", roots, targets);
-    // Stage 2: the group's rows, one column outside the group at a time.
-    update_columns(
-        lf,
-        steps,
-        rows,
-        a_rows,
-        "factor: P_Rj = A_R P_j (one column)",
-    )?;
-    // Stage 3: the block, P_RR = U A_RRᵀ + P_RC A_RCᵀ.
-    let mut roots = Vec::new();
-    let mut targets = Vec::new();
+    // Stage 3 (built now, pushed after stage 2): the block, P_RR = U A_RRᵀ + P_RC A_RCᵀ
+    // with the new P_RC of stage 2.
+    let mut block_roots = Vec::new();
+    let mut block_targets = Vec::new();
     for (x, &i) in rows.iter().enumerate() {
         for (y, &j) in rows.iter().enumerate().skip(x) {
             let terms: Vec<ExprId> = a_rows[y]
@@ -338,24 +397,79 @@ fn apply_factor(
                 })
                 .collect();
             let e = lf.model.graph.sum(&terms);
-            new_entry(lf, &mut roots, &mut targets, i, j, e)?;
+            new_entry(lf, &mut block_roots, &mut block_targets, i, j, e)?;
         }
     }
-    push_in_place(
+    // A 4×4 block-only factor may be cheaper in the quaternion basis (it reads the block
+    // as stage 2 leaves it: unchanged, stage 2 writes the other columns).
+    let cost =
+        |lf: &LoweredFilter, roots: &[ExprId]| cse(&lf.model.graph, roots).op_count().total();
+    let basis = block_matrix(lf, rows, a_rows)
+        .and_then(|a| quaternion_basis::conjugate(lf, tag, rows, &a))
+        .filter(|parts| {
+            let basis: usize = parts.iter().map(|(_, r, _)| cost(lf, r)).sum();
+            basis < cost(lf, &u_roots) + cost(lf, &block_roots)
+        });
+    if basis.is_none() {
+        push_in_place(
+            lf,
+            steps,
+            "factor: U = A P (its own block)",
+            u_roots,
+            u_targets,
+        );
+    }
+    // Stage 2: the group's rows, one column outside the group at a time.
+    update_columns(
         lf,
         steps,
-        "factor: P_RR = U A_RRᵀ + P_RC A_RCᵀ",
-        roots,
-        targets,
-    );
+        rows,
+        a_rows,
+        "factor: P_Rj = A_R P_j (one column)",
+    )?;
+    match basis {
+        Some(parts) => {
+            for (label, roots, targets) in parts {
+                push_in_place(lf, steps, label, roots, targets);
+            }
+        }
+        None => push_in_place(
+            lf,
+            steps,
+            "factor: P_RR = U A_RRᵀ + P_RC A_RCᵀ",
+            block_roots,
+            block_targets,
+        ),
+    }
     Some(())
+}
+
+/// A factor's 4×4 own block as a dense matrix, when its rows are four and reference no
+/// other column.
+fn block_matrix(
+    lf: &mut LoweredFilter,
+    rows: &[usize],
+    a_rows: &[SparseRow],
+) -> Option<[[ExprId; 4]; 4]> {
+    if rows.len() != 4 {
+        return None;
+    }
+    let zero = lf.model.graph.zero();
+    let mut a = [[zero; 4]; 4];
+    for (r, row) in a_rows.iter().enumerate() {
+        for &(m, e) in row {
+            let c = rows.iter().position(|&k| k == m)?;
+            a[r][c] = e;
+        }
+    }
+    Some(a)
 }
 
 /// [`apply_factor`] for a shear: stage 1 keeps the old `P_cj` that stage 2 overwrites
 /// and stage 3 needs; stage 3 groups the terms by coefficient.
 fn apply_shear(
     lf: &mut LoweredFilter,
-    steps: &mut Vec<Step>,
+    steps: &mut Vec<InPlace>,
     tag: &str,
     rows: &[usize],
     a_rows: &[SparseRow],
@@ -461,7 +575,7 @@ fn row_times_column(lf: &mut LoweredFilter, row: &SparseRow, j: usize) -> ExprId
 /// per column; `None` when an entry would leave the stored pattern.
 fn update_columns(
     lf: &mut LoweredFilter,
-    steps: &mut Vec<Step>,
+    steps: &mut Vec<InPlace>,
     rows: &[usize],
     a_rows: &[SparseRow],
     label: &'static str,
@@ -515,21 +629,97 @@ fn new_entry(
     }
 }
 
-/// Appends a step that reads the covariance as it is when the step starts.
+/// A step of the chained strategy before its CSE: it reads the covariance as it is when
+/// the step starts.
+struct InPlace {
+    label: &'static str,
+    roots: Vec<ExprId>,
+    targets: Vec<Target>,
+}
+
+/// Appends an in-place step.
 fn push_in_place(
-    lf: &LoweredFilter,
-    steps: &mut Vec<Step>,
+    _lf: &LoweredFilter,
+    steps: &mut Vec<InPlace>,
     label: &'static str,
     roots: Vec<ExprId>,
     targets: Vec<Target>,
 ) {
     if !roots.is_empty() {
-        steps.push(Step {
+        steps.push(InPlace {
             label,
-            program: cse(&lf.model.graph, &roots),
+            roots,
             targets,
-            load_cov: true,
         });
+    }
+}
+
+/// CSE across in-place steps: a product of symbols that several steps compute from the
+/// same values (a covariance entry not rewritten in between: `hq·P_w1w2` in two columns'
+/// steps, `Te·P_v1v2` in two shears) is computed once, in a step of its own just before
+/// the first step that needs it, and read as a local by all of them.
+fn share_products(lf: &mut LoweredFilter, steps: &mut Vec<InPlace>) {
+    let slot_of: BTreeMap<ExprId, usize> = lf
+        .cov_symbols
+        .iter()
+        .enumerate()
+        .map(|(k, &e)| (e, k))
+        .collect();
+    // (product, the versions of the entries it reads) → the steps computing it.
+    type Key = (ExprId, Vec<(usize, usize)>);
+    let mut users: BTreeMap<Key, Vec<usize>> = BTreeMap::new();
+    let mut version = vec![0usize; lf.cov_symbols.len()];
+    for (s, step) in steps.iter().enumerate() {
+        for e in lf.model.graph.reachable(&step.roots, |_| true) {
+            let Node::Mul { coef, factors } = lf.model.graph.node(e) else {
+                continue;
+            };
+            let all_symbols = factors
+                .iter()
+                .all(|&(f, p)| p == 1 && matches!(lf.model.graph.node(f), Node::Symbol(_)));
+            if coef.get() != 1.0 || !all_symbols {
+                continue;
+            }
+            let read: Vec<(usize, usize)> = factors
+                .iter()
+                .filter_map(|(f, _)| slot_of.get(f).map(|&k| (k, version[k])))
+                .collect();
+            if !read.is_empty() {
+                users.entry((e, read)).or_default().push(s);
+            }
+        }
+        for t in &step.targets {
+            if let Target::Cov(k) = *t {
+                version[k] += 1;
+            }
+        }
+    }
+    // step index → (the products its prelude computes, the locals that hold them)
+    let mut prelude: BTreeMap<usize, (Vec<ExprId>, Vec<Target>)> = BTreeMap::new();
+    let mut replace: Vec<BTreeMap<ExprId, ExprId>> = vec![BTreeMap::new(); steps.len()];
+    for ((e, _), at) in users.into_iter().filter(|(_, at)| at.len() > 1) {
+        let local = lf.model.graph.symbol(&format!("C{}", e.index()));
+        let (roots, targets) = prelude.entry(at[0]).or_default();
+        roots.push(e);
+        targets.push(Target::Local(symbol_id(lf, local)));
+        for s in at {
+            replace[s].insert(e, local);
+        }
+    }
+    for (step, map) in steps.iter_mut().zip(&replace) {
+        if !map.is_empty() {
+            step.roots = lf.model.graph.replace_nodes(&step.roots, map);
+        }
+    }
+    for (s, (roots, targets)) in prelude.into_iter().rev() {
+        steps.insert(
+            s,
+            InPlace {
+                label: "products shared by later steps",
+                roots,
+                targets,
+            },
+        );
     }
 }
 
@@ -542,8 +732,7 @@ fn staged(
     f_rows: &[SparseRow],
     renormalize: Vec<Renormalize>,
 ) -> PredictFn {
-    let (moved, f_local, first) = next_state_and_f(lf, f_rows);
-    let mut steps = vec![first];
+    let (moved, f_local, mut steps) = next_state_and_f(lf, f_rows);
 
     // Step 2: the entries of M = F P that the new triangle needs.
     let entries = lf.covariance.entries.clone();

@@ -226,11 +226,13 @@ pub fn cse(graph: &Graph, roots: &[ExprId]) -> Program {
     };
     let order = graph.reachable(roots, |_| true);
     let mut uses: FxMap<(ExprId, i32), usize> = FxMap::default();
+    let mut coef_uses: FxMap<u64, usize> = FxMap::default();
     for &e in &order {
-        if let Node::Mul { factors, .. } = graph.node(e) {
+        if let Node::Mul { coef, factors } = graph.node(e) {
             for &f in factors {
                 *uses.entry(f).or_default() += 1;
             }
+            *coef_uses.entry(coef.get().abs().to_bits()).or_default() += 1;
         }
     }
     let mut ops: Vec<Option<Operand>> = vec![None; order.last().map_or(0, |e| e.index() + 1)];
@@ -250,7 +252,12 @@ pub fn cse(graph: &Graph, roots: &[ExprId]) -> Program {
                     .iter()
                     .map(|&(x, p)| (get(&ops, x), p, uses.get(&(x, p)).copied().unwrap_or(0)))
                     .collect();
-                b.product(coef.get(), &fs)
+                let c = coef.get();
+                b.product(
+                    c,
+                    &fs,
+                    coef_uses.get(&c.abs().to_bits()).copied().unwrap_or(0),
+                )
             }
             Node::Add { constant, terms } => {
                 let ts: Vec<(Operand, f64)> = terms
@@ -321,7 +328,16 @@ impl Builder {
     /// use the same `(base, power)`: shared factors go first in the multiplication chain
     /// (so common prefixes are shared), and a negative power used more than once becomes
     /// one reciprocal temp that is multiplied in, instead of one division per use.
-    fn product(&mut self, coef: f64, factors: &[(Operand, i32, usize)]) -> Operand {
+    ///
+    /// A coefficient other than `±1` is one more factor, ordered by the number of
+    /// products with the same coefficient magnitude (after the symbolic factors on ties),
+    /// so `0.5·Te·w₁`, `0.5·Te·w₂` share `0.5·Te`.
+    fn product(
+        &mut self,
+        coef: f64,
+        factors: &[(Operand, i32, usize)],
+        coef_uses: usize,
+    ) -> Operand {
         let mut num: Vec<(usize, usize, Operand)> = Vec::new();
         let mut den = Vec::new();
         for (i, &(x, p, uses)) in factors.iter().enumerate() {
@@ -335,12 +351,12 @@ impl Builder {
                 den.push(pw);
             }
         }
-        num.sort_by_key(|&(uses, i, _)| (std::cmp::Reverse(uses), i));
-        let mut num: Vec<Operand> = num.into_iter().map(|(_, _, x)| x).collect();
         let negate = coef == -1.0 && !num.is_empty();
         if coef.abs() != 1.0 || num.is_empty() {
-            num.push(Operand::Const(coef));
+            num.push((coef_uses, factors.len(), Operand::Const(coef)));
         }
+        num.sort_by_key(|&(uses, i, _)| (std::cmp::Reverse(uses), i));
+        let num: Vec<Operand> = num.into_iter().map(|(_, _, x)| x).collect();
         let num = self.chain(&num).unwrap_or(Operand::Const(coef));
         let out = match self.chain(&den) {
             Some(d) => self.emit(Instr::Div(num, d)),

@@ -1,8 +1,11 @@
-//! Numeric evaluation in `f64`, and substitution of symbols by expressions.
+//! Numeric evaluation in `f64`, and substitution of symbols (or of whole nodes) by
+//! expressions.
 //!
 //! Both walk the sub-graph reachable from the roots in increasing id order (children
 //! before parents), so each shared node is visited once and nothing recurses. A symbol
 //! whose slot is missing from `env` evaluates to `NaN`.
+
+use std::collections::BTreeMap;
 
 use super::graph::{ExprId, Graph, Node, SymbolId};
 
@@ -61,29 +64,50 @@ impl Graph {
     pub fn substitute_many(&mut self, roots: &[ExprId], map: &[(SymbolId, ExprId)]) -> Vec<ExprId> {
         let touches = |g: &Graph, n: ExprId| map.iter().any(|&(s, _)| g.depends_on_symbol(n, s));
         let order = self.reachable(roots, |n| touches(self, n));
+        self.rebuild(roots, order, |g, n| match g.node(n) {
+            Node::Symbol(s) => map.iter().rev().find(|&&(k, _)| k == *s).map(|&(_, v)| v),
+            _ => None,
+        })
+    }
+
+    /// `roots` with every node of `map` replaced by its image (simultaneously; images are
+    /// not rewritten again), rebuilt through the smart constructors.
+    pub fn replace_nodes(
+        &mut self,
+        roots: &[ExprId],
+        map: &BTreeMap<ExprId, ExprId>,
+    ) -> Vec<ExprId> {
+        let order = self.reachable(roots, |_| true);
+        self.rebuild(roots, order, |_, n| map.get(&n).copied())
+    }
+
+    /// Rebuilds the nodes of `order` (ascending ids: children first), each one replaced by
+    /// `replace` when that gives an image, otherwise rebuilt from its rebuilt children.
+    fn rebuild(
+        &mut self,
+        roots: &[ExprId],
+        order: Vec<ExprId>,
+        replace: impl Fn(&Graph, ExprId) -> Option<ExprId>,
+    ) -> Vec<ExprId> {
         let mut new: Vec<Option<ExprId>> = vec![None; order.last().map_or(0, |e| e.index() + 1)];
         let get =
             |new: &[Option<ExprId>], c: ExprId| new.get(c.index()).copied().flatten().unwrap_or(c);
         for n in order {
-            let rebuilt = match self.node(n).clone() {
-                Node::Const(_) => n,
-                Node::Symbol(s) => map
-                    .iter()
-                    .rev()
-                    .find(|&&(k, _)| k == s)
-                    .map_or(n, |&(_, v)| v),
-                Node::Add { constant, terms } => {
+            let rebuilt = match (replace(self, n), self.node(n).clone()) {
+                (Some(image), _) => image,
+                (None, Node::Const(_) | Node::Symbol(_)) => n,
+                (None, Node::Add { constant, terms }) => {
                     let t: Vec<_> = terms
                         .iter()
                         .map(|&(b, k)| (get(&new, b), k.get()))
                         .collect();
                     self.linear(constant.get(), &t)
                 }
-                Node::Mul { coef, factors } => {
+                (None, Node::Mul { coef, factors }) => {
                     let f: Vec<_> = factors.iter().map(|&(b, p)| (get(&new, b), p)).collect();
                     self.monomial(coef.get(), f)
                 }
-                Node::Func(f, a) => {
+                (None, Node::Func(f, a)) => {
                     let a = get(&new, a);
                     self.func(f, a)
                 }
