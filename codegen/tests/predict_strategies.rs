@@ -252,7 +252,8 @@ fn every_strategy_computes_f_p_ft_plus_qd() {
 }
 
 /// The chained strategy is the one kept for the tracking-like kinematics, and it splits
-/// the quaternion group into its block and its shear (so the op count is the sum of both).
+/// the quaternion group into its block and its shear (so the op count is the sum of both),
+/// the block conjugated in the quaternion basis.
 #[test]
 fn the_quaternion_kinematics_are_chained() {
     let (_, source) = SPECS
@@ -275,4 +276,13 @@ fn the_quaternion_kinematics_are_chained() {
     assert_eq!(cheapest, cost(PredictStrategy::Chained));
     assert!(cheapest < cost(PredictStrategy::Staged));
     assert!(cheapest < cost(PredictStrategy::Expanded));
+    // Its 4×4 block `(I + Te/2 Ω) P (I + Te/2 Ω)ᵀ` goes through the quaternion basis (the
+    // test above holds that form to the dense F P Fᵀ).
+    let lf = LoweredFilter::new(&spec);
+    let labels: Vec<&str> = lf.predict.steps.iter().map(|s| s.label).collect();
+    assert!(
+        labels.contains(&"quaternion block: coefficients mixed by A"),
+        "{labels:?}"
+    );
+    assert!(!labels.contains(&"factor: U = A P (its own block)"), "{labels:?}");
 }

@@ -210,7 +210,8 @@ fn measurements_params_and_inputs() {
 const IDENTITY: [f64; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
 
 /// Initial values: unit quaternion, gains identity, misalignments and biases zero; the
-/// calibration states move as slow random walks (process noise, no equation).
+/// calibration states move as slow random walks (process noise, no equation); r, v and q
+/// have no process noise (MODEL.md).
 #[test]
 fn initial_values_and_noises() {
     for c in CASES {
@@ -222,7 +223,15 @@ fn initial_values_and_noises() {
                 _ => vec![0.0; s.len()],
             };
             assert_eq!(s.init, want, "{} {}", c.file, s.name);
-            assert!(s.noise.is_some(), "{} {}: no process noise", c.file, s.name);
+            // MODEL.md: noise on everything but the kinematic states r, v and q.
+            let kinematic = matches!(s.name.as_str(), "r" | "v" | "q");
+            assert_eq!(
+                s.noise.is_none(),
+                kinematic,
+                "{} {}: process noise",
+                c.file,
+                s.name
+            );
             assert!(s.init_var.iter().all(|&v| v > 0.0), "{} {}", c.file, s.name);
         }
         let moved: Vec<&str> = e

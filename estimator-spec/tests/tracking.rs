@@ -91,7 +91,7 @@ fn docs_are_collected() {
         "{}",
         e.doc
     );
-    assert_eq!(e.doc.lines().count(), 3);
+    assert_eq!(e.doc.lines().count(), 4);
     assert_eq!(e.state("r").unwrap().doc, "Position in NED [m].");
     assert_eq!(
         e.measurement("mag").unwrap().doc,

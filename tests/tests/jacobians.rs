@@ -171,15 +171,8 @@ fn predict_adds_dt_times_the_noise_density() {
         let want_fpf = &f * &ekf.p * f.transpose();
         ekf.predict(dt, &[]).expect("predict");
         let added = &ekf.p - want_fpf;
-        // Qc of tracking.est, per block, element by element.
-        let qc = [
-            ("r", 1e-4),
-            ("v", 1e-4),
-            ("a", 1.0),
-            ("q", 1e-6),
-            ("w", 1.0),
-            ("b_g", 1e-8),
-        ];
+        // Qc of tracking.est, per block, element by element (r, v and q have none).
+        let qc = [("a", 1.0), ("w", 1.0), ("b_g", 1e-8)];
         let mut want = DMatrix::zeros(m.state_len(), m.state_len());
         for (name, density) in qc {
             let b = m.state(name).expect("block");
@@ -216,8 +209,16 @@ fn a_discrete_variance_is_added_whatever_the_period() {
         for (i, v) in values.iter().enumerate() {
             assert_eq!(q[(off + i, off + i)], *v, "dt {dt}");
         }
-        // The density blocks still scale with dt (r: Qc = 1e-4).
-        assert_eq!(q[(0, 0)], dt * 1e-4);
+        // The density blocks still scale with dt (a: Qc = 1), the blocks without noise
+        // get none (r).
+        let a = m
+            .states
+            .iter()
+            .find(|b| b.name == "a")
+            .expect("a block")
+            .offset;
+        assert_eq!(q[(a, a)], dt * 1.0);
+        assert_eq!(q[(0, 0)], 0.0);
         let off_diagonal = q
             .iter()
             .enumerate()

@@ -259,18 +259,43 @@ fn chained(
         }
         groups.push(group);
     }
-    // A group is applied once no group still to apply references its columns.
+    // A group is applied once no group still to apply references its columns. Shears
+    // free at the same time (`r_i += Te v_i` for every i) are applied as one factor: they
+    // commute, and one shear's block sums the terms of equal coefficients across them.
+    let is_shear = |rows: &[usize]| {
+        rows.iter().all(|&i| {
+            f_local[i]
+                .iter()
+                .filter(|&&(k, _)| rows.contains(&k))
+                .map(|&(k, e)| (k, lf.model.graph.is_one(e)))
+                .eq([(i, true)])
+        })
+    };
     let mut order: Vec<Vec<usize>> = Vec::with_capacity(groups.len());
     while !groups.is_empty() {
-        let free = (0..groups.len()).find(|&g| {
+        let is_free = |g: usize| {
             groups.iter().enumerate().all(|(h, other)| {
                 h == g
                     || !other
                         .iter()
                         .any(|&i| groups[g].iter().any(|&k| reach[i][k]))
             })
-        })?;
-        order.push(groups.remove(free));
+        };
+        let free = (0..groups.len()).find(|&g| is_free(g))?;
+        let mut merged: Vec<usize> = vec![free];
+        if is_shear(&groups[free]) {
+            merged.extend((free + 1..groups.len()).filter(|&g| is_free(g) && is_shear(&groups[g])));
+        }
+        let mut rows: Vec<usize> = merged.iter().flat_map(|&g| groups[g].clone()).collect();
+        rows.sort_unstable();
+        if !is_shear(&rows) {
+            rows = groups[free].clone();
+            merged = vec![free];
+        }
+        for &g in merged.iter().rev() {
+            groups.remove(g);
+        }
+        order.push(rows);
     }
     for (g, rows) in order.iter().enumerate() {
         let own = |k: usize| rows.contains(&k);
