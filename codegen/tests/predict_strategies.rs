@@ -284,5 +284,8 @@ fn the_quaternion_kinematics_are_chained() {
         labels.contains(&"quaternion block: coefficients mixed by A"),
         "{labels:?}"
     );
-    assert!(!labels.contains(&"factor: U = A P (its own block)"), "{labels:?}");
+    assert!(
+        !labels.contains(&"factor: U = A P (its own block)"),
+        "{labels:?}"
+    );
 }

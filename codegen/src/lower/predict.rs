@@ -143,23 +143,25 @@ fn next_state_and_f(
     // A row linear in its own block's states (`q⁺ = (I + Te/2 Ω(w)) q`) is `F_RR x_R`:
     // with the entries of F as locals, one product per entry (a step of its own, after
     // the one computing them).
-    let mut linear_roots = Vec::new();
-    let mut linear_targets = Vec::new();
-    let mut k = 0;
-    while k < roots.len() {
-        let linear = match targets[k] {
+    let (mut first_roots, mut first_targets) = (Vec::new(), Vec::new());
+    let (mut linear_roots, mut linear_targets) = (Vec::new(), Vec::new());
+    for (root, target) in roots.into_iter().zip(targets) {
+        let linear = match target {
             Target::State(i) => linear_in_own_block(lf, f_rows, &f_local, i),
             _ => None,
         };
         match linear {
             Some(e) => {
-                roots.remove(k);
                 linear_roots.push(e);
-                linear_targets.push(targets.remove(k));
+                linear_targets.push(target);
             }
-            None => k += 1,
+            None => {
+                first_roots.push(root);
+                first_targets.push(target);
+            }
         }
     }
+    let (roots, targets) = (first_roots, first_targets);
     let mut steps = vec![Step {
         label: "x⁺ = f(x) and the non-constant entries of F",
         program: cse(&lf.model.graph, &roots),
@@ -208,15 +210,19 @@ fn linear_in_own_block(
 /// The *chained* strategy. The moved rows of F are grouped (rows that reference each
 /// other's columns, directly or not, form one group) and the groups ordered so that a
 /// group is applied while the columns it references still hold their prior values; then
-/// `F = F_last ⋯ F_first` where each factor is the identity but for one group's rows. A
+/// `F = F_last ⋯ F_first` where each factor is the identity but for one group's rows
+/// (shears free at the same time, `r_i += Te v_i` for each axis, are one factor). A
 /// group whose own block is not the identity and that also references other columns is
 /// split once more, `[F_RR F_RC] = [I F_RC] · [F_RR 0]`: first `x_R ← F_RR x_R`, then
 /// `x_R ← x_R + F_RC x_C`. Each factor `A` updates P in place, `P ← A P Aᵀ`:
 /// 1. `U = A_R· P_·R` where the group's own block needs it (locals, from the prior P);
 /// 2. per column `j` outside the group, `P_Rj ← A_R· P_·j`;
-/// 3. the group's block, `P_RR ← U A_RRᵀ + P_RC A_RCᵀ` with the new `P_RC` of stage 2.
+/// 3. the group's block, `P_RR ← U A_RRᵀ + P_RC A_RCᵀ` with the new `P_RC` of stage 2
+///    (a 4×4 block-only factor, the quaternion's, instead in the quaternion basis when
+///    that is cheaper: [`quaternion_basis`]).
 ///
-/// Then `P_ii += Qd_ii`. `None` when an intermediate product would leave the stored
+/// Then `P_ii += Qd_ii`; last, products shared by several steps are computed once
+/// ([`share_products`]). `None` when an intermediate product would leave the stored
 /// pattern (the pattern is closed under F, not necessarily under each factor).
 fn chained(
     lf: &mut LoweredFilter,
@@ -343,7 +349,7 @@ fn chained(
             targets.push(Target::Cov(slot));
         }
     }
-    push_in_place(lf, steps, "P += Qd (diagonal)", roots, targets);
+    push_in_place(steps, "P += Qd (diagonal)", roots, targets);
     share_products(lf, &mut in_place);
     let mut steps = first;
     steps.extend(in_place.into_iter().map(|s| Step {
@@ -436,13 +442,7 @@ fn apply_factor(
             basis < cost(lf, &u_roots) + cost(lf, &block_roots)
         });
     if basis.is_none() {
-        push_in_place(
-            lf,
-            steps,
-            "factor: U = A P (its own block)",
-            u_roots,
-            u_targets,
-        );
+        push_in_place(steps, "factor: U = A P (its own block)", u_roots, u_targets);
     }
     // Stage 2: the group's rows, one column outside the group at a time.
     update_columns(
@@ -455,11 +455,10 @@ fn apply_factor(
     match basis {
         Some(parts) => {
             for (label, roots, targets) in parts {
-                push_in_place(lf, steps, label, roots, targets);
+                push_in_place(steps, label, roots, targets);
             }
         }
         None => push_in_place(
-            lf,
             steps,
             "factor: P_RR = U A_RRᵀ + P_RC A_RCᵀ",
             block_roots,
@@ -522,7 +521,6 @@ fn apply_shear(
         }
     }
     push_in_place(
-        lf,
         steps,
         "shear: the old entries its block needs",
         roots,
@@ -575,7 +573,6 @@ fn apply_shear(
         }
     }
     push_in_place(
-        lf,
         steps,
         "shear: P_RR += A_RC P_CR + P_RC A_RCᵀ",
         roots,
@@ -612,7 +609,7 @@ fn update_columns(
             let e = row_times_column(lf, row, j);
             new_entry(lf, &mut roots, &mut targets, i, j, e)?;
         }
-        push_in_place(lf, steps, label, roots, targets);
+        push_in_place(steps, label, roots, targets);
     }
     Some(())
 }
@@ -664,7 +661,6 @@ struct InPlace {
 
 /// Appends an in-place step.
 fn push_in_place(
-    _lf: &LoweredFilter,
     steps: &mut Vec<InPlace>,
     label: &'static str,
     roots: Vec<ExprId>,
