@@ -11,6 +11,13 @@
 
 mod firmware;
 
+#[path = "../../firmware-target/src/log.rs"]
+#[allow(dead_code)]
+mod log;
+#[path = "../../firmware-target/src/replay.rs"]
+#[allow(dead_code)]
+mod replay;
+
 use std::sync::OnceLock;
 
 use firmware::elf::is_panic_symbol;

@@ -9,16 +9,10 @@ use super::elf::Image;
 use super::qemu::{self, Output};
 use super::{build, repo_root, require_tool, Config};
 
-/// The filter's entry points in the firmware (see `firmware-target/src/replay.rs`):
-/// predict and the five vector updates the replay calls, which reach the fifteen rows.
-pub const ENTRY_POINTS: [&str; 6] = [
-    "filter_predict",
-    "filter_gyro",
-    "filter_accel",
-    "filter_mag",
-    "filter_gps_pos",
-    "filter_gps_vel",
-];
+/// The filter's entry points in the firmware: predict and the five vector updates the
+/// replay calls, which reach the fifteen rows. The list is the replay's own (every test
+/// binary using this module includes `firmware-target/src/replay.rs` at its root).
+pub use crate::replay::FUNCTIONS as ENTRY_POINTS;
 
 /// One entry point.
 #[derive(Clone, Debug)]
