@@ -1,8 +1,10 @@
 //! The op-count comment of every generated function (`/// Ops: …`) against the arithmetic
 //! the function's body actually contains: products, additions and subtractions, divisions
 //! and negations, counted in the emitted text, must equal the comment's core,
-//! renormalisation and check counts added up. Specs whose rows use the looped correction
-//! are left out: their correction's ops live in a shared helper, not in the row's body.
+//! renormalisation and check counts added up. The 28-, 34- and 40-state specs, whose rows
+//! use the looped correction by default (its ops live in a shared helper, not in the
+//! row's body), are emitted with the correction unrolled: the comment counts the same
+//! arithmetic either way.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -11,7 +13,15 @@ use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
 
-const SPECS: [&str; 4] = ["tracking", "orientation", "localisation", "tracking_split"];
+const SPECS: [(&str, RankOneStyle); 7] = [
+    ("tracking", RankOneStyle::DEFAULT),
+    ("orientation", RankOneStyle::DEFAULT),
+    ("localisation", RankOneStyle::DEFAULT),
+    ("tracking_split", RankOneStyle::DEFAULT),
+    ("gyro_calibration", RankOneStyle::Unrolled),
+    ("calibration", RankOneStyle::Unrolled),
+    ("full", RankOneStyle::Unrolled),
+];
 
 /// Operator counts of one piece of Rust text (one statement per line, as prettyplease
 /// writes it; binary operators are surrounded by spaces, unary minus is not).
@@ -67,7 +77,7 @@ fn claimed(doc: &str) -> BTreeMap<&'static str, usize> {
 fn every_op_comment_counts_the_emitted_arithmetic() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs");
     let mut checked = 0;
-    for name in SPECS {
+    for (name, rank_one) in SPECS {
         let spec = estimator_spec::load_file(&root.join(format!("{name}.est")))
             .unwrap_or_else(|d| panic!("{name}: {d:?}"));
         let lf = LoweredFilter::new(&spec);
@@ -76,7 +86,7 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
             &RustOptions {
                 precision: Precision::F64,
                 source_name: format!("{name}.est"),
-                rank_one: RankOneStyle::DEFAULT,
+                rank_one,
             },
         );
         let mut rest = text.as_str();
@@ -102,6 +112,6 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
             rest = &rest[end..];
         }
     }
-    // predict and every row and fused vector update of the four specs.
-    assert!(checked >= 50, "only {checked} functions checked");
+    // predict and every row and fused vector update of the seven specs.
+    assert!(checked >= 100, "only {checked} functions checked");
 }
