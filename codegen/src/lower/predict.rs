@@ -718,8 +718,10 @@ fn share_products(lf: &mut LoweredFilter, steps: &mut Vec<InPlace>) {
     // step index → (the products its prelude computes, the locals that hold them)
     let mut prelude: BTreeMap<usize, (Vec<ExprId>, Vec<Target>)> = BTreeMap::new();
     let mut replace: Vec<BTreeMap<ExprId, ExprId>> = vec![BTreeMap::new(); steps.len()];
-    for ((e, _), at) in users.into_iter().filter(|(_, at)| at.len() > 1) {
-        let local = lf.model.graph.symbol(&format!("C{}", e.index()));
+    // One name per shared value (the same product of other entry versions is another).
+    let shared = users.into_iter().filter(|(_, at)| at.len() > 1);
+    for (n, ((e, _), at)) in shared.enumerate() {
+        let local = lf.model.graph.symbol(&format!("C{n}"));
         let (roots, targets) = prelude.entry(at[0]).or_default();
         roots.push(e);
         targets.push(Target::Local(symbol_id(lf, local)));
