@@ -5,7 +5,9 @@
 //! from the symbolic Jacobian. The specs are small and chosen for the chained strategy's
 //! cases: a chain of shears (r ← v ← a), a swap (rows with a zero diagonal), a rotation (a
 //! group whose own block is dense), a cycle between two rows referenced by a third, and
-//! the quaternion kinematics (a group split into its block and its shear).
+//! the quaternion kinematics (a group split into its block and its shear, the block
+//! conjugated in the quaternion basis), with body rates (a right product) and with rates
+//! in the reference frame (a left product).
 
 use codegen::lower::{LowerOptions, LoweredFilter, PredictStrategy, Target};
 
@@ -56,6 +58,22 @@ const SPECS: &[(&str, &str)] = &[
          state b: vec3 { init_var = 1e-3; noise density = 1e-8; }
          process { q = q + Te / 2 * omega(w) * q; }
          measurement gyro: vec3 { model = w + b; variance = 1e-4; }",
+    ),
+    (
+        // Rates in the reference frame: q̇ = ½ (0, w) ⊗ q, a left product (the quaternion
+        // basis then mixes the other index of its coefficients).
+        "quaternion_left",
+        "estimator quaternion_left; period Te = 0.04;
+         state q: quat { init = [1, 0, 0, 0]; init_var = 0.1; }
+         state w: vec3 { init_var = 0.1; noise density = 1.0; }
+         process {
+             let l = [[0, -w[0], -w[1], -w[2]],
+                      [w[0], 0, -w[2], w[1]],
+                      [w[1], w[2], 0, -w[0]],
+                      [w[2], -w[1], w[0], 0]];
+             q = q + Te / 2 * l * q;
+         }
+         measurement gyro: vec3 { model = w; variance = 1e-4; }",
     ),
 ];
 
@@ -278,14 +296,18 @@ fn the_quaternion_kinematics_are_chained() {
     assert!(cheapest < cost(PredictStrategy::Expanded));
     // Its 4×4 block `(I + Te/2 Ω) P (I + Te/2 Ω)ᵀ` goes through the quaternion basis (the
     // test above holds that form to the dense F P Fᵀ).
-    let lf = LoweredFilter::new(&spec);
-    let labels: Vec<&str> = lf.predict.steps.iter().map(|s| s.label).collect();
-    assert!(
-        labels.contains(&"quaternion block: coefficients mixed by A"),
-        "{labels:?}"
-    );
-    assert!(
-        !labels.contains(&"factor: U = A P (its own block)"),
-        "{labels:?}"
-    );
+    for name in ["quaternion", "quaternion_left"] {
+        let (_, source) = SPECS.iter().find(|(n, _)| *n == name).expect("spec");
+        let spec = estimator_spec::parse_str(&format!("{name}.est"), source).expect("valid");
+        let lf = LoweredFilter::new(&spec);
+        let labels: Vec<&str> = lf.predict.steps.iter().map(|s| s.label).collect();
+        assert!(
+            labels.contains(&"quaternion block: coefficients mixed by A"),
+            "{name}: {labels:?}"
+        );
+        assert!(
+            !labels.contains(&"factor: U = A P (its own block)"),
+            "{name}: {labels:?}"
+        );
+    }
 }
