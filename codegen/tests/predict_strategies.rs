@@ -309,5 +309,27 @@ fn the_quaternion_kinematics_are_chained() {
             !labels.contains(&"factor: U = A P (its own block)"),
             "{name}: {labels:?}"
         );
+        // q⁺ = F_qq q from F's locals.
+        let linear = "x⁺ = F_RR x_R (rows linear in their own block)";
+        assert!(labels.contains(&linear), "{name}: {labels:?}");
     }
+}
+
+/// The tracking observer's predict computes `Te/2 q_k · P_wiwj` once for the two w columns
+/// that need it (P_ww is dense there), and `Te·P_vivj` once for two shears.
+#[test]
+fn products_are_shared_across_in_place_steps() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../estimator-spec/specs/tracking.est");
+    let spec = estimator_spec::load_file(&path).expect("valid");
+    let lf = LoweredFilter::new(&spec);
+    let shared: usize = lf
+        .predict
+        .steps
+        .iter()
+        .filter(|s| s.label == "products shared by later steps")
+        .map(|s| s.targets.len())
+        .sum();
+    // 12 of P_ww (4 components of q × 3 pairs of w) and 6 of the chain.
+    assert!(shared >= 18, "{shared} shared products");
 }
