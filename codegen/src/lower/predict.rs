@@ -268,15 +268,7 @@ fn chained(
     // A group is applied once no group still to apply references its columns. Shears
     // free at the same time (`r_i += Te v_i` for every i) are applied as one factor: they
     // commute, and one shear's block sums the terms of equal coefficients across them.
-    let is_shear = |rows: &[usize]| {
-        rows.iter().all(|&i| {
-            f_local[i]
-                .iter()
-                .filter(|&&(k, _)| rows.contains(&k))
-                .map(|&(k, e)| (k, lf.model.graph.is_one(e)))
-                .eq([(i, true)])
-        })
-    };
+    let shear_group = |rows: &[usize]| is_shear(lf, rows, rows.iter().map(|&i| &f_local[i]));
     let mut order: Vec<Vec<usize>> = Vec::with_capacity(groups.len());
     while !groups.is_empty() {
         let is_free = |g: usize| {
@@ -289,15 +281,15 @@ fn chained(
         };
         let free = (0..groups.len()).find(|&g| is_free(g))?;
         let mut merged: Vec<usize> = vec![free];
-        if is_shear(&groups[free]) {
-            merged.extend((free + 1..groups.len()).filter(|&g| is_free(g) && is_shear(&groups[g])));
+        if shear_group(&groups[free]) {
+            // Free groups reference none of each other's rows (a referenced group is not
+            // free), so the shears merged stay one shear.
+            merged.extend(
+                (free + 1..groups.len()).filter(|&g| is_free(g) && shear_group(&groups[g])),
+            );
         }
         let mut rows: Vec<usize> = merged.iter().flat_map(|&g| groups[g].clone()).collect();
         rows.sort_unstable();
-        if !is_shear(&rows) {
-            rows = groups[free].clone();
-            merged = vec![free];
-        }
         for &g in merged.iter().rev() {
             groups.remove(g);
         }
@@ -378,13 +370,7 @@ fn apply_factor(
     // A shear (`x_R += A_RC x_C`, the group's own block the identity) has a cheaper
     // block: `P_ij + Σ A_ic P_cj + Σ A_jc P'_ic`, old `P_cj` and new `P'_ic`, with the
     // terms of equal coefficients (up to sign) summed before their one product.
-    let is_shear = rows.iter().zip(a_rows).all(|(&i, row)| {
-        row.iter()
-            .filter(|&&(m, _)| own(m))
-            .map(|&(m, a)| (m, lf.model.graph.is_one(a)))
-            .eq([(i, true)])
-    });
-    if is_shear {
+    if is_shear(lf, rows, a_rows) {
         return apply_shear(lf, steps, tag, rows, a_rows);
     }
     // Stage 1: U_im = A_i· P_·m for the block entries that stage 3 needs.
@@ -487,6 +473,21 @@ fn block_matrix(
         }
     }
     Some(a)
+}
+
+/// Whether the factor of `rows` (entries `a_rows`, in the same order) is a shear: each
+/// row's only entry in the group's own columns is its unit diagonal.
+fn is_shear<'a>(
+    lf: &LoweredFilter,
+    rows: &[usize],
+    a_rows: impl IntoIterator<Item = &'a SparseRow>,
+) -> bool {
+    rows.iter().zip(a_rows).all(|(&i, row)| {
+        row.iter()
+            .filter(|&&(m, _)| rows.contains(&m))
+            .map(|&(m, a)| (m, lf.model.graph.is_one(a)))
+            .eq([(i, true)])
+    })
 }
 
 /// [`apply_factor`] for a shear: stage 1 keeps the old `P_cj` that stage 2 overwrites
