@@ -6,7 +6,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::{env, fs};
 
-use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
+use codegen::emit::{emit_rust, RustOptions};
+use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
 
@@ -41,16 +42,17 @@ fn main() {
             Err(diags) => fail(&diags.render(false)),
         };
         let lowered = LoweredFilter::new(&spec);
+        let ir = program::build(&lowered, rank_one);
         let source_name = format!("estimator-spec/specs/{}", file_name(path));
         for precision in [Precision::F64, Precision::F32] {
-            let text = emit_rust(
-                &lowered,
-                &RustOptions {
-                    precision,
-                    source_name: source_name.clone(),
-                    rank_one,
-                },
-            );
+            let options = RustOptions {
+                precision,
+                source_name: source_name.clone(),
+            };
+            let text = match emit_rust(&lowered, &ir, &options) {
+                Ok(text) => text,
+                Err(e) => fail(&format!("{}: {e}", path.display())),
+            };
             let file = format!("{}_{}.rs", spec.name, precision.as_str());
             write(&out_dir.join(&file), &text);
         }

@@ -3,6 +3,8 @@
 
 pub mod elaborate;
 pub mod emit;
+pub mod interp;
+pub mod ir;
 pub mod lower;
 pub mod report;
 pub mod sym;

@@ -7,7 +7,9 @@ use std::fmt::Write as _;
 use estimator_spec::model::Estimator;
 
 use crate::elaborate::{SparseRow, SymbolicModel};
-use crate::lower::{FunctionOps, LoweredFilter};
+use crate::ir::ops::FunctionOps;
+use crate::ir::{FilterIr, FunctionKind};
+use crate::lower::LoweredFilter;
 use crate::sym::{ExprId, Graph, Node, OpCount};
 
 /// Structural zeros print as this.
@@ -235,7 +237,7 @@ pub mod dense {
 }
 
 /// `estc ops`: per generated function its ops by category, the dense count and the ratio.
-pub fn ops_text(lf: &LoweredFilter) -> String {
+pub fn ops_text(lf: &LoweredFilter, ir: &FilterIr) -> String {
     let n = lf.spec.state_len();
     let mut out = String::new();
     let blocks: Vec<String> = lf
@@ -293,11 +295,11 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
             gain.map_or_else(String::new, |g| format!("{}/{}/{}", g.mul, g.add, g.div))
         );
     };
-    let p = lf.predict_ops();
+    let p = ir.ops(&ir.predict);
     // The dense formulation evaluates f(x) too: charge it the same f-evaluation cost.
     line("predict", &p, &dense::predict(n), None);
-    for row in &lf.rows {
-        let ops = lf.row_ops(row);
+    for (row, f) in lf.rows.iter().zip(&ir.rows) {
+        let ops = ir.ops(f);
         let mut d = dense::row(n);
         d += lf.row_h_ops(row);
         line(
@@ -308,8 +310,11 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
         );
     }
     // Fused vector updates, against their rows fused one by one (`dense`: the rows' dense sum).
-    for v in lf.vectors.iter().filter(|v| v.fused) {
-        let ops = lf.vector_ops(v);
+    for (v, f) in lf.vectors.iter().zip(&ir.vectors) {
+        if !matches!(f.kind, FunctionKind::Vector { fused: true, .. }) {
+            continue;
+        }
+        let ops = ir.ops(f);
         let mut d = OpCount::default();
         for &k in &v.rows {
             d += dense::row(n);
@@ -336,7 +341,7 @@ pub fn ops_text(lf: &LoweredFilter) -> String {
 }
 
 /// Per-step op counts of `predict` and of each row (`estc ops --steps`).
-pub fn steps_text(lf: &LoweredFilter) -> String {
+pub fn steps_text(lf: &LoweredFilter, ir: &FilterIr) -> String {
     let mut out = String::new();
     let step_line = |out: &mut String, label: &str, ops: OpCount| {
         let _ = writeln!(out, "  {label:<50} {:>5}  ({ops})", ops.total());
@@ -345,14 +350,14 @@ pub fn steps_text(lf: &LoweredFilter) -> String {
     for s in &lf.predict.steps {
         step_line(&mut out, s.label, s.program.op_count());
     }
-    for r in &lf.rows {
+    for (r, f) in lf.rows.iter().zip(&ir.rows) {
         let _ = writeln!(out, "update_{}:", r.name);
         let mut programs = OpCount::default();
         for s in &r.steps {
             step_line(&mut out, s.label, s.program.op_count());
             programs += s.program.op_count();
         }
-        let core = lf.row_ops(r).core;
+        let core = ir.ops(f).core;
         let rest = OpCount {
             add: core.add - programs.add,
             mul: core.mul - programs.mul,

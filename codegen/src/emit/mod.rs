@@ -1,7 +1,6 @@
-//! Emitters: lowered filter programs written out as source code. Rust today; the programs
-//! are target-neutral, so a C99 emitter can sit beside it.
+//! Printers: a filter's IR written out as source code, one printer per language. Rust
+//! today ([`rust`]); a C99 printer sits beside it, reading the same IR.
 
-mod names;
 pub mod rust;
 
-pub use rust::{emit as emit_rust, RankOneStyle, RustOptions};
+pub use rust::{emit as emit_rust, EmitError, RustOptions};

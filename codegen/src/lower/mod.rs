@@ -1,9 +1,11 @@
 //! Lowering: a checked spec, elaborated onto the DAG, becomes the filter's programs — the
 //! covariance structure, one `predict` and one update per scalar measurement row — as
-//! ordered steps of CSE'd straight-line code plus the structured rank-one correction.
-//! Emitters walk these programs; op counts are computed from them.
+//! ordered steps of CSE'd straight-line code plus the structured rank-one correction;
+//! [`program`] then turns them into the [`crate::ir::FilterIr`] that printers, the op-count
+//! pass and the interpreter read.
 
 mod predict;
+pub mod program;
 mod quaternion_basis;
 pub mod structure;
 mod update;
@@ -12,6 +14,8 @@ use estimator_spec::model::Estimator;
 
 use crate::elaborate::{SparseRow, SymbolicModel};
 use crate::sym::{ExprId, OpCount, Program, SymbolId};
+
+pub use program::RankOneStyle;
 
 pub use structure::CovarianceStructure;
 
@@ -96,17 +100,6 @@ pub struct VectorFn {
     /// rows' rank-one terms, in one pass over the stored triangle. Possible when every row
     /// has the same `u` support (then the same rank-one entries).
     pub fused: bool,
-}
-
-/// Op counts of a function, split the way peers and reviewers need them.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct FunctionOps {
-    /// The filter arithmetic proper.
-    pub core: OpCount,
-    /// Quaternion renormalisation.
-    pub renormalize: OpCount,
-    /// Rejection checks (finiteness, positivity, gate).
-    pub checks: OpCount,
 }
 
 /// Everything the emitters need for one spec.
@@ -308,81 +301,6 @@ impl LoweredFilter {
         }
     }
 
-    /// Op counts of `predict`.
-    pub fn predict_ops(&self) -> FunctionOps {
-        FunctionOps {
-            core: steps_ops(&self.predict.steps),
-            renormalize: renormalize_ops(&self.predict.renormalize),
-            checks: OpCount::default(),
-        }
-    }
-
-    /// Op counts of one update row with the unrolled correction.
-    pub fn row_ops(&self, row: &RowFn) -> FunctionOps {
-        self.row_ops_with(row, row.u.len(), row.rank_one.len())
-    }
-
-    /// Op counts of a fused vector update ([`VectorFn::fused`]): every row's `h`, H,
-    /// `u = P Hᵣᵀ` and `s` as in its own function; for row r, per earlier row p,
-    /// `cₚ = kₚ·Hᵣ` and `u −= uₚ cₚ`, then `s = Hᵣ u + r` again; each row's gain and state
-    /// correction; one pass `P −= Σᵣ uᵣ kᵣᵀ` over the rank-one entries.
-    pub fn vector_ops(&self, v: &VectorFn) -> FunctionOps {
-        let mut total = FunctionOps::default();
-        for (r, &k) in v.rows.iter().enumerate() {
-            let row = &self.rows[k];
-            let ops = self.row_ops_with(row, row.u.len(), 0);
-            total.core += ops.core;
-            total.renormalize += ops.renormalize;
-            total.checks += ops.checks;
-            if r > 0 {
-                // The H entries on the u support, and those of them that need a product
-                // (a unit entry is an operand as it is), as the emitter writes them.
-                let met: Vec<ExprId> = row
-                    .h_entries
-                    .iter()
-                    .filter(|&&(c, _)| row.u.iter().any(|&(a, _)| a == c))
-                    .map(|&(_, e)| e)
-                    .collect();
-                let nh = met.len();
-                let nh_mul = met.iter().filter(|&&e| !self.model.graph.is_one(e)).count();
-                let nu = row.u.len();
-                // cₚ and the u correction, per earlier row.
-                total.core.mul += r * (nh_mul + nu);
-                total.core.add += r * (nh.saturating_sub(1) + nu);
-                // s = H u + r recomputed.
-                total.core.mul += nh_mul;
-                total.core.add += nh;
-            }
-        }
-        let touched = self.rows[v.rows[0]].rank_one.len();
-        total.core.mul += v.rows.len() * touched;
-        total.core.add += v.rows.len() * touched;
-        total
-    }
-
-    /// Op counts of one update row with the looped correction, which runs over every
-    /// state and every stored entry.
-    pub fn row_ops_looped(&self, row: &RowFn) -> FunctionOps {
-        self.row_ops_with(row, self.spec.state_len(), self.covariance.stored())
-    }
-
-    fn row_ops_with(&self, row: &RowFn, n_u: usize, touched: usize) -> FunctionOps {
-        let mut core = steps_ops(&row.steps);
-        // ν = y − h; 1/s; ν/s; x += u·(ν/s); k = u/s; P −= u kᵀ.
-        core.add += 1 + n_u + touched;
-        core.div += 1;
-        core.mul += 1 + n_u + n_u + touched;
-        // s ≤ 0 / finiteness are comparisons; the gate costs ν² and γ·s.
-        let checks = OpCount {
-            mul: 2,
-            ..OpCount::default()
-        };
-        FunctionOps {
-            core,
-            renormalize: renormalize_ops(&row.renormalize),
-            checks,
-        }
-    }
 }
 
 impl LoweredFilter {
@@ -401,6 +319,22 @@ impl LoweredFilter {
             }
         }
         format!("{{{}}}", labels.join(", "))
+    }
+
+    /// The number of rows of measurement `m`.
+    pub fn measurement_rows(&self, m: usize) -> usize {
+        self.rows.iter().filter(|r| r.measurement == m).count()
+    }
+
+    /// Whether a row's steps read an input.
+    pub fn row_reads_inputs(&self, row: &RowFn) -> bool {
+        let used = program::used_symbols(&row.steps);
+        self.model.symbols.inputs.iter().any(|&e| {
+            self.model
+                .graph
+                .symbol_id(e)
+                .is_some_and(|s| used.contains(&s))
+        })
     }
 
     /// Ops of the Kalman gain alone, `K = P Hᵀ / (H P Hᵀ + r)` given H: `u = P Hᵀ`,
@@ -431,14 +365,3 @@ fn steps_ops(steps: &[Step]) -> OpCount {
     total
 }
 
-/// `q ← q / sqrt(Σ q²)`: n squares, n−1 adds, one sqrt, one division, n products.
-fn renormalize_ops(blocks: &[Renormalize]) -> OpCount {
-    let mut total = OpCount::default();
-    for b in blocks {
-        total.mul += 2 * b.len;
-        total.add += b.len - 1;
-        total.sqrt += 1;
-        total.div += 1;
-    }
-    total
-}

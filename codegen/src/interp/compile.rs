@@ -1,0 +1,219 @@
+//! The IR resolved for execution: every operand a register (constants in registers of
+//! their own, filled once), every place an index into the interpreter's flat arrays.
+
+use std::collections::HashMap;
+
+use estimator_core::Scalar;
+
+use crate::ir::{BinOp, Cond, Exit, Function, Operand, ParamRef, Place, Reject, Rhs, Stmt};
+use crate::sym::Func;
+
+pub(super) type Reg = u32;
+
+/// Where a load reads.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Src {
+    State(u32),
+    Cov(u32),
+    Param(u32),
+    Input(u32),
+    Measured(u32),
+    Dt,
+}
+
+/// A resolved condition.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Test {
+    NotFinite(Reg),
+    NotPositiveFinite(Reg),
+    PositiveFinite(Reg),
+    Greater(Reg, Reg),
+    RowDisabled(u32),
+    Inhibiting,
+}
+
+/// A resolved statement.
+#[derive(Clone, Debug)]
+pub(super) enum Op {
+    Load(Reg, Src),
+    Copy(Reg, Reg),
+    Neg(Reg, Reg),
+    Bin(BinOp, Reg, Reg, Reg),
+    Call(Func, Reg, Reg),
+    Select(Reg, Test, Reg, Reg),
+    StoreState(u32, Reg),
+    StoreCov(u32, Reg),
+    UpdateState(BinOp, u32, Reg),
+    UpdateCov(BinOp, u32, Reg),
+    Block(Vec<Op>),
+    If(Test, Vec<Op>, Vec<Op>),
+    /// `Ok((nu, s))` or the reason, and the values of the enclosing scope's outputs.
+    Exit(Result<(Reg, Reg), Reject>, Vec<Reg>),
+    RowScope {
+        slot: u32,
+        outputs: Vec<Reg>,
+        body: Vec<Op>,
+    },
+    CallRow {
+        slot: u32,
+        row: u32,
+    },
+    Masked {
+        u: Vec<Reg>,
+        nu_over_s: Reg,
+        inv_s: Reg,
+    },
+}
+
+/// A function ready to run: its statements and its register file's initial contents
+/// (zeros for locals, then the constants).
+#[derive(Clone, Debug)]
+pub(super) struct Compiled<S> {
+    pub ops: Vec<Op>,
+    pub registers: Vec<S>,
+}
+
+/// Resolves `f`; `param_index` gives each parameter element's slot in the flat
+/// parameter vector.
+pub(super) fn compile<S: Scalar>(
+    f: &Function,
+    param_index: &dyn Fn(ParamRef) -> u32,
+) -> Compiled<S> {
+    let mut c = Compiler {
+        registers: vec![S::ZERO; f.locals.len()],
+        constants: HashMap::new(),
+        param_index,
+    };
+    let ops = c.list(&f.body);
+    Compiled {
+        ops,
+        registers: c.registers,
+    }
+}
+
+struct Compiler<'a, S> {
+    registers: Vec<S>,
+    constants: HashMap<u64, Reg>,
+    param_index: &'a dyn Fn(ParamRef) -> u32,
+}
+
+impl<S: Scalar> Compiler<'_, S> {
+    fn list(&mut self, list: &[Stmt]) -> Vec<Op> {
+        list.iter().map(|s| self.stmt(s)).collect()
+    }
+
+    fn reg(&mut self, o: &Operand) -> Reg {
+        match *o {
+            Operand::Local(l) => l.0,
+            Operand::Const(v) => {
+                let next = self.registers.len() as Reg;
+                let r = *self.constants.entry(v.to_bits()).or_insert(next);
+                if r == next {
+                    self.registers.push(S::from_f64(v));
+                }
+                r
+            }
+        }
+    }
+
+    fn stmt(&mut self, s: &Stmt) -> Op {
+        match s {
+            Stmt::Let { dst, rhs, .. } => self.let_(dst.0, rhs),
+            Stmt::Store { place, value } => {
+                let v = self.reg(value);
+                match *place {
+                    Place::State(i) => Op::StoreState(i as u32, v),
+                    Place::Cov(k) => Op::StoreCov(k as u32, v),
+                    _ => Op::Block(Vec::new()),
+                }
+            }
+            Stmt::Update { place, op, value } => {
+                let v = self.reg(value);
+                match *place {
+                    Place::State(i) => Op::UpdateState(*op, i as u32, v),
+                    Place::Cov(k) => Op::UpdateCov(*op, k as u32, v),
+                    _ => Op::Block(Vec::new()),
+                }
+            }
+            Stmt::Block(b) => Op::Block(self.list(b)),
+            Stmt::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let t = self.test(cond);
+                Op::If(t, self.list(then), self.list(otherwise))
+            }
+            Stmt::Exit { exit, values } => {
+                let result = match exit {
+                    Exit::Accept { nu, s } => Ok((self.reg(nu), self.reg(s))),
+                    Exit::Reject(r) => Err(*r),
+                };
+                Op::Exit(result, values.iter().map(|v| self.reg(v)).collect())
+            }
+            Stmt::RowScope {
+                slot,
+                outputs,
+                body,
+                ..
+            } => Op::RowScope {
+                slot: *slot as u32,
+                outputs: outputs.iter().map(|l| l.0).collect(),
+                body: self.list(body),
+            },
+            Stmt::CallRow { slot, row } => Op::CallRow {
+                slot: *slot as u32,
+                row: *row as u32,
+            },
+            Stmt::MaskedCorrection {
+                u,
+                nu_over_s,
+                inv_s,
+            } => Op::Masked {
+                u: u.iter().map(|o| self.reg(o)).collect(),
+                nu_over_s: self.reg(nu_over_s),
+                inv_s: self.reg(inv_s),
+            },
+        }
+    }
+
+    fn let_(&mut self, dst: Reg, rhs: &Rhs) -> Op {
+        match rhs {
+            Rhs::Copy(a) => Op::Copy(dst, self.reg(a)),
+            Rhs::Load(place) => Op::Load(dst, self.src(place)),
+            Rhs::Neg(a) => Op::Neg(dst, self.reg(a)),
+            Rhs::Binary(op, a, b) => {
+                let (a, b) = (self.reg(a), self.reg(b));
+                Op::Bin(*op, dst, a, b)
+            }
+            Rhs::Call(f, a) => Op::Call(*f, dst, self.reg(a)),
+            Rhs::Select(c, a, b) => {
+                let t = self.test(c);
+                let (a, b) = (self.reg(a), self.reg(b));
+                Op::Select(dst, t, a, b)
+            }
+        }
+    }
+
+    fn src(&self, p: &Place) -> Src {
+        match *p {
+            Place::State(i) => Src::State(i as u32),
+            Place::Cov(k) => Src::Cov(k as u32),
+            Place::Param(r) => Src::Param((self.param_index)(r)),
+            Place::Input(k) => Src::Input(k as u32),
+            Place::Measured(k) => Src::Measured(k as u32),
+            Place::Dt => Src::Dt,
+        }
+    }
+
+    fn test(&mut self, c: &Cond) -> Test {
+        match c {
+            Cond::NotFinite(a) => Test::NotFinite(self.reg(a)),
+            Cond::NotPositiveFinite(a) => Test::NotPositiveFinite(self.reg(a)),
+            Cond::PositiveFinite(a) => Test::PositiveFinite(self.reg(a)),
+            Cond::Greater(a, b) => Test::Greater(self.reg(a), self.reg(b)),
+            Cond::RowDisabled(r) => Test::RowDisabled(*r as u32),
+            Cond::Inhibiting => Test::Inhibiting,
+        }
+    }
+}

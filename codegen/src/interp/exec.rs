@@ -1,0 +1,251 @@
+//! Execution: the interpreter's memory and the statement loop. Each operation is the one
+//! the printed code performs ([`estimator_core::Scalar`]'s arithmetic and functions).
+
+use estimator_core::correct::{correct_masked, Layout};
+use estimator_core::filter::RowResult;
+use estimator_core::mask::{bit, is_empty};
+use estimator_core::{Innovation, Reject, Scalar};
+
+use super::compile::{Op, Reg, Src, Test};
+use super::Interpreter;
+use crate::ir::BinOp;
+use crate::sym::Func;
+
+/// The filter's mutable state, and scratch of fixed size.
+#[derive(Clone, Debug)]
+pub(super) struct Memory<S> {
+    pub x: Vec<S>,
+    pub p: Vec<S>,
+    pub params: Vec<S>,
+    pub inputs: Vec<S>,
+    pub inhibit: Vec<u64>,
+    pub rows: Vec<u64>,
+    u: Vec<S>,
+    k: Vec<S>,
+}
+
+impl<S: Scalar> Memory<S> {
+    pub(super) fn new(n: usize, stored: usize, params: Vec<S>, inputs: usize, rows: usize) -> Self {
+        let mut row_bits = vec![0u64; rows.div_ceil(64).max(1)];
+        for r in 0..rows {
+            set_bit(&mut row_bits, r, true);
+        }
+        Memory {
+            x: vec![S::ZERO; n],
+            p: vec![S::ZERO; stored],
+            params,
+            inputs: vec![S::ZERO; inputs],
+            inhibit: vec![0; n.div_ceil(64).max(1)],
+            rows: row_bits,
+            u: vec![S::ZERO; n],
+            k: vec![S::ZERO; n],
+        }
+    }
+
+    /// Copies the call's inputs (missing ones zero, extra ones ignored).
+    pub(super) fn set_inputs(&mut self, inputs: &[S]) {
+        for (k, slot) in self.inputs.iter_mut().enumerate() {
+            *slot = inputs.get(k).copied().unwrap_or(S::ZERO);
+        }
+    }
+}
+
+pub(super) fn set_bit(bits: &mut [u64], i: usize, on: bool) {
+    if let Some(w) = bits.get_mut(i / 64) {
+        if on {
+            *w |= 1 << (i % 64);
+        } else {
+            *w &= !(1 << (i % 64));
+        }
+    }
+}
+
+/// What a call reads besides memory: the measured values and the period.
+pub(super) struct Call<'a, S> {
+    measured: &'a [S],
+    dt: S,
+}
+
+impl<'a, S: Scalar> Call<'a, S> {
+    pub(super) fn new(measured: &'a [S], dt: S) -> Self {
+        Call { measured, dt }
+    }
+}
+
+/// How a statement list ended.
+enum Flow<'a> {
+    Next,
+    Exit(Result<(Reg, Reg), Reject>, &'a [Reg]),
+}
+
+impl<S: Scalar> Interpreter<S> {
+    /// Runs function `f`; a row function's result, `None` for the others (a vector
+    /// update's results go to `results`).
+    pub(super) fn run(
+        &mut self,
+        f: usize,
+        call: &Call<'_, S>,
+        results: &mut [RowResult<S>],
+    ) -> Option<RowResult<S>> {
+        let model = std::sync::Arc::clone(&self.model);
+        let compiled = model.functions.get(f)?;
+        let mut regs = std::mem::take(&mut self.registers[f]);
+        let flow = self.list(&compiled.ops, &mut regs, call, results);
+        let out = match flow {
+            Flow::Next => None,
+            Flow::Exit(r, _) => Some(outcome(r, &regs)),
+        };
+        self.registers[f] = regs;
+        out
+    }
+
+    fn list<'a>(
+        &mut self,
+        ops: &'a [Op],
+        regs: &mut [S],
+        call: &Call<'_, S>,
+        results: &mut [RowResult<S>],
+    ) -> Flow<'a> {
+        for op in ops {
+            match op {
+                Op::Load(d, src) => regs[*d as usize] = self.load(*src, call),
+                Op::Copy(d, a) => regs[*d as usize] = regs[*a as usize],
+                Op::Neg(d, a) => regs[*d as usize] = -regs[*a as usize],
+                Op::Bin(o, d, a, b) => {
+                    regs[*d as usize] = binary(*o, regs[*a as usize], regs[*b as usize]);
+                }
+                Op::Call(func, d, a) => regs[*d as usize] = apply(*func, regs[*a as usize]),
+                Op::Select(d, t, a, b) => {
+                    let pick = if self.test(t, regs) { a } else { b };
+                    regs[*d as usize] = regs[*pick as usize];
+                }
+                Op::StoreState(i, a) => self.memory.x[*i as usize] = regs[*a as usize],
+                Op::StoreCov(k, a) => self.memory.p[*k as usize] = regs[*a as usize],
+                Op::UpdateState(o, i, a) => {
+                    let x = &mut self.memory.x[*i as usize];
+                    *x = binary(*o, *x, regs[*a as usize]);
+                }
+                Op::UpdateCov(o, k, a) => {
+                    let p = &mut self.memory.p[*k as usize];
+                    *p = binary(*o, *p, regs[*a as usize]);
+                }
+                Op::Block(inner) => {
+                    if let Flow::Exit(r, v) = self.list(inner, regs, call, results) {
+                        return Flow::Exit(r, v);
+                    }
+                }
+                Op::If(t, then, otherwise) => {
+                    let branch = if self.test(t, regs) { then } else { otherwise };
+                    if let Flow::Exit(r, v) = self.list(branch, regs, call, results) {
+                        return Flow::Exit(r, v);
+                    }
+                }
+                Op::Exit(r, values) => return Flow::Exit(*r, values),
+                Op::RowScope {
+                    slot,
+                    outputs,
+                    body,
+                } => {
+                    if let Flow::Exit(r, values) = self.list(body, regs, call, results) {
+                        results[*slot as usize] = outcome(r, regs);
+                        for (&o, &v) in outputs.iter().zip(values) {
+                            regs[o as usize] = regs[v as usize];
+                        }
+                    }
+                }
+                Op::CallRow { slot, row } => {
+                    let (slot, row) = (*slot as usize, *row as usize);
+                    results[slot] = if bit(&self.memory.rows, row) {
+                        let y = [call.measured[slot]];
+                        let inner = Call::new(&y, call.dt);
+                        let f = super::model::row_function(row);
+                        self.run(f, &inner, &mut []).unwrap_or(Err(Reject::Disabled))
+                    } else {
+                        Err(Reject::Disabled)
+                    };
+                }
+                Op::Masked {
+                    u,
+                    nu_over_s,
+                    inv_s,
+                } => self.masked(u, regs[*nu_over_s as usize], regs[*inv_s as usize], regs),
+            }
+        }
+        Flow::Next
+    }
+
+    fn load(&self, src: Src, call: &Call<'_, S>) -> S {
+        let m = &self.memory;
+        match src {
+            Src::State(i) => m.x[i as usize],
+            Src::Cov(k) => m.p[k as usize],
+            Src::Param(k) => m.params[k as usize],
+            Src::Input(k) => m.inputs[k as usize],
+            Src::Measured(k) => call.measured[k as usize],
+            Src::Dt => call.dt,
+        }
+    }
+
+    fn test(&self, t: &Test, regs: &[S]) -> bool {
+        let r = |a: &Reg| regs[*a as usize];
+        match t {
+            Test::NotFinite(a) => !r(a).is_finite(),
+            Test::NotPositiveFinite(a) => !(r(a) > S::ZERO && r(a).is_finite()),
+            Test::PositiveFinite(a) => r(a) > S::ZERO && r(a).is_finite(),
+            Test::Greater(a, b) => r(a) > r(b),
+            Test::RowDisabled(row) => !bit(&self.memory.rows, *row as usize),
+            Test::Inhibiting => !is_empty(&self.memory.inhibit),
+        }
+    }
+
+    fn masked(&mut self, u: &[Reg], nu_over_s: S, inv_s: S, regs: &[S]) {
+        let model = &self.model;
+        let m = &mut self.memory;
+        for (slot, &r) in m.u.iter_mut().zip(u) {
+            *slot = regs[r as usize];
+        }
+        let layout = Layout {
+            row: &model.cov_row,
+            col: &model.cov_col,
+            row_end: model.row_end.as_deref(),
+        };
+        correct_masked(
+            &mut m.x,
+            &mut m.p,
+            layout,
+            &m.u,
+            &mut m.k,
+            nu_over_s,
+            inv_s,
+            &m.inhibit,
+            &model.renormalize,
+        );
+    }
+}
+
+fn outcome<S: Scalar>(r: Result<(Reg, Reg), Reject>, regs: &[S]) -> RowResult<S> {
+    r.map(|(nu, s)| Innovation {
+        nu: regs[nu as usize],
+        s: regs[s as usize],
+    })
+}
+
+fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
+    match op {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div => a / b,
+    }
+}
+
+fn apply<S: Scalar>(f: Func, a: S) -> S {
+    match f {
+        Func::Sqrt => a.sqrt(),
+        Func::Sin => a.sin(),
+        Func::Cos => a.cos(),
+        Func::Tan => a.tan(),
+        Func::Exp => a.exp(),
+        Func::Ln => a.ln(),
+    }
+}

@@ -1,0 +1,195 @@
+//! One scalar row's update: reject a non-finite measurement, compute `h`, the non-constant
+//! H entries, `u = P Hᵀ` and `s`, reject a non-positive `s` or a gated innovation, then
+//! correct the state and the covariance — straight-line on the entries the row touches,
+//! or through the shared loop (looped rows, and every row while states are inhibited).
+
+use super::predict::{renormalize, store_state};
+use super::scope::{FnBuilder, Places};
+use super::RankOneStyle;
+use crate::ir::{BinOp, Cond, Cost, Exit, Function, FunctionKind, LocalName, Operand};
+use crate::ir::{ParamRef, Place, Reject, Rhs, Stmt};
+use crate::lower::{LoweredFilter, RowFn};
+
+/// What the checks leave for the correction.
+pub(super) struct Accepted {
+    pub nu: Operand,
+    pub s: Operand,
+    pub inv_s: Operand,
+    pub nu_over_s: Operand,
+}
+
+pub(super) fn build(
+    lf: &LoweredFilter,
+    places: &Places,
+    row: &RowFn,
+    style: RankOneStyle,
+) -> Function {
+    let mut fb = FnBuilder::new(lf, places);
+    let y = measured(&mut fb, 0, &[]);
+    let gate = load_gate(&mut fb, row.measurement);
+    let mut no_state = vec![None; lf.spec.state_len()];
+    for step in &row.steps {
+        fb.step(step, &mut no_state);
+    }
+    let h = fb.symbol(row.h);
+    let s = fb.symbol(row.s);
+    let acc = checks(&mut fb, y, h, s, gate, &[]);
+    let u: Vec<Operand> = row.u.iter().map(|&(_, sym)| fb.symbol(sym)).collect();
+    let looped = style.looped(row.rank_one.len());
+    let accept = Stmt::Exit {
+        exit: Exit::Accept {
+            nu: acc.nu,
+            s: acc.s,
+        },
+        values: Vec::new(),
+    };
+    if looped {
+        fb.push(masked(lf, row, &u, &acc));
+    } else {
+        fb.push(Stmt::If {
+            cond: Cond::Inhibiting,
+            then: vec![masked(lf, row, &u, &acc), accept.clone()],
+            otherwise: Vec::new(),
+        });
+        let mut state = correct_state(&mut fb, row, &u, acc.nu_over_s);
+        rank_one(&mut fb, row, &u, acc.inv_s);
+        renormalize(&mut fb, &row.renormalize, &mut state);
+        store_state(&mut fb, &state);
+    }
+    fb.push(accept);
+    let meas = &lf.spec.measurements[row.measurement];
+    let doc = format!(
+        "Fuses row `{}` of `{}`: H has {} non-zero entries, u = P Hᵀ {}, the rank-one \
+         correction touches {} stored entries{}.",
+        if meas.rows[row.row].is_empty() {
+            "-"
+        } else {
+            &meas.rows[row.row]
+        },
+        meas.name,
+        row.h_support.len(),
+        row.u.len(),
+        row.rank_one.len(),
+        if looped {
+            " (through the shared loop)"
+        } else {
+            ""
+        }
+    );
+    let name = format!("update_{}", row.name);
+    fb.finish(name, FunctionKind::Row(row.index), doc)
+}
+
+/// The measured value `k` of the call; a non-finite one exits with `reject_values`.
+pub(super) fn measured(fb: &mut FnBuilder<'_>, k: usize, reject_values: &[Operand]) -> Operand {
+    let y = fb.let_(
+        LocalName::Indexed("y", k),
+        Rhs::Load(Place::Measured(k)),
+        Cost::Core,
+    );
+    fb.guard(
+        Cond::NotFinite(y),
+        Exit::Reject(Reject::NonFiniteMeasurement),
+        reject_values.to_vec(),
+    );
+    y
+}
+
+pub(super) fn load_gate(fb: &mut FnBuilder<'_>, measurement: usize) -> Operand {
+    fb.let_(
+        LocalName::Fixed("gate"),
+        Rhs::Load(Place::Param(ParamRef::Gate { measurement })),
+        Cost::Core,
+    )
+}
+
+/// `ν = y − h`; exits when `s` is not positive and finite or `ν² > γ·s`; `1/s`, `ν/s`.
+pub(super) fn checks(
+    fb: &mut FnBuilder<'_>,
+    y: Operand,
+    h: Operand,
+    s: Operand,
+    gate: Operand,
+    reject_values: &[Operand],
+) -> Accepted {
+    let nu = fb.binary(LocalName::Fixed("nu"), BinOp::Sub, y, h, Cost::Core);
+    fb.guard(
+        Cond::NotPositiveFinite(s),
+        Exit::Reject(Reject::NonPositiveVariance),
+        reject_values.to_vec(),
+    );
+    let nu2 = fb.binary(LocalName::Fixed("nu2"), BinOp::Mul, nu, nu, Cost::Check);
+    let bound = fb.binary(LocalName::Fixed("gate_s"), BinOp::Mul, gate, s, Cost::Check);
+    fb.guard(
+        Cond::Greater(nu2, bound),
+        Exit::Reject(Reject::Gate),
+        reject_values.to_vec(),
+    );
+    let one = Operand::Const(1.0);
+    let inv_s = fb.binary(LocalName::Fixed("inv_s"), BinOp::Div, one, s, Cost::Core);
+    let nu_over_s = fb.binary(LocalName::Fixed("nu_over_s"), BinOp::Mul, nu, inv_s, Cost::Core);
+    Accepted {
+        nu,
+        s,
+        inv_s,
+        nu_over_s,
+    }
+}
+
+/// `x_a += u_a·(ν/s)` on the support of `u`; the new values, per state.
+pub(super) fn correct_state(
+    fb: &mut FnBuilder<'_>,
+    row: &RowFn,
+    u: &[Operand],
+    nu_over_s: Operand,
+) -> Vec<Option<Operand>> {
+    let mut state = vec![None; fb.lf.spec.state_len()];
+    for (&ua, &(a, _)) in u.iter().zip(&row.u) {
+        let x = fb.state(a);
+        let step = fb.binary(
+            LocalName::Indexed("dx", a),
+            BinOp::Mul,
+            ua,
+            nu_over_s,
+            Cost::Core,
+        );
+        state[a] = Some(fb.binary(LocalName::NewState(a), BinOp::Add, x, step, Cost::Core));
+    }
+    state
+}
+
+/// `k = u/s`, then `P −= u kᵀ` in place on the stored entries the row touches.
+fn rank_one(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
+    let k: Vec<Operand> = u
+        .iter()
+        .zip(&row.u)
+        .map(|(&ua, &(a, _))| fb.binary(LocalName::Indexed("k", a), BinOp::Mul, ua, inv_s, Cost::Core))
+        .collect();
+    for &(slot, pa, pb) in &row.rank_one {
+        let term = fb.binary(
+            LocalName::Indexed2("uk", pa, pb),
+            BinOp::Mul,
+            u[pa],
+            k[pb],
+            Cost::Core,
+        );
+        fb.push(Stmt::Update {
+            place: Place::Cov(slot),
+            op: BinOp::Sub,
+            value: term,
+        });
+    }
+}
+
+/// The shared correction with this row's `u` over every state.
+pub(super) fn masked(lf: &LoweredFilter, row: &RowFn, u: &[Operand], acc: &Accepted) -> Stmt {
+    let mut full = vec![Operand::Const(0.0); lf.spec.state_len()];
+    for (&ua, &(a, _)) in u.iter().zip(&row.u) {
+        full[a] = ua;
+    }
+    Stmt::MaskedCorrection {
+        u: full,
+        nu_over_s: acc.nu_over_s,
+        inv_s: acc.inv_s,
+    }
+}

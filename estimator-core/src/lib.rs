@@ -1,0 +1,25 @@
+//! What every generated filter module shares, and what the IR interpreter implements too.
+//!
+//! `no_std`, no `alloc`, no panicking paths. A generated module (and a user's crate that
+//! includes one) depends on this crate only:
+//! - [`Reject`] and [`Innovation`]: what a scalar row update returns;
+//! - [`Mask`] (states to inhibit, rows to fuse) and [`Schedule`] (decimation);
+//! - [`Scalar`] and [`math`]: the arithmetic of `f32` and `f64`, with the correctly
+//!   rounded square root (`vsqrt.f32` on hard-float ARM);
+//! - [`correct`]: the covariance correction that inhibited states (and the looped, smaller
+//!   flash form of a row) go through, and quaternion renormalisation;
+//! - [`Filter`]: the object-safe view of any filter — a generated module or the
+//!   interpreter — by names and indices.
+#![no_std]
+
+pub mod correct;
+pub mod filter;
+pub mod mask;
+pub mod math;
+pub mod outcome;
+pub mod scalar;
+
+pub use filter::{Filter, Span};
+pub use mask::{Mask, Schedule};
+pub use outcome::{Innovation, Reject};
+pub use scalar::Scalar;

@@ -1,0 +1,126 @@
+//! Bit sets of states and rows ([`Mask`]) and fusion schedules ([`Schedule`]).
+
+/// A set of indices (bit `i`: index `i`), `W` 64-bit words: the states to inhibit, the
+/// rows to fuse. Indices are `usize` or anything that converts to one (a module's `Row`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Mask<const W: usize> {
+    pub bits: [u64; W],
+}
+
+impl<const W: usize> Default for Mask<W> {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+impl<const W: usize> Mask<W> {
+    /// The empty set.
+    pub const NONE: Self = Mask { bits: [0; W] };
+
+    /// The set `0..n` (indices past `64·W` are ignored).
+    pub const fn first(n: usize) -> Self {
+        let mut bits = [0u64; W];
+        let mut w = 0;
+        while w < W {
+            let below = n.saturating_sub(w * 64);
+            bits[w] = if below >= 64 {
+                u64::MAX
+            } else {
+                (1u64 << below) - 1
+            };
+            w += 1;
+        }
+        Mask { bits }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        is_empty(&self.bits)
+    }
+
+    pub fn contains(&self, i: impl Into<usize>) -> bool {
+        bit(&self.bits, i.into())
+    }
+
+    /// Adds `i` (ignored when out of range).
+    pub fn insert(&mut self, i: impl Into<usize>) {
+        let i = i.into();
+        if let Some(w) = self.bits.get_mut(i / 64) {
+            *w |= 1 << (i % 64);
+        }
+    }
+
+    /// Removes `i` (ignored when out of range).
+    pub fn remove(&mut self, i: impl Into<usize>) {
+        let i = i.into();
+        if let Some(w) = self.bits.get_mut(i / 64) {
+            *w &= !(1 << (i % 64));
+        }
+    }
+
+    /// Adds or removes `i`.
+    pub fn set(&mut self, i: impl Into<usize>, on: bool) {
+        if on {
+            self.insert(i);
+        } else {
+            self.remove(i);
+        }
+    }
+
+    /// Adds `start..start + len` (a whole state block: `idx::B_G`, `idx::B_G_LEN`).
+    pub fn insert_range(&mut self, start: usize, len: usize) {
+        for i in start..start.saturating_add(len) {
+            self.insert(i);
+        }
+    }
+}
+
+/// Whether bit `i` of the words `bits` is set (false past the end).
+pub fn bit(bits: &[u64], i: usize) -> bool {
+    bits.get(i / 64).is_some_and(|w| (w >> (i % 64)) & 1 == 1)
+}
+
+/// Whether no bit of `bits` is set.
+pub fn is_empty(bits: &[u64]) -> bool {
+    bits.iter().all(|&w| w == 0)
+}
+
+/// A fusion schedule over `N` rows: row `r` is due at tick `t` when
+/// `(t + phase[r]) % every[r] == 0` (`every[r] == 0`: never). The report's test 9 fuses
+/// one accelerometer axis per 40 ms tick: `every = 3` and phases 0, 1, 2 on its rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Schedule<const N: usize> {
+    pub every: [u32; N],
+    pub phase: [u32; N],
+}
+
+impl<const N: usize> Default for Schedule<N> {
+    fn default() -> Self {
+        Schedule {
+            every: [1; N],
+            phase: [0; N],
+        }
+    }
+}
+
+impl<const N: usize> Schedule<N> {
+    /// Whether row `row` is due at `tick` (false for an unknown row).
+    pub fn is_due(&self, row: usize, tick: u64) -> bool {
+        match (self.every.get(row), self.phase.get(row)) {
+            (Some(&every), Some(&phase)) => {
+                every != 0 && tick.wrapping_add(u64::from(phase)) % u64::from(every) == 0
+            }
+            _ => false,
+        }
+    }
+
+    /// The rows due at `tick`.
+    pub fn due<const W: usize>(&self, tick: u64) -> Mask<W> {
+        let mut mask = Mask::NONE;
+        for row in 0..N {
+            if self.is_due(row, tick) {
+                mask.insert(row);
+            }
+        }
+        mask
+    }
+}

@@ -1,0 +1,41 @@
+//! What a scalar row update returns: the innovation it fused, or why it fused nothing.
+
+/// Why a measurement row was not fused. The state and covariance are untouched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Reject {
+    /// The measurement is NaN or infinite.
+    NonFiniteMeasurement,
+    /// The innovation variance `s = H P Hᵀ + r` is not finite or not positive.
+    NonPositiveVariance,
+    /// The innovation failed the gate `ν² > γ·s`.
+    Gate,
+    /// The row is switched off in the filter's row mask (run-time dispatch only).
+    Disabled,
+}
+
+impl Reject {
+    /// Every reason, in declaration order (statistics tables iterate over it).
+    pub const ALL: [Reject; 4] = [
+        Reject::NonFiniteMeasurement,
+        Reject::NonPositiveVariance,
+        Reject::Gate,
+        Reject::Disabled,
+    ];
+
+    /// A short lower-case label (`"gated"`), for statistics and logs.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Reject::NonFiniteMeasurement => "non-finite",
+            Reject::NonPositiveVariance => "non-positive variance",
+            Reject::Gate => "gated",
+            Reject::Disabled => "disabled",
+        }
+    }
+}
+
+/// What a fused row reports: the innovation `ν = y − h(x)` and its variance `s`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Innovation<S> {
+    pub nu: S,
+    pub s: S,
+}
