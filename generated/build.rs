@@ -59,7 +59,11 @@ fn main() {
         let doc = spec.doc.lines().next().unwrap_or("").trim().to_owned();
         modules.push((spec.name.clone(), doc, spec.precision));
     }
-    let mut index = String::new();
+    let mut index = format!(
+        "/// Whether every row's covariance correction is the shared loop (feature `size-first`).\n\
+         pub const RANK_ONE_LOOPED: bool = {};\n",
+        rank_one == RankOneStyle::Looped
+    );
     for precision in [Precision::F64, Precision::F32] {
         let p = precision.as_str();
         let _ = writeln!(index, "/// Every filter in `{p}`.\npub mod {p} {{");

@@ -16,7 +16,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
+use codegen::emit::{emit_rust, RustOptions};
+use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::{LowerOptions, LoweredFilter, PredictStrategy};
 use estimator_spec::model::{Estimator, Precision};
 
@@ -130,6 +131,10 @@ enum Command {
         /// Skip (and count) malformed log rows instead of stopping at the first.
         #[arg(long)]
         skip_bad_rows: bool,
+        /// Run the spec through the IR interpreter even when it is a built-in one (any
+        /// other spec always is; the results are the same bits).
+        #[arg(long)]
+        interpret: bool,
     },
     /// Sphere-fit calibration of a log's magnetometer (centre, radius, dip angle) or
     /// accelerometer (diagonal gains, bias) readings.
@@ -225,18 +230,20 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 || file.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
             );
-            let text = emit_rust(
-                &lowered,
-                &RustOptions {
-                    precision,
-                    source_name,
-                    rank_one: match rank_one {
-                        RankOneArg::Unrolled => RankOneStyle::Unrolled,
-                        RankOneArg::Looped => RankOneStyle::Looped,
-                        RankOneArg::Auto => RankOneStyle::DEFAULT,
-                    },
-                },
-            );
+            let style = match rank_one {
+                RankOneArg::Unrolled => RankOneStyle::Unrolled,
+                RankOneArg::Looped => RankOneStyle::Looped,
+                RankOneArg::Auto => RankOneStyle::DEFAULT,
+            };
+            let ir = program::build(&lowered, style);
+            let options = RustOptions {
+                precision,
+                source_name,
+            };
+            let text = emit_rust(&lowered, &ir, &options).map_err(|e| {
+                eprintln!("error: {}: {e}", file.display());
+                ExitCode::from(2)
+            })?;
             match output {
                 Some(path) => {
                     if let Err(e) = std::fs::write(&path, text) {
@@ -255,9 +262,10 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
         } => {
             let spec = load(&file)?;
             let lowered = lower(&spec, fix, predict)?;
-            print!("{}", codegen::report::ops_text(&lowered));
+            let ir = program::build(&lowered, RankOneStyle::DEFAULT);
+            print!("{}", codegen::report::ops_text(&lowered, &ir));
             if steps {
-                print!("{}", codegen::report::steps_text(&lowered));
+                print!("{}", codegen::report::steps_text(&lowered, &ir));
             }
         }
         Command::Simulate {
@@ -272,7 +280,15 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             config,
             output,
             skip_bad_rows,
-        } => runtime_cmds::run_cmd(&spec, &log, config.as_deref(), &output, skip_bad_rows)?,
+            interpret,
+        } => runtime_cmds::run_cmd(
+            &spec,
+            &log,
+            config.as_deref(),
+            &output,
+            skip_bad_rows,
+            interpret,
+        )?,
         Command::Calibrate { sensor, log, g0 } => runtime_cmds::calibrate_cmd(&sensor, &log, g0)?,
         Command::Plot {
             estimate,

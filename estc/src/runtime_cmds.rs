@@ -10,7 +10,7 @@ use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRo
 use estimator_runtime::plot::plot_run;
 use estimator_runtime::run::{run, RunConfig};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
-use estimator_runtime::spec::builtin_for_file;
+use estimator_runtime::spec::{filter_for_file, Engine};
 use indicatif::{ProgressBar, ProgressStyle};
 
 fn fail(msg: impl std::fmt::Display) -> ExitCode {
@@ -64,8 +64,14 @@ pub fn run_cmd(
     config: Option<&Path>,
     out: &Path,
     skip_bad_rows: bool,
+    interpret: bool,
 ) -> Result<(), ExitCode> {
-    let mut filter = builtin_for_file(spec).map_err(fail)?;
+    let prefer = if interpret {
+        Engine::Interpreted
+    } else {
+        Engine::Compiled
+    };
+    let (mut filter, engine) = filter_for_file(spec, prefer).map_err(fail)?;
     let cfg = match config {
         Some(c) => {
             let text =
@@ -114,10 +120,14 @@ pub fn run_cmd(
     write_table(out, &result.estimates).map_err(fail)?;
     eprint!("{result}");
     eprintln!(
-        "{}: {} ticks of `{}` in {:.3} s",
+        "{}: {} ticks of `{}` ({}) in {:.3} s",
         out.display(),
         result.ticks,
         filter.name(),
+        match engine {
+            Engine::Compiled => "compiled",
+            Engine::Interpreted => "interpreted",
+        },
         elapsed.as_secs_f64()
     );
     Ok(())

@@ -1,263 +1,101 @@
-//! [`DynFilter`]: every generated `f64` filter behind one object-safe trait, so the run loop,
-//! the experiments and `estc run` are written once. Implemented for each
-//! `generated::f64::<name>::Filter` by a macro driven by `generated::for_each_filter!`;
-//! [`by_name`] looks a filter up by its spec name.
+//! The filters the runtime runs, in `f64`, behind [`DynFilter`]: any
+//! [`estimator_core::Filter`] — a compiled `generated::f64::<name>::Filter` ([`by_name`])
+//! or the IR interpreter of any checked spec ([`interpreted`]) — plus the by-name
+//! look-ups the run config needs.
 
-/// The spec tables written by `build.rs` (sources, block/measurement/input layouts).
-#[allow(clippy::all, clippy::pedantic)]
-pub(crate) mod tables {
-    include!(concat!(env!("OUT_DIR"), "/spec_tables.rs"));
-}
-
-/// Why a row was not fused (the generated `Reject`, filter-independent).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Reject {
-    NonFiniteMeasurement,
-    NonPositiveVariance,
-    Gate,
-    Disabled,
-}
+use codegen::interp::Interpreter;
+use codegen::lower::program::{self, RankOneStyle};
+use codegen::lower::LoweredFilter;
+pub use estimator_core::{Filter, Reject, Span};
+use estimator_spec::model::Estimator;
 
 /// A fused row's innovation `ν` and its variance `s`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Innovation {
-    pub nu: f64,
-    pub s: f64,
+pub type Innovation = estimator_core::Innovation<f64>;
+
+/// The spec sources of the built-in filters (written by `build.rs`).
+#[allow(clippy::all, clippy::pedantic)]
+mod sources {
+    include!(concat!(env!("OUT_DIR"), "/spec_sources.rs"));
 }
 
 /// A named contiguous range of a flat vector (a state block, a measurement, an input).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Range {
-    pub name: &'static str,
+    pub name: String,
     pub offset: usize,
     pub len: usize,
 }
 
-fn ranges(t: &'static [(&'static str, usize, usize)]) -> Vec<Range> {
-    t.iter()
-        .map(|&(name, offset, len)| Range { name, offset, len })
+/// A filter the runtime runs: `f64`, sendable, clonable into a box, with the list views
+/// the run loop and the config use.
+pub trait DynFilter: Filter<Scalar = f64> + Send {
+    /// A boxed copy.
+    fn boxed_clone(&self) -> Box<dyn DynFilter + Send>;
+
+    /// `<block>_<i>` per state element.
+    fn state_names(&self) -> Vec<&str> {
+        (0..self.state().len()).filter_map(|i| self.state_name(i)).collect()
+    }
+    /// `<measurement>_<x|y|z…>` per scalar row.
+    fn row_names(&self) -> Vec<&str> {
+        (0..self.row_count()).filter_map(|r| self.row_name(r)).collect()
+    }
+    /// State blocks in state order.
+    fn blocks(&self) -> Vec<Range> {
+        ranges((0..).map_while(|k| self.block(k)))
+    }
+    /// Measurements, with their first row and row count.
+    fn measurements(&self) -> Vec<Range> {
+        ranges((0..).map_while(|m| self.measurement(m)))
+    }
+    /// Inputs, with their offset in the flat input vector.
+    fn inputs(&self) -> Vec<Range> {
+        ranges((0..).map_while(|k| self.input(k)))
+    }
+    /// Number of flat inputs.
+    fn n_inputs(&self) -> usize {
+        self.input_len()
+    }
+    /// `P[i][i]` (0 when out of range).
+    fn variance(&self, i: usize) -> f64 {
+        self.covariance_entry(i, i)
+    }
+    /// Names of the parameter fields that [`Filter::param`] reaches.
+    fn param_fields(&self) -> Vec<&str> {
+        (0..self.param_count()).filter_map(|k| self.param_name(k)).collect()
+    }
+}
+
+impl<T: Filter<Scalar = f64> + Clone + Send + 'static> DynFilter for T {
+    fn boxed_clone(&self) -> Box<dyn DynFilter + Send> {
+        Box::new(self.clone())
+    }
+}
+
+fn ranges<'a>(spans: impl Iterator<Item = Span<'a>>) -> Vec<Range> {
+    spans
+        .map(|s| Range {
+            name: s.name.to_owned(),
+            offset: s.offset,
+            len: s.len,
+        })
         .collect()
 }
 
-/// One generated filter, seen through `f64` slices and indices.
-pub trait DynFilter {
-    /// The spec's estimator name.
-    fn name(&self) -> &'static str;
-    /// The spec's source text (the one `generated` was built from).
-    fn source(&self) -> &'static str;
-    /// `STATE_NAMES`: `<block>_<i>` per state element.
-    fn state_names(&self) -> &'static [&'static str];
-    /// `ROW_NAMES`: `<measurement>_<x|y|z…>` per scalar row.
-    fn row_names(&self) -> &'static [&'static str];
-    /// State blocks in state order.
-    fn blocks(&self) -> Vec<Range>;
-    /// Measurements, with their first row and row count.
-    fn measurements(&self) -> Vec<Range>;
-    /// Inputs, with their offset in the flat input vector.
-    fn inputs(&self) -> Vec<Range>;
-    /// Number of flat inputs.
-    fn n_inputs(&self) -> usize;
-    fn state(&self) -> &[f64];
-    fn state_mut(&mut self) -> &mut [f64];
-    /// `P[i][i]` (0 when out of range).
-    fn variance(&self, i: usize) -> f64;
-    /// Resets `P` to the diagonal `diag` (length `N_STATES`).
-    fn set_diagonal_covariance(&mut self, diag: &[f64]);
-    /// Names of the `Params` fields that [`DynFilter::param`] reaches.
-    fn param_fields(&self) -> &'static [&'static str];
-    /// A `Params` field by name: a spec parameter, `q_<block>`, `r_<meas>`, `gate_<meas>`.
-    fn param(&self, field: &str) -> Option<&[f64]>;
-    fn param_mut(&mut self, field: &str) -> Option<&mut [f64]>;
-    /// Prediction over `dt` with the flat inputs (missing inputs are zero).
-    fn predict(&mut self, dt: f64, inputs: &[f64]);
-    /// Fuses row `row` (index into [`DynFilter::row_names`]).
-    fn update_row(&mut self, row: usize, y: f64, inputs: &[f64]) -> Result<Innovation, Reject>;
-    /// Fuses every row of measurement `name` through its vector update (the rows in order,
-    /// the covariance corrected once): `out[k]` gets row `k`'s result. `false`, nothing
-    /// done, for an unknown name, slices of the wrong length, or more than 8 rows.
-    fn update_measurement(
-        &mut self,
-        name: &str,
-        ys: &[f64],
-        inputs: &[f64],
-        out: &mut [Result<Innovation, Reject>],
-    ) -> bool;
-    /// Switches a row on or off (`Filter::rows`).
-    fn set_row_enabled(&mut self, row: usize, on: bool);
-    /// Freezes a state element or releases it (`Filter::inhibit`).
-    fn set_inhibited(&mut self, state: usize, on: bool);
-    /// A boxed copy.
-    fn boxed_clone(&self) -> Box<dyn DynFilter + Send>;
-}
-
-macro_rules! impl_dyn_filter {
-    ($name:ident) => {
-        impl DynFilter for ::generated::f64::$name::Filter {
-            fn name(&self) -> &'static str {
-                ::generated::f64::$name::NAME
-            }
-            fn source(&self) -> &'static str {
-                tables::$name::SOURCE
-            }
-            fn state_names(&self) -> &'static [&'static str] {
-                &::generated::f64::$name::STATE_NAMES
-            }
-            fn row_names(&self) -> &'static [&'static str] {
-                &::generated::f64::$name::ROW_NAMES
-            }
-            fn blocks(&self) -> Vec<Range> {
-                ranges(tables::$name::BLOCKS)
-            }
-            fn measurements(&self) -> Vec<Range> {
-                ranges(tables::$name::MEASUREMENTS)
-            }
-            fn inputs(&self) -> Vec<Range> {
-                ranges(tables::$name::INPUTS)
-            }
-            fn n_inputs(&self) -> usize {
-                ::generated::f64::$name::N_INPUTS
-            }
-            fn state(&self) -> &[f64] {
-                &self.state.x
-            }
-            fn state_mut(&mut self) -> &mut [f64] {
-                &mut self.state.x
-            }
-            fn variance(&self, i: usize) -> f64 {
-                match ::generated::f64::$name::Covariance::slot(i, i) {
-                    Some(s) => self.cov.p.get(s).copied().unwrap_or(0.0),
-                    None => 0.0,
-                }
-            }
-            fn set_diagonal_covariance(&mut self, diag: &[f64]) {
-                self.cov.p = [0.0; ::generated::f64::$name::N_COV];
-                for (i, &d) in diag.iter().enumerate() {
-                    if let Some(s) = ::generated::f64::$name::Covariance::slot(i, i) {
-                        if let Some(p) = self.cov.p.get_mut(s) {
-                            *p = d;
-                        }
-                    }
-                }
-            }
-            fn param_fields(&self) -> &'static [&'static str] {
-                &::generated::f64::$name::Params::FIELDS
-            }
-            fn param(&self, field: &str) -> Option<&[f64]> {
-                self.params.field(field)
-            }
-            fn param_mut(&mut self, field: &str) -> Option<&mut [f64]> {
-                self.params.field_mut(field)
-            }
-            fn predict(&mut self, dt: f64, inputs: &[f64]) {
-                let inputs = $name::inputs(inputs);
-                ::generated::f64::$name::Filter::predict(self, dt, &inputs);
-            }
-            fn update_row(
-                &mut self,
-                row: usize,
-                y: f64,
-                inputs: &[f64],
-            ) -> Result<Innovation, Reject> {
-                use ::generated::f64::$name::Row;
-                let Some(&r) = Row::ALL.get(row) else {
-                    return Err(Reject::Disabled);
-                };
-                let inputs = $name::inputs(inputs);
-                $name::result(::generated::f64::$name::Filter::update_row(
-                    self, r, y, &inputs,
-                ))
-            }
-            fn update_measurement(
-                &mut self,
-                name: &str,
-                ys: &[f64],
-                inputs: &[f64],
-                out: &mut [Result<Innovation, Reject>],
-            ) -> bool {
-                use ::generated::f64::$name::{Reject as R, MEASUREMENT_NAMES};
-                let Some(m) = MEASUREMENT_NAMES.iter().position(|&n| n == name) else {
-                    return false;
-                };
-                let mut results = [Err(R::Disabled); 8];
-                let (Some(results), true) = (results.get_mut(..ys.len()), ys.len() == out.len())
-                else {
-                    return false;
-                };
-                let inputs = $name::inputs(inputs);
-                if !::generated::f64::$name::Filter::update_measurement(
-                    self, m, ys, &inputs, results,
-                ) {
-                    return false;
-                }
-                for (o, r) in out.iter_mut().zip(results.iter()) {
-                    *o = $name::result(*r);
-                }
-                true
-            }
-            fn set_row_enabled(&mut self, row: usize, on: bool) {
-                use ::generated::f64::$name::Row;
-                if let Some(&r) = Row::ALL.get(row) {
-                    if on {
-                        self.rows.insert(r);
-                    } else {
-                        self.rows.remove(r);
-                    }
-                }
-            }
-            fn set_inhibited(&mut self, state: usize, on: bool) {
-                if on {
-                    self.inhibit.insert(state);
-                } else {
-                    self.inhibit.remove(state);
-                }
-            }
-            fn boxed_clone(&self) -> Box<dyn DynFilter + Send> {
-                Box::new(*self)
-            }
-        }
-
-        mod $name {
-            /// The generated row result in the runtime's terms.
-            pub(super) fn result(
-                r: Result<::generated::f64::$name::Innovation, ::generated::f64::$name::Reject>,
-            ) -> Result<super::Innovation, super::Reject> {
-                use ::generated::f64::$name::Reject as R;
-                match r {
-                    Ok(i) => Ok(super::Innovation { nu: i.nu, s: i.s }),
-                    Err(R::NonFiniteMeasurement) => Err(super::Reject::NonFiniteMeasurement),
-                    Err(R::NonPositiveVariance) => Err(super::Reject::NonPositiveVariance),
-                    Err(R::Gate) => Err(super::Reject::Gate),
-                    Err(R::Disabled) => Err(super::Reject::Disabled),
-                }
-            }
-
-            /// The generated `Inputs` from a flat slice (missing elements are zero).
-            pub(super) fn inputs(flat: &[f64]) -> ::generated::f64::$name::Inputs {
-                let mut a = [0.0; ::generated::f64::$name::N_INPUTS];
-                for (slot, v) in a.iter_mut().zip(flat) {
-                    *slot = *v;
-                }
-                ::generated::f64::$name::Inputs::from_flat(&a)
-            }
-        }
-    };
-}
-
-generated::for_each_filter!(impl_dyn_filter);
-
-/// The names of every built-in (generated) filter.
+/// The names of every built-in (compiled) filter.
 pub fn names() -> Vec<&'static str> {
-    let mut v: Vec<&'static str> = Vec::new();
-    macro_rules! push {
-        ($n:ident) => {
-            v.push(stringify!($n));
-        };
-    }
-    generated::for_each_filter!(push);
-    v
+    sources::SOURCES.iter().map(|&(n, _)| n).collect()
 }
 
-/// A fresh built-in filter (spec defaults) by spec name.
+/// The spec source a built-in filter was compiled from.
+pub fn builtin_source(name: &str) -> Option<&'static str> {
+    sources::SOURCES
+        .iter()
+        .find(|&&(n, _)| n == name)
+        .map(|&(_, s)| s)
+}
+
+/// A fresh built-in filter (spec defaults) by spec name: the compiled code.
 pub fn by_name(name: &str) -> Option<Box<dyn DynFilter + Send>> {
     macro_rules! arm {
         ($n:ident) => {
@@ -270,14 +108,22 @@ pub fn by_name(name: &str) -> Option<Box<dyn DynFilter + Send>> {
     None
 }
 
+/// Any checked spec, run by the IR interpreter (the same operations as its compiled
+/// module would perform, bit for bit).
+pub fn interpreted(spec: &Estimator) -> Box<dyn DynFilter + Send> {
+    let lf = LoweredFilter::new(spec);
+    let ir = program::build(&lf, RankOneStyle::DEFAULT);
+    Box::new(Interpreter::<f64>::new(&lf, &ir))
+}
+
 /// Index of a state element by name (`q_0`).
 pub fn state_index(f: &dyn DynFilter, name: &str) -> Option<usize> {
-    f.state_names().iter().position(|n| *n == name)
+    Filter::state_index(f, name)
 }
 
 /// Index of a row by name (`accel_y`).
 pub fn row_index(f: &dyn DynFilter, name: &str) -> Option<usize> {
-    f.row_names().iter().position(|n| *n == name)
+    Filter::row_index(f, name)
 }
 
 /// The state indices a name selects: a block (`b_g`: all its elements) or an element (`b_g_2`).

@@ -97,7 +97,7 @@ impl RunConfig {
 
     /// Applies the overrides to `f` and returns the schedule (every, phase) per row.
     pub fn apply(&self, f: &mut dyn DynFilter) -> Result<Vec<Every>, String> {
-        let name = f.name();
+        let name = f.name().to_owned();
         let known = f.param_fields().join(", ");
         for (field, v) in &self.params {
             let slot = f.param_mut(field).ok_or_else(|| {
@@ -325,13 +325,13 @@ pub fn run(
         .sensors
         .iter()
         .map(|s| {
-            if let Some(k) = meas.iter().position(|m| m.name == s) {
+            if let Some(k) = meas.iter().position(|m| m.name == *s) {
                 Route::Rows {
                     meas: k,
                     first: meas[k].offset,
                     len: meas[k].len,
                 }
-            } else if let Some(i) = inputs.iter().find(|i| i.name == s) {
+            } else if let Some(i) = inputs.iter().find(|i| i.name == *s) {
                 Route::Input {
                     offset: i.offset,
                     len: i.len,
@@ -353,8 +353,9 @@ pub fn run(
 
     let names = f.state_names();
     let n = names.len();
+    let columns = estimate_columns(&names);
     let mut result = RunResult {
-        estimates: Table::new(estimate_columns(names)),
+        estimates: Table::new(columns),
         rows: f
             .row_names()
             .iter()
@@ -445,7 +446,7 @@ pub fn run(
                     && ys.iter().all(|y| !y.is_nan())
                     && (first..first + len).all(due);
                 let mut out = [Err(Reject::Disabled); 3];
-                if all_due && f.update_measurement(meas[k].name, ys, &u, &mut out[..len]) {
+                if all_due && f.update_measurement(k, ys, &u, &mut out[..len]) {
                     for (j, r) in out[..len].iter().enumerate() {
                         if let Some(st) = result.rows.get_mut(first + j) {
                             st.count(*r);

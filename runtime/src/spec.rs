@@ -1,10 +1,19 @@
-//! From a spec file to the built-in filter generated from it: `estc run SPEC` runs the
-//! filter that `generated` compiled, so the file's checked model must be the built-in
-//! one (spans and doc comments aside), or the run would silently use another model.
+//! From a spec file to a filter: `estc run SPEC` runs the compiled code when the file's
+//! checked model is a built-in one (spans and doc comments aside), and any other valid
+//! spec through the IR interpreter — the same operations either way.
 
 use std::path::Path;
 
-use crate::filter::{by_name, names, DynFilter};
+use crate::filter::{builtin_source, by_name, interpreted, DynFilter};
+
+/// How a spec file is run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// The module `generated` compiled from the same spec.
+    Compiled,
+    /// The IR interpreter.
+    Interpreted,
+}
 
 /// The checked model's `Debug` text without spans and doc comments (the parts that do
 /// not change what the filter computes).
@@ -44,76 +53,63 @@ fn normalized(spec: &estimator_spec::model::Estimator) -> String {
     out
 }
 
-/// Loads `file`, checks it, and returns the built-in filter of the same estimator name,
-/// provided the two checked models agree.
-pub fn builtin_for_file(file: &Path) -> Result<Box<dyn DynFilter + Send>, String> {
+/// Loads and checks `file`; its filter — compiled when it is a built-in spec, else
+/// interpreted (`prefer` = [`Engine::Interpreted`] forces the interpreter).
+pub fn filter_for_file(
+    file: &Path,
+    prefer: Engine,
+) -> Result<(Box<dyn DynFilter + Send>, Engine), String> {
     let spec = estimator_spec::load_file(file).map_err(|d| d.render(false))?;
-    let filter = by_name(&spec.name).ok_or_else(|| {
-        format!(
-            "{}: estimator `{}` is not one of the built-in filters ({}); add the spec to \
-             estimator-spec/specs/ and rebuild",
-            file.display(),
-            spec.name,
-            names().join(", ")
-        )
-    })?;
-    let builtin = estimator_spec::parse_str(&format!("{}.est", spec.name), filter.source())
-        .map_err(|d| d.render(false))?;
-    if normalized(&spec) != normalized(&builtin) {
-        return Err(format!(
-            "{}: estimator `{}` differs from the built-in `{}` (compiled from \
-             estimator-spec/specs/); rebuild with this spec in estimator-spec/specs/ to run it",
-            file.display(),
-            spec.name,
-            spec.name
-        ));
+    if prefer == Engine::Compiled && is_builtin(&spec) {
+        if let Some(f) = by_name(&spec.name) {
+            return Ok((f, Engine::Compiled));
+        }
     }
-    Ok(filter)
+    Ok((interpreted(&spec), Engine::Interpreted))
+}
+
+/// Whether `spec` is the built-in spec of its name (comments and layout aside).
+pub fn is_builtin(spec: &estimator_spec::model::Estimator) -> bool {
+    let Some(source) = builtin_source(&spec.name) else {
+        return false;
+    };
+    estimator_spec::parse_str(&format!("{}.est", spec.name), source)
+        .is_ok_and(|builtin| normalized(spec) == normalized(&builtin))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::filter::names;
 
     fn specs() -> std::path::PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs")
     }
 
     #[test]
-    fn the_shipped_specs_are_their_builtins_and_edits_are_refused() {
+    fn shipped_specs_run_compiled_and_edited_ones_interpreted() {
         for n in names() {
-            let f = builtin_for_file(&specs().join(format!("{n}.est"))).expect(n);
-            assert_eq!(f.name(), n);
+            let (f, engine) =
+                filter_for_file(&specs().join(format!("{n}.est")), Engine::Compiled).expect(n);
+            assert_eq!((f.name(), engine), (n, Engine::Compiled));
         }
         let dir = std::env::temp_dir().join(format!("runtime_spec_{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("dir");
         let src = std::fs::read_to_string(specs().join("tracking.est")).expect("read");
-        // Comments and layout do not matter; a changed number does.
-        let cosmetic = dir.join("cosmetic.est");
-        std::fs::write(
-            &cosmetic,
-            format!(
-                "// a comment\n\n{}",
-                src.replace("/// Gyro bias", "/// The gyro bias")
-            ),
-        )
-        .expect("w");
-        assert!(builtin_for_file(&cosmetic).is_ok());
-        let changed = dir.join("changed.est");
-        std::fs::write(
-            &changed,
-            src.replace("variance = 1e-3;", "variance = 2e-3;"),
-        )
-        .expect("w");
-        let e = builtin_for_file(&changed).map(|_| ()).expect_err("differs");
-        assert!(e.contains("differs from the built-in"), "{e}");
-        let other = dir.join("other.est");
-        std::fs::write(
-            &other,
-            src.replace("estimator tracking;", "estimator mine;"),
-        )
-        .expect("w");
-        let e = builtin_for_file(&other).map(|_| ()).expect_err("unknown");
-        assert!(e.contains("not one of the built-in"), "{e}");
+        let cases = [
+            // Comments and layout do not matter; a changed number or name does.
+            ("cosmetic", format!("// a comment\n\n{}", src.replace("/// Gyro bias", "/// The gyro bias")), Engine::Compiled),
+            ("changed", src.replace("variance = 1e-3;", "variance = 2e-3;"), Engine::Interpreted),
+            ("other", src.replace("estimator tracking;", "estimator mine;"), Engine::Interpreted),
+        ];
+        for (name, text, want) in cases {
+            let path = dir.join(format!("{name}.est"));
+            std::fs::write(&path, text).expect("write");
+            let (_, engine) = filter_for_file(&path, Engine::Compiled).expect(name);
+            assert_eq!(engine, want, "{name}");
+        }
+        let (_, engine) =
+            filter_for_file(&specs().join("tracking.est"), Engine::Interpreted).expect("forced");
+        assert_eq!(engine, Engine::Interpreted);
     }
 }

@@ -65,11 +65,7 @@ impl<'a> BodyPrinter<'a> {
         precision: Precision,
         f: &'a Function,
     ) -> Self {
-        let names = f
-            .locals
-            .iter()
-            .map(|n| Ident::new(&namer.local(n, lf), Span::call_site()))
-            .collect();
+        let names = unique_names(f.locals.iter().map(|n| namer.local(n, lf)).collect());
         let mut p = BodyPrinter {
             lf,
             precision,
@@ -518,6 +514,25 @@ impl<'a> BodyPrinter<'a> {
             }
         }
     }
+}
+
+/// One identifier per local, unique in the function: no `let` shadows another, so a name
+/// always means the one local it was given to (`P3_7` reloaded after a store is `P3_7_2`).
+fn unique_names(bases: Vec<String>) -> Vec<Ident> {
+    let all: std::collections::HashSet<&str> = bases.iter().map(String::as_str).collect();
+    let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
+    let mut out = Vec::with_capacity(bases.len());
+    for base in &bases {
+        let mut name = base.clone();
+        let mut n = 1;
+        while taken.contains(&name) || (n > 1 && all.contains(name.as_str())) {
+            n += 1;
+            name = format!("{base}_{n}");
+        }
+        taken.insert(name.clone());
+        out.push(Ident::new(&name, Span::call_site()));
+    }
+    out
 }
 
 /// A constant of the target precision: its value rounded to it, written in the shortest
