@@ -9,8 +9,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
-use codegen::lower::LoweredFilter;
+use codegen::emit::rust_module;
+use codegen::lower::program::RankOneStyle;
 use estimator_spec::model::Precision;
 
 const SPECS: [(&str, RankOneStyle); 7] = [
@@ -80,15 +80,8 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
     for (name, rank_one) in SPECS {
         let spec = estimator_spec::load_file(&root.join(format!("{name}.est")))
             .unwrap_or_else(|d| panic!("{name}: {d:?}"));
-        let lf = LoweredFilter::new(&spec);
-        let text = emit_rust(
-            &lf,
-            &RustOptions {
-                precision: Precision::F64,
-                source_name: format!("{name}.est"),
-                rank_one,
-            },
-        );
+        let text = rust_module(&spec, Precision::F64, &format!("{name}.est"), rank_one)
+            .expect("emits");
         let mut rest = text.as_str();
         while let Some(at) = rest.find("/// Ops: ") {
             let doc_line = rest[at..].lines().next().unwrap_or("");

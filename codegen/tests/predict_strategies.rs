@@ -288,7 +288,8 @@ fn the_quaternion_kinematics_are_chained() {
             },
         )
         .expect("lowers");
-        lf.predict_ops().core.total()
+        let ir = codegen::lower::program::build(&lf, codegen::lower::RankOneStyle::DEFAULT);
+        ir.ops(&ir.predict).core.total()
     };
     let cheapest = cost(PredictStrategy::Cheapest);
     assert_eq!(cheapest, cost(PredictStrategy::Chained));

@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
-use codegen::lower::LoweredFilter;
+use codegen::emit::rust_module;
+use codegen::lower::program::RankOneStyle;
 use estimator_spec::model::{Estimator, Precision};
 
 fn specs_dir() -> PathBuf {
@@ -176,14 +176,7 @@ fn library_text(path: &Path) -> String {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    emit_rust(
-        &LoweredFilter::new(&spec),
-        &RustOptions {
-            precision: spec.precision,
-            source_name,
-            rank_one: RankOneStyle::DEFAULT,
-        },
-    )
+    rust_module(&spec, spec.precision, &source_name, RankOneStyle::DEFAULT).expect("emits")
 }
 
 #[test]

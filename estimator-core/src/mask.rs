@@ -84,16 +84,16 @@ pub fn is_empty(bits: &[u64]) -> bool {
     bits.iter().all(|&w| w == 0)
 }
 
-/// A fusion schedule over `N` rows: row `r` is due at tick `t` when
+/// A fusion schedule over `N` rows (a row mask of `W` words): row `r` is due at tick `t` when
 /// `(t + phase[r]) % every[r] == 0` (`every[r] == 0`: never). The report's test 9 fuses
 /// one accelerometer axis per 40 ms tick: `every = 3` and phases 0, 1, 2 on its rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Schedule<const N: usize> {
+pub struct Schedule<const N: usize, const W: usize> {
     pub every: [u32; N],
     pub phase: [u32; N],
 }
 
-impl<const N: usize> Default for Schedule<N> {
+impl<const N: usize, const W: usize> Default for Schedule<N, W> {
     fn default() -> Self {
         Schedule {
             every: [1; N],
@@ -102,7 +102,7 @@ impl<const N: usize> Default for Schedule<N> {
     }
 }
 
-impl<const N: usize> Schedule<N> {
+impl<const N: usize, const W: usize> Schedule<N, W> {
     /// Whether row `row` is due at `tick` (false for an unknown row).
     pub fn is_due(&self, row: usize, tick: u64) -> bool {
         match (self.every.get(row), self.phase.get(row)) {
@@ -114,7 +114,7 @@ impl<const N: usize> Schedule<N> {
     }
 
     /// The rows due at `tick`.
-    pub fn due<const W: usize>(&self, tick: u64) -> Mask<W> {
+    pub fn due(&self, tick: u64) -> Mask<W> {
         let mut mask = Mask::NONE;
         for row in 0..N {
             if self.is_due(row, tick) {

@@ -6,8 +6,8 @@
 
 use std::path::Path;
 
-use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
-use codegen::lower::LoweredFilter;
+use codegen::emit::rust_module;
+use codegen::lower::program::RankOneStyle;
 use estimator_spec::model::{Estimator, Precision};
 use estimator_tests::harness::cases::spec_files;
 
@@ -24,15 +24,8 @@ fn load(path: &Path) -> Estimator {
 /// The module text `generated/build.rs` writes for `spec` in `precision`, from a fresh
 /// lowering.
 fn generate(spec: &Estimator, path: &Path, precision: Precision) -> String {
-    let lowered = LoweredFilter::new(spec);
-    emit_rust(
-        &lowered,
-        &RustOptions {
-            precision,
-            source_name: format!("estimator-spec/specs/{}", file_name(path)),
-            rank_one: RankOneStyle::DEFAULT,
-        },
-    )
+    let source_name = format!("estimator-spec/specs/{}", file_name(path));
+    rust_module(spec, precision, &source_name, RankOneStyle::DEFAULT).expect("emits")
 }
 
 fn specs() -> Vec<(std::path::PathBuf, Estimator)> {

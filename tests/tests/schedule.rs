@@ -3,7 +3,7 @@
 //! tick; `Schedule::due` must say exactly that, and a row switched off in `Filter::rows` is
 //! skipped by the vector update as `Disabled` while the others are fused.
 
-use generated::f64::tracking::{Filter, Inputs, Reject, Row, RowMask, Schedule, N_ROWS};
+use generated::f64::tracking::{Filter, Inputs, Reject, Row, RowMask, Schedule, ALL_ROWS, N_ROWS};
 
 #[test]
 fn one_accelerometer_axis_per_tick() {
@@ -46,7 +46,7 @@ fn never_and_all() {
     for tick in 0..10 {
         assert!(!schedule.due(tick).contains(Row::MagZ));
     }
-    let all = RowMask::ALL;
+    let all = ALL_ROWS;
     assert!(Row::ALL.iter().all(|&r| all.contains(r)));
     assert!(Row::ALL.iter().all(|&r| !RowMask::NONE.contains(r)));
     assert_eq!(Row::ALL.len(), N_ROWS);

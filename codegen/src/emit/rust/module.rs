@@ -620,7 +620,7 @@ impl<'a> Module<'a> {
             /// Every row.
             pub const ALL_ROWS: RowMask = RowMask::first(N_ROWS);
             /// A fusion schedule over the rows (see [`estimator_core::Schedule`]).
-            pub type Schedule = estimator_core::Schedule<N_ROWS>;
+            pub type Schedule = estimator_core::Schedule<N_ROWS, #wr>;
         }
     }
 
