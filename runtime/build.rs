@@ -23,7 +23,12 @@ fn main() {
         let spec = estimator_spec::load_file(file)
             .unwrap_or_else(|d| panic!("{}:\n{}", file.display(), d.render(false)));
         let path = file.canonicalize().unwrap_or_else(|_| file.clone());
-        let _ = writeln!(out, "    ({:?}, include_str!({:?})),", spec.name, path.display().to_string());
+        let _ = writeln!(
+            out,
+            "    ({:?}, include_str!({:?})),",
+            spec.name,
+            path.display().to_string()
+        );
     }
     out.push_str("];\n");
     let dest = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR")).join("spec_sources.rs");

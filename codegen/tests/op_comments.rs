@@ -80,8 +80,8 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
     for (name, rank_one) in SPECS {
         let spec = estimator_spec::load_file(&root.join(format!("{name}.est")))
             .unwrap_or_else(|d| panic!("{name}: {d:?}"));
-        let text = rust_module(&spec, Precision::F64, &format!("{name}.est"), rank_one)
-            .expect("emits");
+        let text =
+            rust_module(&spec, Precision::F64, &format!("{name}.est"), rank_one).expect("emits");
         let mut rest = text.as_str();
         while let Some(at) = rest.find("/// Ops: ") {
             let doc_line = rest[at..].lines().next().unwrap_or("");

@@ -160,6 +160,10 @@ enum Command {
     Experiments {
         #[arg(short, long, default_value = "estc-experiments")]
         output: PathBuf,
+        /// A spec of your own in place of the built-in filter of the same estimator name
+        /// (only that filter's experiments run).
+        #[arg(long)]
+        spec: Option<PathBuf>,
     },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
@@ -167,6 +171,10 @@ enum Command {
         seed: u64,
         #[arg(short, long, default_value = "estc-demo")]
         output: PathBuf,
+        /// Run this spec instead of the built-in tracking filter (compiled when it is a
+        /// shipped spec, interpreted otherwise); it must fuse the tracking sensors.
+        #[arg(long)]
+        spec: Option<PathBuf>,
     },
 }
 
@@ -295,8 +303,12 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::plot_cmd(&estimate, truth.as_deref(), &output)?,
-        Command::Experiments { output } => runtime_cmds::experiments_cmd(&output)?,
-        Command::Demo { seed, output } => runtime_cmds::demo_cmd(seed, &output)?,
+        Command::Experiments { output, spec } => {
+            runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
+        }
+        Command::Demo { seed, output, spec } => {
+            runtime_cmds::demo_cmd(seed, &output, spec.as_deref())?;
+        }
     }
     Ok(())
 }

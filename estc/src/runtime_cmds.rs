@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario};
+use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario, run_scenario_with};
 use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRows};
 use estimator_runtime::plot::plot_run;
 use estimator_runtime::run::{run, RunConfig};
@@ -134,10 +134,17 @@ pub fn run_cmd(
 }
 
 /// `estc demo [--seed N] [-o DIR]`.
-pub fn demo_cmd(seed: u64, out: &Path) -> Result<(), ExitCode> {
+pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCode> {
     let started = Instant::now();
-    let scenario = demo(seed);
-    let o = run_scenario(&scenario).map_err(fail)?;
+    let mut scenario = demo(seed);
+    let o = match spec {
+        Some(file) => {
+            let (filter, _) = filter_for_file(file, Engine::Compiled).map_err(fail)?;
+            scenario.name = format!("demo: box profile, `{}`, all sensors", filter.name());
+            run_scenario_with(&scenario, filter).map_err(fail)?
+        }
+        None => run_scenario(&scenario).map_err(fail)?,
+    };
     make_dir(out)?;
     let files: [(PathBuf, &estimator_runtime::log::Table); 2] = [
         (out.join("truth.csv"), &o.sim.truth),
@@ -255,10 +262,14 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
 }
 
 /// `estc experiments -o DIR`: `DIR/report.md` and the figures.
-pub fn experiments_cmd(out: &Path) -> Result<(), ExitCode> {
+pub fn experiments_cmd(out: &Path, spec: Option<&Path>) -> Result<(), ExitCode> {
     let started = Instant::now();
+    let user = match spec {
+        Some(file) => Some(estimator_spec::load_file(file).map_err(|d| fail(d.render(false)))?),
+        None => None,
+    };
     make_dir(out)?;
-    let md = estimator_runtime::experiments::report(out).map_err(fail)?;
+    let md = estimator_runtime::experiments::report(out, user.as_ref()).map_err(fail)?;
     let file = out.join("report.md");
     std::fs::write(&file, &md).map_err(|e| fail(format!("{}: {e}", file.display())))?;
     println!(

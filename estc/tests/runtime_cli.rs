@@ -104,3 +104,81 @@ fn calibrate_then_run_with_the_fit_then_plot() {
     assert_eq!(bad.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The shipped tracking spec with noise on `v` and `q` and a barometer row: a spec no
+/// module was compiled from.
+fn own_spec() -> String {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs/tracking.est"),
+    )
+    .expect("shipped spec");
+    let with_noise = shipped
+        .replace(
+            "state v: vec3 {\n",
+            "state v: vec3 {\n    noise density = 0.01;\n",
+        )
+        .replace(
+            "state q: quat {\n",
+            "state q: quat {\n    noise density = 1e-6;\n",
+        );
+    assert_ne!(with_noise, shipped, "the edit applies");
+    format!(
+        "{with_noise}\n/// Barometric altitude: up is −z in NED.\n\
+         measurement baro: scalar {{\n    model = -r[2];\n    variance = 0.25;\n}}\n"
+    )
+}
+
+#[test]
+fn any_spec_runs_and_the_interpreter_writes_the_compiled_estimates() {
+    let d = dir().join("any_spec");
+    let sim = d.join("sim");
+    stdout(&estc(&["simulate", "--profile", "box:1", "-o", s(&sim)]));
+    let log = sim.join("log.csv");
+    let shipped =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs/tracking.est");
+    let (compiled, interpreted) = (d.join("compiled.csv"), d.join("interpreted.csv"));
+    let run = |spec: &Path, out: &Path, extra: &[&str]| {
+        let mut args = vec!["run", s(spec), "--log", s(&log), "-o", s(out)];
+        args.extend_from_slice(extra);
+        let o = estc(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    assert!(run(&shipped, &compiled, &[]).contains("(compiled)"));
+    assert!(run(&shipped, &interpreted, &["--interpret"]).contains("(interpreted)"));
+    let (a, b) = (
+        std::fs::read(&compiled).expect("compiled estimates"),
+        std::fs::read(&interpreted).expect("interpreted estimates"),
+    );
+    assert!(a.len() > 10_000);
+    assert!(
+        a == b,
+        "the interpreted run wrote other estimates than the compiled one"
+    );
+
+    let own = d.join("own.est");
+    std::fs::write(&own, own_spec()).expect("write spec");
+    let estimates = d.join("own.csv");
+    let report = run(&own, &estimates, &[]);
+    assert!(
+        report.contains("(interpreted)") && report.contains("baro"),
+        "{report}"
+    );
+    let text = std::fs::read_to_string(&estimates).expect("estimates");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header");
+    assert!(
+        header.starts_with("t,r_0,") && header.contains("var_q_3"),
+        "{header}"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.len() > 1000, "{} estimate rows", rows.len());
+    for row in &rows {
+        for v in row.split(',') {
+            let v: f64 = v.parse().expect("a number");
+            assert!(v.is_finite(), "{row}");
+        }
+    }
+    // The noise on v and q is in the model: its variances differ from the shipped run's.
+    assert_ne!(text.as_bytes(), a.as_slice());
+}

@@ -3,7 +3,7 @@
 //! runs and scores one. [`demo`] is `estc demo`'s scenario.
 
 use crate::calib::{fit_accel, readings};
-use crate::filter::by_name;
+use crate::filter::{by_name, interpreted, DynFilter};
 use crate::run::{run, RunConfig, RunResult};
 use crate::score::{score, Score};
 use crate::sim::{box_profile, simulate, Motion, Sensors, Simulation};
@@ -33,10 +33,19 @@ pub struct Outcome {
     pub score: Score,
 }
 
-/// Simulates, runs and scores `s`.
+/// Simulates, runs and scores `s` with its built-in filter.
 pub fn run_scenario(s: &Scenario) -> Result<Outcome, String> {
+    let f = by_name(s.filter).ok_or_else(|| format!("no built-in filter `{}`", s.filter))?;
+    run_scenario_with(s, f)
+}
+
+/// Simulates, runs and scores `s` with the filter `f` (a user's spec in place of the
+/// scenario's built-in filter).
+pub fn run_scenario_with(
+    s: &Scenario,
+    mut f: Box<dyn DynFilter + Send>,
+) -> Result<Outcome, String> {
     let sim = simulate(&s.profile, &s.sensors, s.seed)?;
-    let mut f = by_name(s.filter).ok_or_else(|| format!("no built-in filter `{}`", s.filter))?;
     let mut config = s.config.clone();
     if s.accel_sphere_fit {
         let fit = fit_accel(&readings(&sim.log, "accel"), s.sensors.g0)
@@ -189,9 +198,27 @@ pub fn report_scenarios() -> Result<Vec<(&'static str, Scenario)>, String> {
 }
 
 /// `estc experiments`: runs [`report_scenarios`], writes each one's figures into
-/// `dir/<slug>/` and returns the Markdown report.
-pub fn report(dir: &std::path::Path) -> Result<String, String> {
+/// `dir/<slug>/` and returns the Markdown report. With `user`, only the experiments of
+/// the built-in filter of the same estimator name run, with the user's spec in its place
+/// (interpreted): the experiments that make sense for an edited copy of a shipped spec.
+pub fn report(
+    dir: &std::path::Path,
+    user: Option<&estimator_spec::model::Estimator>,
+) -> Result<String, String> {
     use std::fmt::Write as _;
+    let mut scenarios = report_scenarios()?;
+    if let Some(spec) = user {
+        let known: Vec<&str> = scenarios.iter().map(|(_, s)| s.filter).collect();
+        scenarios.retain(|(_, s)| s.filter == spec.name);
+        if scenarios.is_empty() {
+            return Err(format!(
+                "no experiment uses an estimator named `{}`: they use {}; an edited copy of \
+                 a shipped spec keeps its `estimator` name to take its experiments",
+                spec.name,
+                dedup(known).join(", ")
+            ));
+        }
+    }
     let mut md = String::from(
         "# The experiments of the report's chapter 3\n\n\
          Simulated with `estimator-runtime` (seed 1), scored against the simulated truth. \
@@ -209,8 +236,11 @@ pub fn report(dir: &std::path::Path) -> Result<String, String> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    for (slug, s) in report_scenarios()? {
-        let o = run_scenario(&s)?;
+    for (slug, s) in scenarios {
+        let o = match user {
+            Some(spec) => run_scenario_with(&s, interpreted(spec))?,
+            None => run_scenario(&s)?,
+        };
         let sc = &o.score;
         let _ = writeln!(
             md,
@@ -253,6 +283,12 @@ pub fn report(dir: &std::path::Path) -> Result<String, String> {
     }
     md.push_str(&figures);
     Ok(md)
+}
+
+fn dedup(mut v: Vec<&str>) -> Vec<&str> {
+    v.sort_unstable();
+    v.dedup();
+    v
 }
 
 /// The largest final error of the gyro gains (`s_g` diagonal), the gyro misalignments

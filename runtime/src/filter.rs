@@ -34,11 +34,15 @@ pub trait DynFilter: Filter<Scalar = f64> + Send {
 
     /// `<block>_<i>` per state element.
     fn state_names(&self) -> Vec<&str> {
-        (0..self.state().len()).filter_map(|i| self.state_name(i)).collect()
+        (0..self.state().len())
+            .filter_map(|i| self.state_name(i))
+            .collect()
     }
     /// `<measurement>_<x|y|z…>` per scalar row.
     fn row_names(&self) -> Vec<&str> {
-        (0..self.row_count()).filter_map(|r| self.row_name(r)).collect()
+        (0..self.row_count())
+            .filter_map(|r| self.row_name(r))
+            .collect()
     }
     /// State blocks in state order.
     fn blocks(&self) -> Vec<Range> {
@@ -62,7 +66,9 @@ pub trait DynFilter: Filter<Scalar = f64> + Send {
     }
     /// Names of the parameter fields that [`Filter::param`] reaches.
     fn param_fields(&self) -> Vec<&str> {
-        (0..self.param_count()).filter_map(|k| self.param_name(k)).collect()
+        (0..self.param_count())
+            .filter_map(|k| self.param_name(k))
+            .collect()
     }
 }
 

@@ -98,9 +98,24 @@ mod tests {
         let src = std::fs::read_to_string(specs().join("tracking.est")).expect("read");
         let cases = [
             // Comments and layout do not matter; a changed number or name does.
-            ("cosmetic", format!("// a comment\n\n{}", src.replace("/// Gyro bias", "/// The gyro bias")), Engine::Compiled),
-            ("changed", src.replace("variance = 1e-3;", "variance = 2e-3;"), Engine::Interpreted),
-            ("other", src.replace("estimator tracking;", "estimator mine;"), Engine::Interpreted),
+            (
+                "cosmetic",
+                format!(
+                    "// a comment\n\n{}",
+                    src.replace("/// Gyro bias", "/// The gyro bias")
+                ),
+                Engine::Compiled,
+            ),
+            (
+                "changed",
+                src.replace("variance = 1e-3;", "variance = 2e-3;"),
+                Engine::Interpreted,
+            ),
+            (
+                "other",
+                src.replace("estimator tracking;", "estimator mine;"),
+                Engine::Interpreted,
+            ),
         ];
         for (name, text, want) in cases {
             let path = dir.join(format!("{name}.est"));

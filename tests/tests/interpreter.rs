@@ -44,7 +44,11 @@ fn result_bits<S: Scalar>(r: &RowResult<S>) -> Result<(u64, u64), estimator_core
 /// Asserts the two filters hold the same bits.
 fn same<S: Scalar>(a: &dyn Filter<Scalar = S>, b: &dyn Filter<Scalar = S>, what: &str) {
     assert_eq!(bits(a.state()), bits(b.state()), "{what}: state");
-    assert_eq!(bits(a.covariance()), bits(b.covariance()), "{what}: covariance");
+    assert_eq!(
+        bits(a.covariance()),
+        bits(b.covariance()),
+        "{what}: covariance"
+    );
 }
 
 /// A measurement for row `row` near what the filter predicts: `h + n·√s`, n in ±1.
@@ -138,7 +142,11 @@ fn lockstep<S: Scalar, F: Filter<Scalar = S> + Clone>(mut compiled: F, name: &st
                 // A tight gate on one measurement, or none.
                 let m = rng.random_range(0..meas);
                 let field = format!("gate_{}", compiled.measurement(m).expect("m").name);
-                let gate = S::from_f64(if rng.random_bool(0.5) { 1.0 } else { f64::INFINITY });
+                let gate = S::from_f64(if rng.random_bool(0.5) {
+                    1.0
+                } else {
+                    f64::INFINITY
+                });
                 compiled.param_mut(&field).expect("gate")[0] = gate;
                 interp.param_mut(&field).expect("gate")[0] = gate;
             }
@@ -155,7 +163,12 @@ fn lockstep<S: Scalar, F: Filter<Scalar = S> + Clone>(mut compiled: F, name: &st
         same(&compiled, &interp, &what);
     }
     // The sequence went through the accepted paths and every rejection the rows have.
-    let what = format!("{name} {}: {} accepted, {:?}", S::NAME, tally.accepted, tally.rejected);
+    let what = format!(
+        "{name} {}: {} accepted, {:?}",
+        S::NAME,
+        tally.accepted,
+        tally.rejected
+    );
     assert!(tally.accepted > 200, "{what}");
     for reason in ["Disabled", "Gate", "NonFiniteMeasurement"] {
         assert!(tally.rejected.get(reason).is_some_and(|&c| c > 0), "{what}");

@@ -159,7 +159,8 @@ impl<S: Scalar> Interpreter<S> {
                         let y = [call.measured[slot]];
                         let inner = Call::new(&y, call.dt);
                         let f = super::model::row_function(row);
-                        self.run(f, &inner, &mut []).unwrap_or(Err(Reject::Disabled))
+                        self.run(f, &inner, &mut [])
+                            .unwrap_or(Err(Reject::Disabled))
                     } else {
                         Err(Reject::Disabled)
                     };

@@ -77,7 +77,13 @@ impl<S: Scalar> Model<S> {
         };
         let input_offsets = spec.input_offsets();
         let n = spec.state_len();
-        let mut initial = Memory::new(n, lf.covariance.stored(), values, spec.input_len(), lf.rows.len());
+        let mut initial = Memory::new(
+            n,
+            lf.covariance.stored(),
+            values,
+            spec.input_len(),
+            lf.rows.len(),
+        );
         initial.x = spec.initial_state().into_iter().map(S::from_f64).collect();
         let var = spec.initial_variance();
         for (k, &(i, j)) in lf.covariance.entries.iter().enumerate() {
@@ -87,7 +93,12 @@ impl<S: Scalar> Model<S> {
             name: spec.name.clone(),
             state_names: spec.state_element_names(),
             row_names: lf.rows.iter().map(|r| r.name.clone()).collect(),
-            blocks: ranges(spec.states.iter().map(|s| (s.name.clone(), s.offset, s.len())).collect()),
+            blocks: ranges(
+                spec.states
+                    .iter()
+                    .map(|s| (s.name.clone(), s.offset, s.len()))
+                    .collect(),
+            ),
             measurements: ranges(
                 ir.measurements
                     .iter()
@@ -179,7 +190,11 @@ fn param_table<S: Scalar>(
             .collect();
         field(format!("r_{}", m.name), &m.variance, refs);
         let gate = [m.gate.unwrap_or(f64::INFINITY)];
-        field(format!("gate_{}", m.name), &gate, vec![ParamRef::Gate { measurement }]);
+        field(
+            format!("gate_{}", m.name),
+            &gate,
+            vec![ParamRef::Gate { measurement }],
+        );
     }
     (fields, values, index)
 }

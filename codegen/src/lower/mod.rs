@@ -300,7 +300,6 @@ impl LoweredFilter {
             None => self.model.graph.zero(),
         }
     }
-
 }
 
 impl LoweredFilter {
@@ -364,4 +363,3 @@ fn steps_ops(steps: &[Step]) -> OpCount {
     }
     total
 }
-

@@ -372,7 +372,9 @@ impl<'a> BodyPrinter<'a> {
     fn scope_groups(&self, slot: usize) -> Vec<usize> {
         fn find(list: &[Stmt], slot: usize) -> Option<Vec<usize>> {
             list.iter().find_map(|s| match s {
-                Stmt::RowScope { slot: k, groups, .. } if *k == slot => Some(groups.clone()),
+                Stmt::RowScope {
+                    slot: k, groups, ..
+                } if *k == slot => Some(groups.clone()),
                 other => nested(other).into_iter().find_map(|l| find(l, slot)),
             })
         }

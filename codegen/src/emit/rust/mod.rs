@@ -33,7 +33,11 @@ pub struct EmitError(String);
 
 impl fmt::Display for EmitError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "internal error: the generated tokens do not parse: {}", self.0)
+        write!(
+            f,
+            "internal error: the generated tokens do not parse: {}",
+            self.0
+        )
     }
 }
 

@@ -151,7 +151,8 @@ impl<'a> Module<'a> {
         if lines.is_empty() {
             return quote!();
         }
-        let head = " Parameters fixed at generation time (folded into the code, not in [`Params`]):";
+        let head =
+            " Parameters fixed at generation time (folded into the code, not in [`Params`]):";
         quote!(#[doc = #head] #(#[doc = #lines])*)
     }
 
@@ -161,7 +162,12 @@ impl<'a> Module<'a> {
         let state_names: Vec<String> = lf.spec.state_element_names();
         let row_names: Vec<&str> = lf.rows.iter().map(|r| r.name.as_str()).collect();
         let n_meas = Literal::usize_unsuffixed(self.ir.measurements.len());
-        let meas_names: Vec<&str> = self.ir.measurements.iter().map(|m| m.name.as_str()).collect();
+        let meas_names: Vec<&str> = self
+            .ir
+            .measurements
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
         let meas_rows: Vec<TokenStream> = self
             .ir
             .measurements
@@ -179,7 +185,13 @@ impl<'a> Module<'a> {
             });
             quote!([#(#items),*])
         };
-        let blocks = spans(lf.spec.states.iter().map(|s| (s.name.clone(), s.offset, s.len())).collect());
+        let blocks = spans(
+            lf.spec
+                .states
+                .iter()
+                .map(|s| (s.name.clone(), s.offset, s.len()))
+                .collect(),
+        );
         let n_blocks = Literal::usize_unsuffixed(lf.spec.states.len());
         let measurements = spans(
             self.ir
@@ -553,12 +565,7 @@ impl<'a> Module<'a> {
     }
 
     fn row_enum(&self) -> TokenStream {
-        let variants: Vec<Ident> = self
-            .lf
-            .rows
-            .iter()
-            .map(|r| row_variant(&r.name))
-            .collect();
+        let variants: Vec<Ident> = self.lf.rows.iter().map(|r| row_variant(&r.name)).collect();
         let idx: Vec<usize> = (0..variants.len()).collect();
         quote! {
             /// Every scalar measurement row.
@@ -643,7 +650,11 @@ impl<'a> Module<'a> {
         };
         let signature = match f.kind {
             FunctionKind::Predict => {
-                let dt = if reads_dt(&f.body) { quote!(dt) } else { quote!(_dt) };
+                let dt = if reads_dt(&f.body) {
+                    quote!(dt)
+                } else {
+                    quote!(_dt)
+                };
                 quote!(pub fn #name(&mut self, #dt: Scalar, #inputs))
             }
             FunctionKind::Row(_) if f.reads_inputs => quote! {
@@ -654,7 +665,11 @@ impl<'a> Module<'a> {
             },
             FunctionKind::Vector { measurement, .. } => {
                 let n = Literal::usize_unsuffixed(self.lf.measurement_rows(measurement));
-                let inputs = if f.reads_inputs { quote!(, inputs: &Inputs) } else { quote!() };
+                let inputs = if f.reads_inputs {
+                    quote!(, inputs: &Inputs)
+                } else {
+                    quote!()
+                };
                 quote! {
                     pub fn #name(&mut self, y: [Scalar; #n] #inputs) -> [Result<Innovation, Reject>; #n]
                 }
@@ -710,7 +725,11 @@ impl<'a> Module<'a> {
     fn measurement_dispatch_fn(&self) -> TokenStream {
         let lf = self.lf;
         let any_inputs = lf.rows.iter().any(|r| lf.row_reads_inputs(r));
-        let inputs_arg = if any_inputs { quote!(inputs) } else { quote!(_inputs) };
+        let inputs_arg = if any_inputs {
+            quote!(inputs)
+        } else {
+            quote!(_inputs)
+        };
         let arms: Vec<TokenStream> = self
             .ir
             .measurements

@@ -7,7 +7,6 @@
 
 use std::collections::BTreeSet;
 
-
 use crate::ir::LocalName;
 use crate::lower::LoweredFilter;
 use crate::sym::SymbolId;
@@ -47,8 +46,25 @@ const KEYWORDS: &[&str] = &[
 
 /// The prefixes of the IR's numbered names ([`LocalName::Indexed`], [`LocalName::Temp`]…).
 const NUMBERED: &[&str] = &[
-    "t", "k", "v", "y", "c", "dx", "sq", "sum_sq", "norm", "recip_norm", "inv_norm", "gain_u",
-    "gain_k", "pending", "hv", "partial", "uk", "result", "row",
+    "t",
+    "k",
+    "v",
+    "y",
+    "c",
+    "dx",
+    "sq",
+    "sum_sq",
+    "norm",
+    "recip_norm",
+    "inv_norm",
+    "gain_u",
+    "gain_k",
+    "pending",
+    "hv",
+    "partial",
+    "uk",
+    "result",
+    "row",
 ];
 
 /// Whether `name` could clash with a printed local (`t3_12`, `k3`, `norm9`, `x_new`,
@@ -122,7 +138,12 @@ impl Namer {
     /// A local's identifier; `state` and `cov` give the symbols of state elements and
     /// covariance slots (for `q_0_new`, `P3_7_new`).
     pub fn local(&self, name: &LocalName, lf: &LoweredFilter) -> String {
-        let sym = |e| lf.model.graph.symbol_id(e).map_or("invalid", |s| self.symbol(s));
+        let sym = |e| {
+            lf.model
+                .graph
+                .symbol_id(e)
+                .map_or("invalid", |s| self.symbol(s))
+        };
         match name {
             LocalName::Symbol(s) => self.symbol(*s).to_owned(),
             LocalName::Temp { step, k } => format!("t{step}_{k}"),

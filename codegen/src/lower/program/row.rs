@@ -127,7 +127,13 @@ pub(super) fn checks(
     );
     let one = Operand::Const(1.0);
     let inv_s = fb.binary(LocalName::Fixed("inv_s"), BinOp::Div, one, s, Cost::Core);
-    let nu_over_s = fb.binary(LocalName::Fixed("nu_over_s"), BinOp::Mul, nu, inv_s, Cost::Core);
+    let nu_over_s = fb.binary(
+        LocalName::Fixed("nu_over_s"),
+        BinOp::Mul,
+        nu,
+        inv_s,
+        Cost::Core,
+    );
     Accepted {
         nu,
         s,
@@ -163,7 +169,15 @@ fn rank_one(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) 
     let k: Vec<Operand> = u
         .iter()
         .zip(&row.u)
-        .map(|(&ua, &(a, _))| fb.binary(LocalName::Indexed("k", a), BinOp::Mul, ua, inv_s, Cost::Core))
+        .map(|(&ua, &(a, _))| {
+            fb.binary(
+                LocalName::Indexed("k", a),
+                BinOp::Mul,
+                ua,
+                inv_s,
+                Cost::Core,
+            )
+        })
         .collect();
     for &(slot, pa, pb) in &row.rank_one {
         let term = fb.binary(

@@ -254,7 +254,11 @@ impl<'a> FnBuilder<'a> {
     fn reload_covariance(&mut self, step: &Step) {
         for s in used_symbols([step]) {
             if let Some(Place::Cov(slot)) = self.places.get(s) {
-                let v = self.let_(LocalName::Symbol(s), Rhs::Load(Place::Cov(slot)), Cost::Core);
+                let v = self.let_(
+                    LocalName::Symbol(s),
+                    Rhs::Load(Place::Cov(slot)),
+                    Cost::Core,
+                );
                 self.bind(s, v);
             }
         }

@@ -109,13 +109,7 @@ fn fused_body(fb: &mut FnBuilder<'_>, rows: &[&RowFn]) {
 }
 
 /// One row in its scope: checks, `u` less the pending corrections, state correction.
-fn fused_row(
-    fb: &mut FnBuilder<'_>,
-    r: usize,
-    row: &RowFn,
-    support: &[usize],
-    earlier: &[Gains],
-) {
+fn fused_row(fb: &mut FnBuilder<'_>, r: usize, row: &RowFn, support: &[usize], earlier: &[Gains]) {
     let zeros = vec![Operand::Const(0.0); 2 * support.len()];
     fb.guard(
         Cond::RowDisabled(row.index),
@@ -147,7 +141,14 @@ fn fused_row(
         }
         let variance = fb.expr(fb.lf.variance_params[row.measurement][row.row]);
         let u_locals: Vec<Operand> = u.clone();
-        s = h_dot_operands(fb, row, support, &u_locals, Some(variance), LocalName::Symbol(row.s));
+        s = h_dot_operands(
+            fb,
+            row,
+            support,
+            &u_locals,
+            Some(variance),
+            LocalName::Symbol(row.s),
+        );
     }
     let h = fb.symbol(row.h);
     let acc = checks(fb, y, h, s, gate, &zeros);
