@@ -6,7 +6,11 @@
 use std::hint::black_box;
 use std::time::Duration;
 
+use codegen::interp::Interpreter;
+use codegen::lower::program::{self, RankOneStyle};
+use codegen::lower::LoweredFilter;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use estimator_core::Filter as CoreFilter;
 use estimator_tests::{specs, ReferenceEkf, UpdateForm};
 use nalgebra::{DMatrix, DVector};
 use rand::rngs::StdRng;
@@ -150,6 +154,26 @@ fn step_generated_f32(f: &mut gen32::Filter, ys: &[f32; gen::N_ROWS]) {
     for row in IMU_ROWS {
         let i = row.index();
         let _ = f.update_row(gen32::Row::ALL[i], ys[i], &gen32::Inputs::default());
+    }
+}
+
+/// The IR interpreter of the same spec, holding `f`'s state and covariance.
+fn interpreter_of(f: &Filter) -> Interpreter<f64> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../estimator-spec/specs/{SPEC}.est"));
+    let spec = estimator_spec::load_file(&path).expect("the spec checks");
+    let lf = LoweredFilter::new(&spec);
+    let mut interp = Interpreter::new(&lf, &program::build(&lf, RankOneStyle::DEFAULT));
+    CoreFilter::state_mut(&mut interp).copy_from_slice(&f.state.x);
+    CoreFilter::covariance_mut(&mut interp).copy_from_slice(&f.cov.p);
+    interp
+}
+
+/// The same period through the interpreter.
+fn step_interpreted(f: &mut Interpreter<f64>, ys: &[f64; gen::N_ROWS]) {
+    CoreFilter::predict(f, DT, &[]);
+    for row in IMU_ROWS {
+        let _ = CoreFilter::update_row(f, row.index(), ys[row.index()], &[]);
     }
 }
 
@@ -344,6 +368,22 @@ fn benches(c: &mut Criterion) {
         b.iter_batched_ref(
             || posterior32,
             |f| step_generated_f32(f, black_box(&ys32)),
+            BatchSize::SmallInput,
+        )
+    });
+    let interp = interpreter_of(&s.posterior);
+    {
+        // The interpreter computes the generated code's bits.
+        let (mut a, mut b) = (s.posterior, interp.clone());
+        step_generated(&mut a, &s.ys);
+        step_interpreted(&mut b, &s.ys);
+        assert_eq!(a.state.x.as_slice(), CoreFilter::state(&b));
+        assert_eq!(a.cov.p.as_slice(), CoreFilter::covariance(&b));
+    }
+    g.bench_function("interpreted", |b| {
+        b.iter_batched_ref(
+            || interp.clone(),
+            |f| step_interpreted(f, black_box(&s.ys)),
             BatchSize::SmallInput,
         )
     });
