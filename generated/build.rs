@@ -34,6 +34,13 @@ fn main() {
     } else {
         RankOneStyle::DEFAULT
     };
+    // Features `f64` and `f32` (both by default) choose the precisions compiled: the
+    // runtime needs only f64, the firmware only f32.
+    let precisions: Vec<Precision> = [("CARGO_FEATURE_F64", Precision::F64), ("CARGO_FEATURE_F32", Precision::F32)]
+        .into_iter()
+        .filter(|(feature, _)| env::var_os(feature).is_some())
+        .map(|(_, p)| p)
+        .collect();
     let mut modules: Vec<(String, String, Precision)> = Vec::new();
     for path in &specs {
         println!("cargo:rerun-if-changed={}", path.display());
@@ -44,7 +51,7 @@ fn main() {
         let lowered = LoweredFilter::new(&spec);
         let ir = program::build(&lowered, rank_one);
         let source_name = format!("estimator-spec/specs/{}", file_name(path));
-        for precision in [Precision::F64, Precision::F32] {
+        for &precision in &precisions {
             let options = RustOptions {
                 precision,
                 source_name: source_name.clone(),
@@ -64,7 +71,7 @@ fn main() {
          pub const RANK_ONE_LOOPED: bool = {};\n",
         rank_one == RankOneStyle::Looped
     );
-    for precision in [Precision::F64, Precision::F32] {
+    for &precision in &precisions {
         let p = precision.as_str();
         let _ = writeln!(index, "/// Every filter in `{p}`.\npub mod {p} {{");
         for (name, doc, _) in &modules {
@@ -76,7 +83,7 @@ fn main() {
         }
         let _ = writeln!(index, "}}");
     }
-    for (name, _, precision) in &modules {
+    for (name, _, precision) in modules.iter().filter(|m| precisions.contains(&m.2)) {
         let _ = writeln!(index, "pub use {}::{name};", precision.as_str());
     }
     // `for_each_filter!(m)` expands `m!(name);` for every spec, for tests and benches.

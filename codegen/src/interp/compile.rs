@@ -38,7 +38,10 @@ pub(super) enum Op {
     Load(Reg, Src),
     Copy(Reg, Reg),
     Neg(Reg, Reg),
-    Bin(BinOp, Reg, Reg, Reg),
+    Add(Reg, Reg, Reg),
+    Sub(Reg, Reg, Reg),
+    Mul(Reg, Reg, Reg),
+    Div(Reg, Reg, Reg),
     Call(Func, Reg, Reg),
     Select(Reg, Test, Reg, Reg),
     StoreState(u32, Reg),
@@ -184,7 +187,12 @@ impl<S: Scalar> Compiler<'_, S> {
             Rhs::Neg(a) => Op::Neg(dst, self.reg(a)),
             Rhs::Binary(op, a, b) => {
                 let (a, b) = (self.reg(a), self.reg(b));
-                Op::Bin(*op, dst, a, b)
+                match op {
+                    BinOp::Add => Op::Add(dst, a, b),
+                    BinOp::Sub => Op::Sub(dst, a, b),
+                    BinOp::Mul => Op::Mul(dst, a, b),
+                    BinOp::Div => Op::Div(dst, a, b),
+                }
             }
             Rhs::Call(f, a) => Op::Call(*f, dst, self.reg(a)),
             Rhs::Select(c, a, b) => {

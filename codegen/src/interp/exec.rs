@@ -111,9 +111,10 @@ impl<S: Scalar> Interpreter<S> {
                 Op::Load(d, src) => regs[*d as usize] = self.load(*src, call),
                 Op::Copy(d, a) => regs[*d as usize] = regs[*a as usize],
                 Op::Neg(d, a) => regs[*d as usize] = -regs[*a as usize],
-                Op::Bin(o, d, a, b) => {
-                    regs[*d as usize] = binary(*o, regs[*a as usize], regs[*b as usize]);
-                }
+                Op::Add(d, a, b) => regs[*d as usize] = regs[*a as usize] + regs[*b as usize],
+                Op::Sub(d, a, b) => regs[*d as usize] = regs[*a as usize] - regs[*b as usize],
+                Op::Mul(d, a, b) => regs[*d as usize] = regs[*a as usize] * regs[*b as usize],
+                Op::Div(d, a, b) => regs[*d as usize] = regs[*a as usize] / regs[*b as usize],
                 Op::Call(func, d, a) => regs[*d as usize] = apply(*func, regs[*a as usize]),
                 Op::Select(d, t, a, b) => {
                     let pick = if self.test(t, regs) { a } else { b };
