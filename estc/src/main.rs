@@ -190,6 +190,17 @@ fn lower(
     })
 }
 
+/// Writes `gen`'s output to `path` whole or not at all, never over the spec it came from.
+fn write_output(path: &Path, spec: &Path, text: &str) -> Result<(), ExitCode> {
+    use estimator_runtime::atomic::{refuse_overwriting_inputs, write_bytes};
+    refuse_overwriting_inputs(path, &[("the spec", spec)])
+        .and_then(|()| write_bytes(path, text.as_bytes()).map_err(|e| e.to_string()))
+        .map_err(|e| {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        })
+}
+
 fn run(cli: Cli) -> Result<(), ExitCode> {
     match cli.command {
         Command::Check { file } => {
@@ -238,12 +249,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 },
             );
             match output {
-                Some(path) => {
-                    if let Err(e) = std::fs::write(&path, text) {
-                        eprintln!("error: cannot write {}: {e}", path.display());
-                        return Err(ExitCode::from(2));
-                    }
-                }
+                Some(path) => write_output(&path, &file, &text)?,
                 None => print!("{text}"),
             }
         }

@@ -5,17 +5,30 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use estimator_runtime::atomic::{refuse_overwriting_inputs, write_bytes};
 use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario};
 use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRows};
-use estimator_runtime::plot::plot_run;
+use estimator_runtime::plot::{figure_files, plot_run};
 use estimator_runtime::run::{run, RunConfig};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
-use estimator_runtime::spec::builtin_for_file;
+use estimator_runtime::spec::{builtin_for_file, SpecError};
 use indicatif::{ProgressBar, ProgressStyle};
 
+/// Prints `error: msg` (the one place that adds the prefix) and gives exit status 1.
 fn fail(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {msg}");
     ExitCode::from(1)
+}
+
+/// A spec that gives no built-in filter: its diagnostics as rendered, or the reason.
+fn spec_failure(e: SpecError) -> ExitCode {
+    match e {
+        SpecError::Invalid(diagnostics) => {
+            eprint!("{diagnostics}");
+            ExitCode::from(1)
+        }
+        SpecError::NotBuiltin(reason) => fail(reason),
+    }
 }
 
 fn make_dir(dir: &Path) -> Result<(), ExitCode> {
@@ -29,8 +42,8 @@ pub fn simulate_cmd(profile: &str, seed: u64, sensors: &str, out: &Path) -> Resu
         "calibration" => calibration_sensors(),
         _ => Sensors::default(),
     };
-    let sim = simulate(&motions, &sensors, seed).map_err(fail)?;
     make_dir(out)?;
+    let sim = simulate(&motions, &sensors, seed).map_err(fail)?;
     let (log, truth) = (out.join("log.csv"), out.join("truth.csv"));
     write_log(&log, &sim.log).map_err(fail)?;
     write_table(&truth, &sim.truth).map_err(fail)?;
@@ -65,20 +78,16 @@ pub fn run_cmd(
     out: &Path,
     skip_bad_rows: bool,
 ) -> Result<(), ExitCode> {
-    let mut filter = builtin_for_file(spec).map_err(fail)?;
+    let mut inputs = vec![("the log", log), ("the spec", spec)];
+    inputs.extend(config.map(|c| ("the run config", c)));
+    refuse_overwriting_inputs(out, &inputs).map_err(fail)?;
+    let mut filter = builtin_for_file(spec).map_err(spec_failure)?;
     let cfg = match config {
-        Some(c) => {
-            let text =
-                std::fs::read_to_string(c).map_err(|e| fail(format!("{}: {e}", c.display())))?;
-            RunConfig::from_toml(&text).map_err(|e| fail(format!("{}: {e}", c.display())))?
-        }
+        Some(c) => RunConfig::load(c).map_err(fail)?,
         None => RunConfig::default(),
     };
-    let schedule = cfg.apply(&mut *filter).map_err(|e| {
-        fail(format!(
-            "{}: {e}",
-            config.map_or_else(|| "config".into(), |c| c.display().to_string())
-        ))
+    let plan = cfg.apply(&mut *filter).map_err(|e| {
+        fail(config.map_or_else(|| e.to_string(), |c| e.in_file(c)))
     })?;
     let bad = if skip_bad_rows {
         BadRows::Skip
@@ -94,22 +103,15 @@ pub fn run_cmd(
     }
     let started = Instant::now();
     let bar = progress_bar(log_data.samples.len() as u64);
-    let result = run(
-        &mut *filter,
-        &log_data,
-        &schedule,
-        cfg.tick.as_deref(),
-        cfg.timing,
-        &mut |done, _| {
-            if let Some(b) = &bar {
-                b.set_position(done as u64);
-            }
-        },
-    )
-    .map_err(fail)?;
+    let result = run(&mut *filter, &log_data, &plan, &mut |done, _| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    });
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let result = result.map_err(|e| fail(e.in_file(log)))?;
     let elapsed = started.elapsed();
     write_table(out, &result.estimates).map_err(fail)?;
     eprint!("{result}");
@@ -237,6 +239,11 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
 /// `estc plot est.csv [--truth truth.csv] -o DIR`.
 pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
     let est = read_table(estimate).map_err(fail)?;
+    let mut inputs = vec![("the estimate", estimate)];
+    inputs.extend(truth.map(|t| ("the truth", t)));
+    for figure in figure_files(&est, out) {
+        refuse_overwriting_inputs(&figure, &inputs).map_err(fail)?;
+    }
     let truth = truth.map(read_table).transpose().map_err(fail)?;
     for f in plot_run(&est, truth.as_ref(), out).map_err(fail)? {
         println!("{}", f.display());
@@ -250,7 +257,7 @@ pub fn experiments_cmd(out: &Path) -> Result<(), ExitCode> {
     make_dir(out)?;
     let md = estimator_runtime::experiments::report(out).map_err(fail)?;
     let file = out.join("report.md");
-    std::fs::write(&file, &md).map_err(|e| fail(format!("{}: {e}", file.display())))?;
+    write_bytes(&file, md.as_bytes()).map_err(fail)?;
     println!(
         "{} ({:.1} s)",
         file.display(),

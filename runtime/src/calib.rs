@@ -9,7 +9,7 @@
 //! - Dip angle: [`dip_angle`] from joint gravity and field readings,
 //!   `cos θ = g·m / (|g||m|)`, θ measured from the vertical (down), dip = 90° − θ.
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
 
 use crate::filter::DynFilter;
@@ -150,6 +150,22 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Sphere<'_> {
     }
 }
 
+/// A solver failure in the user's terms.
+fn failure(t: &TerminationReason) -> String {
+    let why = match t {
+        TerminationReason::LostPatience | TerminationReason::NoImprovementPossible(_) => {
+            "the log does not cover enough attitudes (rotate the sensor through all \
+             orientations while logging)"
+        }
+        TerminationReason::Numerical(_) | TerminationReason::User(_) => {
+            "a reading made the sphere non-finite (an outlier, or readings of very \
+             different scales)"
+        }
+        _ => "the readings do not determine a sphere",
+    };
+    format!("the fit did not converge: {why}")
+}
+
 /// A fit's parameters, their standard errors and the residual RMS.
 struct Solution {
     p: DVector<f64>,
@@ -162,7 +178,7 @@ fn solve(kind: Kind, data: &[V3], start: Vec<f64>) -> Result<Solution, String> {
     let need = start.len() + 1;
     if data.len() < need {
         return Err(format!(
-            "{} readings: a sphere fit needs at least {need}",
+            "{} readings: a sphere fit needs at least {need}, through all attitudes",
             data.len()
         ));
     }
@@ -176,14 +192,12 @@ fn solve(kind: Kind, data: &[V3], start: Vec<f64>) -> Result<Solution, String> {
     };
     let (problem, report) = LevenbergMarquardt::new().minimize(problem);
     if !report.termination.was_successful() {
-        return Err(format!(
-            "the fit did not converge: {:?}",
-            report.termination
-        ));
+        return Err(failure(&report.termination));
     }
-    let r = problem
-        .residuals()
-        .ok_or("the fit ended on a non-finite residual")?;
+    let r = problem.residuals().ok_or(
+        "the fit ended on a non-finite residual: the readings are too far from a sphere \
+         (an outlier, or values of very different scales)",
+    )?;
     let n = problem.p.len();
     let dof = (data.len() - n) as f64;
     let sigma2 = r.norm_squared() / dof;
@@ -394,8 +408,16 @@ mod tests {
         assert!(fit_mag(&[[1.0, 0.0, 0.0]; 3]).is_err());
         assert!(fit_mag(&[[f64::NAN, 0.0, 0.0]; 10]).is_err());
         assert!(fit_accel(&directions(20), -1.0).is_err());
-        // All readings at one point: degenerate, must not panic.
-        let _ = fit_mag(&[[1.0, 2.0, 3.0]; 10]);
-        let _ = fit_accel(&[[0.0, 0.0, 0.0]; 10], 9.81);
+        // All readings at one point: degenerate, must not panic, and says so in user terms.
+        for e in [
+            fit_mag(&[[1.0, 2.0, 3.0]; 10]).map(|_| ()),
+            fit_accel(&[[0.0, 0.0, 0.0]; 10], 9.81).map(|_| ()),
+            fit_mag(&[[1e308, -1e308, 1e308]; 10]).map(|_| ()),
+        ] {
+            if let Err(e) = e {
+                assert!(!e.contains("LostPatience") && !e.contains("Numerical"), "{e}");
+            }
+        }
+        assert!(!failure(&TerminationReason::LostPatience).contains("Patience"));
     }
 }

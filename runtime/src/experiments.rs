@@ -43,15 +43,8 @@ pub fn run_scenario(s: &Scenario) -> Result<Outcome, String> {
             .map_err(|e| format!("accelerometer sphere fit: {e}"))?;
         config.params.extend(fit.params_for(&*f));
     }
-    let schedule = config.apply(&mut *f)?;
-    let result = run(
-        &mut *f,
-        &sim.log,
-        &schedule,
-        s.config.tick.as_deref(),
-        s.config.timing,
-        &mut |_, _| {},
-    )?;
+    let plan = config.apply(&mut *f)?;
+    let result = run(&mut *f, &sim.log, &plan, &mut |_, _| {})?;
     let score = score(&result.estimates, &sim.truth, s.score_from)?;
     Ok(Outcome { sim, result, score })
 }

@@ -3,11 +3,15 @@
 //! ([`filter`]), the run loop of the report's Figure 6 ([`run`]), sphere-fit calibration
 //! ([`calib`]), PNG figures ([`plot`]) and the report's experiments ([`experiments`]).
 
+pub mod atomic;
 pub mod calib;
+pub mod config;
 pub mod experiments;
 pub mod filter;
+pub mod lines;
 pub mod log;
 pub mod math;
+pub mod plausible;
 pub mod plot;
 pub mod run;
 pub mod score;

@@ -7,8 +7,10 @@
 //! counts malformed rows instead.
 
 use std::fmt;
-use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::io::{BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+use crate::lines::{excerpt, BadLine, LineReader};
 
 /// The exact header of a sensor log.
 pub const LOG_HEADER: &str = "t,sensor,x,y,z";
@@ -22,6 +24,8 @@ pub struct Sample {
     pub sensor: usize,
     /// The axes (`NaN`: missing).
     pub v: [f64; 3],
+    /// The 1-based line of the file it was read from (0: not read from a file).
+    pub line: usize,
 }
 
 /// A sensor log: the sensor names and the samples in file order.
@@ -46,7 +50,12 @@ impl SensorLog {
     /// Appends a sample of sensor `name`.
     pub fn push(&mut self, t: f64, name: &str, v: [f64; 3]) {
         let sensor = self.sensor_id(name);
-        self.samples.push(Sample { t, sensor, v });
+        self.samples.push(Sample {
+            t,
+            sensor,
+            v,
+            line: 0,
+        });
     }
 
     /// The samples of sensor `name`.
@@ -100,30 +109,31 @@ fn io_error(file: &Path, e: &std::io::Error) -> FileError {
     }
 }
 
-/// Lines of a file with their 1-based numbers.
-fn lines(file: &Path) -> Result<Vec<(usize, String)>, FileError> {
+type Reader = LineReader<BufReader<std::fs::File>>;
+
+fn open(file: &Path) -> Result<Reader, FileError> {
     let f = std::fs::File::open(file).map_err(|e| io_error(file, &e))?;
-    let mut out = Vec::new();
-    for (i, line) in BufReader::new(f).lines().enumerate() {
-        let line = line.map_err(|e| FileError {
-            file: file.to_path_buf(),
-            line: i + 1,
-            reason: e.to_string(),
-        })?;
-        out.push((i + 1, line));
-    }
-    Ok(out)
+    Ok(LineReader::new(BufReader::new(f)))
+}
+
+/// Advances `r` to its next non-blank line (see [`LineReader::advance_nonblank`]).
+fn next_line(file: &Path, r: &mut Reader) -> Result<Option<(usize, Result<(), BadLine>)>, FileError> {
+    r.advance_nonblank().map_err(|e| io_error(file, &e))
 }
 
 /// Parses a number of a data file: decimal, exponent, `NaN`, `inf` (case-insensitive).
 fn number(field: &str, what: &str) -> Result<f64, String> {
     let s = field.trim();
-    s.parse::<f64>()
-        .map_err(|_| format!("{what}: `{s}` is not a number"))
+    s.parse::<f64>().map_err(|_| {
+        format!(
+            "{what}: `{}` is not a number (expected a decimal like 0.25 or 1e-3, or NaN)",
+            excerpt(s)
+        )
+    })
 }
 
-fn parse_sample(line: &str, log: &mut SensorLog) -> Result<Sample, String> {
-    let fields: Vec<&str> = line.split(',').collect();
+fn parse_sample(text: &str, line: usize, log: &mut SensorLog) -> Result<Sample, String> {
+    let fields: Vec<&str> = text.split(',').collect();
     if fields.len() != 5 {
         return Err(format!(
             "expected 5 fields (t,sensor,x,y,z), found {}",
@@ -132,17 +142,23 @@ fn parse_sample(line: &str, log: &mut SensorLog) -> Result<Sample, String> {
     }
     let t = number(fields[0], "t")?;
     if !t.is_finite() {
-        return Err(format!("t: `{}` is not a finite time", fields[0].trim()));
+        return Err(format!(
+            "t: `{}` is not a finite time (expected seconds, e.g. 0.04)",
+            excerpt(fields[0].trim())
+        ));
     }
     let name = fields[1].trim();
     if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-        return Err(format!("sensor: `{name}` is not a sensor name"));
+        return Err(format!(
+            "sensor: `{}` is not a sensor name (expected letters, digits and `_`)",
+            excerpt(name)
+        ));
     }
     let mut v = [0.0; 3];
     for (slot, (field, axis)) in v.iter_mut().zip(fields[2..].iter().zip(["x", "y", "z"])) {
         let value = number(field, axis)?;
         if value.is_infinite() {
-            return Err(format!("{axis}: infinite value"));
+            return Err(format!("{axis}: infinite value (expected a finite number, or NaN for a missing axis)"));
         }
         *slot = value;
     }
@@ -150,37 +166,54 @@ fn parse_sample(line: &str, log: &mut SensorLog) -> Result<Sample, String> {
         t,
         sensor: log.sensor_id(name),
         v,
+        line,
     })
 }
 
-/// Reads a sensor log. Returns the log and the number of skipped rows.
-pub fn read_log(file: &Path, bad: BadRows) -> Result<(SensorLog, usize), FileError> {
-    let lines = lines(file)?;
-    let err = |line, reason: String| FileError {
+fn line_error(file: &Path, line: usize, reason: impl fmt::Display) -> FileError {
+    FileError {
         file: file.to_path_buf(),
         line,
-        reason,
-    };
-    let mut it = lines.iter().filter(|(_, l)| !l.trim().is_empty());
-    match it.next() {
-        Some((_, h)) if h.trim() == LOG_HEADER => {}
-        Some((n, h)) => {
-            return Err(err(
-                *n,
-                format!("the header must be `{LOG_HEADER}`, found `{}`", h.trim()),
+        reason: reason.to_string(),
+    }
+}
+
+/// Reads a sensor log, streaming: the first malformed row stops the read (or is skipped
+/// and counted with [`BadRows::Skip`]) without reading further. Returns the log and the
+/// number of skipped rows. The header must be right in either mode.
+pub fn read_log(file: &Path, bad: BadRows) -> Result<(SensorLog, usize), FileError> {
+    let mut r = open(file)?;
+    match next_line(file, &mut r)? {
+        Some((_, Ok(()))) if r.text().trim() == LOG_HEADER => {}
+        Some((n, Ok(()))) => {
+            return Err(line_error(
+                file,
+                n,
+                format!(
+                    "the header must be `{LOG_HEADER}`, found `{}`",
+                    excerpt(r.text().trim())
+                ),
             ))
         }
-        None => return Err(err(1, "empty file: no header".into())),
+        Some((n, Err(b))) => return Err(line_error(file, n, format!("header: {b}"))),
+        None => {
+            return Err(line_error(
+                file,
+                1,
+                format!("empty file: expected the header `{LOG_HEADER}`"),
+            ))
+        }
     }
     let mut log = SensorLog::default();
     let mut skipped = 0;
-    for (n, line) in it {
-        match parse_sample(line, &mut log) {
-            Ok(s) => log.samples.push(s),
-            Err(reason) => match bad {
-                BadRows::Fail => return Err(err(*n, reason)),
-                BadRows::Skip => skipped += 1,
-            },
+    while let Some((n, text)) = next_line(file, &mut r)? {
+        let row = text
+            .map_err(|b| b.to_string())
+            .and_then(|()| parse_sample(r.text(), n, &mut log));
+        match (row, bad) {
+            (Ok(s), _) => log.samples.push(s),
+            (Err(reason), BadRows::Fail) => return Err(line_error(file, n, reason)),
+            (Err(_), BadRows::Skip) => skipped += 1,
         }
     }
     Ok((log, skipped))
@@ -202,15 +235,12 @@ pub fn write_log(file: &Path, log: &SensorLog) -> Result<(), FileError> {
     })
 }
 
+/// Writes `file` whole or not at all ([`crate::atomic::write_file`]).
 fn write_with(
     file: &Path,
-    body: impl FnOnce(&mut BufWriter<std::fs::File>) -> std::io::Result<()>,
+    body: impl FnOnce(&mut BufWriter<&mut std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), FileError> {
-    let f = std::fs::File::create(file).map_err(|e| io_error(file, &e))?;
-    let mut w = BufWriter::new(f);
-    body(&mut w)
-        .and_then(|()| w.flush())
-        .map_err(|e| io_error(file, &e))
+    crate::atomic::write_file(file, body)
 }
 
 /// A numeric table with a header whose first column is `t` (truth and estimate files).
@@ -267,39 +297,55 @@ impl Table {
     }
 }
 
-/// Reads a table file (`t,<col>,…`), all-or-nothing.
+/// Reads a table file (`t,<col>,…`), all-or-nothing, streaming.
 pub fn read_table(file: &Path) -> Result<Table, FileError> {
-    let lines = lines(file)?;
-    let err = |line, reason: String| FileError {
-        file: file.to_path_buf(),
-        line,
-        reason,
+    let mut r = open(file)?;
+    let names: Vec<String> = match next_line(file, &mut r)? {
+        Some((_, Ok(()))) => r.text().split(',').map(|s| s.trim().to_owned()).collect(),
+        Some((n, Err(b))) => return Err(line_error(file, n, format!("header: {b}"))),
+        None => {
+            return Err(line_error(
+                file,
+                1,
+                "empty file: expected a header `t,<column>,…`",
+            ))
+        }
     };
-    let mut it = lines.iter().filter(|(_, l)| !l.trim().is_empty());
-    let Some((hn, header)) = it.next() else {
-        return Err(err(1, "empty file: no header".into()));
-    };
-    let names: Vec<String> = header.split(',').map(|s| s.trim().to_owned()).collect();
     if names.first().map(String::as_str) != Some("t") {
-        return Err(err(*hn, "the first column must be `t`".into()));
+        return Err(line_error(
+            file,
+            r.line(),
+            format!(
+                "the first column must be `t`, found `{}`",
+                excerpt(names.first().map_or("", String::as_str))
+            ),
+        ));
     }
     let mut table = Table::new(names[1..].to_vec());
-    for (n, line) in it {
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != names.len() {
-            return Err(err(
-                *n,
-                format!("expected {} fields, found {}", names.len(), fields.len()),
-            ));
-        }
-        let mut values = Vec::with_capacity(fields.len());
-        for (f, name) in fields.iter().zip(&names) {
-            values.push(number(f, name).map_err(|r| err(*n, r))?);
-        }
+    while let Some((n, text)) = next_line(file, &mut r)? {
+        text.map_err(|b| line_error(file, n, b))?;
+        let values = table_row(r.text(), &names).map_err(|e| line_error(file, n, e))?;
         table.t.push(values[0]);
         table.rows.push(values[1..].to_vec());
     }
     Ok(table)
+}
+
+/// The numbers of one table row, one per column of `names`.
+fn table_row(line: &str, names: &[String]) -> Result<Vec<f64>, String> {
+    let fields: Vec<&str> = line.split(',').collect();
+    if fields.len() != names.len() {
+        return Err(format!(
+            "expected {} fields, found {}",
+            names.len(),
+            fields.len()
+        ));
+    }
+    fields
+        .iter()
+        .zip(names)
+        .map(|(f, name)| number(f, name))
+        .collect()
 }
 
 /// Writes a table file.
@@ -393,7 +439,12 @@ mod tests {
         write_log(&p, &log).expect("write");
         let (back, _) = read_log(&p, BadRows::Fail).expect("read");
         assert_eq!(back.sensors, log.sensors);
-        assert_eq!(back.samples[0], log.samples[0]);
+        // Read back with its line in the file (the header is line 1).
+        let first = Sample {
+            line: 2,
+            ..log.samples[0].clone()
+        };
+        assert_eq!(back.samples[0], first);
         assert_eq!(back.samples[1].v[1], 1.0 / 3.0);
         let mut t = Table::new(estimate_columns(&["q_0", "b_g_2"]));
         t.t.push(0.04);

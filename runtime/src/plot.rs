@@ -124,6 +124,31 @@ fn series(t: &Table, c: &str, log10: bool) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The smallest width of an axis relative to its values' magnitude: a narrower range
+/// has ticks that do not advance in `f64` (the axis code then never ends).
+const MIN_RELATIVE_WIDTH: f64 = 1e-9;
+
+/// An axis range over `values` (finite ones), padded by `pad` of its width on each side:
+/// computed from the half-width so that it cannot overflow, clamped to finite bounds, and
+/// at least [`MIN_RELATIVE_WIDTH`] of the magnitude (and 1e-9) wide. `None` without a
+/// finite value.
+pub fn axis_range(values: impl Iterator<Item = f64>, pad: f64) -> Option<std::ops::Range<f64>> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold(None, |acc: Option<(f64, f64)>, v| {
+            Some(acc.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+        })?;
+    // Centre and half-width within ±f64::MAX/4 (values beyond are clipped), so that the
+    // ends and the width, which the axis code divides by, stay finite.
+    let quarter = f64::MAX / 4.0;
+    let mid = (lo / 2.0 + hi / 2.0).clamp(-quarter, quarter);
+    let half = ((hi / 2.0 - lo / 2.0) * (1.0 + 2.0 * pad))
+        .min(quarter)
+        .max(mid.abs() * MIN_RELATIVE_WIDTH)
+        .max(1e-9);
+    Some(mid - half..mid + half)
+}
+
 fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", file.display());
     let n = fig.columns.len();
@@ -140,24 +165,19 @@ fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result
         } else {
             truth.map(|t| series(t, c, false)).unwrap_or_default()
         };
-        let all = e.iter().chain(&tr);
-        let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for &(t, y) in all {
-            t0 = t0.min(t);
-            t1 = t1.max(t);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
-        if t0 > t1 {
+        let all = || e.iter().chain(&tr);
+        let (Some(x_range), Some(y_range)) = (
+            axis_range(all().map(|p| p.0), 0.0),
+            axis_range(all().map(|p| p.1), 0.05),
+        ) else {
             continue;
-        }
-        let pad = ((y1 - y0) * 0.05).max(1e-9);
+        };
         let mut chart = ChartBuilder::on(panel)
             .margin(8)
             .x_label_area_size(28)
             .y_label_area_size(70)
             .caption(c, ("sans-serif", 16))
-            .build_cartesian_2d(t0..t1.max(t0 + 1e-9), (y0 - pad)..(y1 + pad))
+            .build_cartesian_2d(x_range, y_range)
             .map_err(|e| err(&e))?;
         chart
             .configure_mesh()
@@ -177,17 +197,51 @@ fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result
     root.present().map_err(|e| err(&e))
 }
 
-/// Writes the figures of `est` (against `truth` if given) into `dir`; their paths.
+/// The files [`plot_run`] writes for `est` into `dir`.
+pub fn figure_files(est: &Table, dir: &Path) -> Vec<PathBuf> {
+    figures(est).iter().map(|f| dir.join(f.file)).collect()
+}
+
+/// The columns the figures plot, for a message.
+fn plotted_columns() -> String {
+    "q_0…q_3, w_0…w_2, b_g_0…b_g_2, var_q_1…, s_g_0…s_g_8, l_a_0…l_a_5".to_owned()
+}
+
+/// Writes the figures of `est` (against `truth` if given) into `dir`; their paths. Each
+/// figure is written whole or not at all ([`crate::atomic::replace`]). An estimate with
+/// no column any figure plots is an error that lists the columns it has.
 pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
+    let figs = figures(est);
+    if figs.is_empty() {
+        let have: Vec<&str> = est.columns.iter().map(|c| excerpt_name(c)).take(20).collect();
+        return Err(format!(
+            "nothing to plot: expected some of the columns {}; the file has {}",
+            plotted_columns(),
+            if have.is_empty() {
+                "only `t`".to_owned()
+            } else {
+                format!("`t`, {}", have.join(", "))
+            }
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let mut written = Vec::new();
-    for fig in figures(est) {
+    for fig in figs {
         let file = dir.join(fig.file);
-        draw(&fig, est, truth, &file)?;
+        crate::atomic::replace(&file, |tmp, _| draw(&fig, est, truth, tmp))
+            .map_err(|e| e.to_string())?;
         written.push(file);
     }
     Ok(written)
+}
+
+/// A column name cut for a message.
+fn excerpt_name(c: &str) -> &str {
+    match c.char_indices().nth(40) {
+        Some((i, _)) => &c[..i],
+        None => c,
+    }
 }
 
 #[cfg(test)]
@@ -195,6 +249,39 @@ mod tests {
     use super::*;
     use crate::experiments::{demo, run_scenario};
     use crate::sim::parse_profile;
+
+    #[test]
+    fn axis_ranges_are_finite_and_wide_enough_for_any_values() {
+        let cases: &[&[f64]] = &[
+            &[-1.7e308, 1.7e308],
+            &[f64::MAX, f64::MAX],
+            &[1e300, 1e300],
+            &[0.0, 0.0],
+            &[f64::MIN_POSITIVE, 5e-324],
+            &[f64::NAN, 1.0, f64::INFINITY],
+            &[-3.0, 2.0],
+        ];
+        for vals in cases {
+            let r = axis_range(vals.iter().copied(), 0.05).expect("a range");
+            assert!(r.start.is_finite() && r.end.is_finite(), "{vals:?}: {r:?}");
+            let width = r.end - r.start;
+            assert!(width > 0.0, "{vals:?}: {r:?}");
+            // Ticks at a tenth of the width advance: start + width/10 > start.
+            assert!(r.start + width / 10.0 > r.start, "{vals:?}: {r:?}");
+            assert!(width.is_finite(), "{vals:?}: {r:?}");
+        }
+        assert!(axis_range([f64::NAN].into_iter(), 0.0).is_none());
+        assert_eq!(axis_range([-3.0, 2.0].into_iter(), 0.0), Some(-3.0..2.0));
+    }
+
+    #[test]
+    fn an_estimate_without_plotted_columns_is_an_error_listing_its_columns() {
+        let t = Table::new(vec!["speed".into(), "depth".into()]);
+        let dir = std::env::temp_dir().join(format!("runtime_plot_none_{}", std::process::id()));
+        let e = plot_run(&t, None, &dir).expect_err("nothing to plot");
+        assert!(e.contains("nothing to plot") && e.contains("speed, depth"), "{e}");
+        assert!(!dir.exists(), "nothing created");
+    }
 
     #[test]
     fn a_run_gives_its_figures_as_pngs() {

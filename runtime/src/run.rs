@@ -23,153 +23,15 @@
 //! accel_x = { every = 3, phase = 0 }
 //! ```
 
-use std::collections::BTreeMap;
 use std::fmt;
+use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::filter::{select_rows, select_states, DynFilter, Innovation, Reject};
-use crate::log::{estimate_columns, SensorLog, Table};
-
-/// One number (filling the whole field) or one per element.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
-pub enum Values {
-    One(f64),
-    Many(Vec<f64>),
-}
-
-impl Values {
-    fn fill(&self, out: &mut [f64], what: &str) -> Result<(), String> {
-        match self {
-            Values::One(v) => out.iter_mut().for_each(|o| *o = *v),
-            Values::Many(v) if v.len() == out.len() => out.copy_from_slice(v),
-            Values::Many(v) => {
-                return Err(format!(
-                    "{what}: {} values given, {} expected",
-                    v.len(),
-                    out.len()
-                ))
-            }
-        }
-        Ok(())
-    }
-}
-
-/// A row's decimation.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
-#[serde(deny_unknown_fields)]
-pub struct Every {
-    pub every: u32,
-    #[serde(default)]
-    pub phase: u32,
-}
-
-/// The overrides of a run (see the module docs for the TOML form).
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct RunConfig {
-    #[serde(default)]
-    pub tick: Option<String>,
-    #[serde(default)]
-    pub timing: Timing,
-    #[serde(default)]
-    pub params: BTreeMap<String, Values>,
-    #[serde(default)]
-    pub init: BTreeMap<String, Values>,
-    #[serde(default)]
-    pub init_var: BTreeMap<String, Values>,
-    #[serde(default)]
-    pub disable: Vec<String>,
-    #[serde(default)]
-    pub inhibit: Vec<String>,
-    #[serde(default)]
-    pub gate: BTreeMap<String, f64>,
-    #[serde(default)]
-    pub schedule: BTreeMap<String, Every>,
-}
-
-impl RunConfig {
-    /// Parses the TOML text of a config.
-    pub fn from_toml(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
-    }
-
-    /// Applies the overrides to `f` and returns the schedule (every, phase) per row.
-    pub fn apply(&self, f: &mut dyn DynFilter) -> Result<Vec<Every>, String> {
-        let name = f.name();
-        let known = f.param_fields().join(", ");
-        for (field, v) in &self.params {
-            let slot = f.param_mut(field).ok_or_else(|| {
-                format!("params.{field}: `{name}` has no such parameter (known: {known})")
-            })?;
-            v.fill(slot, &format!("params.{field}"))?;
-        }
-        for (m, gamma) in &self.gate {
-            let slot = f
-                .param_mut(&format!("gate_{m}"))
-                .ok_or_else(|| format!("gate.{m}: `{name}` has no measurement `{m}`"))?;
-            slot.iter_mut().for_each(|s| *s = *gamma);
-        }
-        for (sel, v) in &self.init {
-            let idx = states(f, sel, "init")?;
-            let mut vals = vec![0.0; idx.len()];
-            v.fill(&mut vals, &format!("init.{sel}"))?;
-            for (i, val) in idx.into_iter().zip(vals) {
-                if let Some(x) = f.state_mut().get_mut(i) {
-                    *x = val;
-                }
-            }
-        }
-        if !self.init_var.is_empty() {
-            let mut diag: Vec<f64> = (0..f.state_names().len()).map(|i| f.variance(i)).collect();
-            for (sel, v) in &self.init_var {
-                let idx = states(f, sel, "init_var")?;
-                let mut vals = vec![0.0; idx.len()];
-                v.fill(&mut vals, &format!("init_var.{sel}"))?;
-                for (i, val) in idx.into_iter().zip(vals) {
-                    if let Some(d) = diag.get_mut(i) {
-                        *d = val;
-                    }
-                }
-            }
-            f.set_diagonal_covariance(&diag);
-        }
-        for sel in &self.disable {
-            for r in rows(f, sel, "disable")? {
-                f.set_row_enabled(r, false);
-            }
-        }
-        for sel in &self.inhibit {
-            for i in states(f, sel, "inhibit")? {
-                f.set_inhibited(i, true);
-            }
-        }
-        let mut schedule = vec![Every { every: 1, phase: 0 }; f.row_names().len()];
-        for (sel, e) in &self.schedule {
-            for r in rows(f, sel, "schedule")? {
-                if let Some(s) = schedule.get_mut(r) {
-                    *s = *e;
-                }
-            }
-        }
-        Ok(schedule)
-    }
-}
-
-fn states(f: &dyn DynFilter, sel: &str, what: &str) -> Result<Vec<usize>, String> {
-    select_states(f, sel).ok_or_else(|| {
-        format!(
-            "{what}: `{}` has no state block or element `{sel}`",
-            f.name()
-        )
-    })
-}
-
-fn rows(f: &dyn DynFilter, sel: &str, what: &str) -> Result<Vec<usize>, String> {
-    select_rows(f, sel)
-        .ok_or_else(|| format!("{what}: `{}` has no measurement or row `{sel}`", f.name()))
-}
+pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
+use crate::filter::{DynFilter, Innovation, Reject};
+use crate::log::{estimate_columns, FileError, Sample, SensorLog, Table};
+use crate::plausible::plausible;
 
 /// What happened to one measurement row over a run.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -180,6 +42,8 @@ pub struct RowStats {
     pub missing: u64,
     /// Not due in the schedule.
     pub not_due: u64,
+    /// Above the measurement's plausibility bound ([`crate::plausible`]): not offered.
+    pub out_of_range: u64,
     pub non_finite: u64,
     pub non_positive_variance: u64,
     pub gated: u64,
@@ -222,22 +86,27 @@ pub struct RunResult {
     /// Sensors of the log that the filter has no measurement or input for, with counts.
     pub ignored: Vec<(String, u64)>,
     pub ticks: u64,
+    /// Calls of the filter's `predict` (each span is split in steps of at most
+    /// [`MAX_STEP`]).
+    pub predictions: u64,
 }
 
 impl fmt::Display for RunResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{:<14}{:>9}{:>9}{:>8}{:>8}{:>9}{:>8}{:>10}",
-            "row", "accepted", "gated", "other", "missing", "disabled", "not due", "mean NIS"
+            "{:<14}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10}",
+            "row", "accepted", "gated", "range", "other", "missing", "disabled", "not due",
+            "mean NIS"
         )?;
         for r in &self.rows {
             writeln!(
                 f,
-                "{:<14}{:>9}{:>9}{:>8}{:>8}{:>9}{:>8}{:>10.3}",
+                "{:<14}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10.3}",
                 r.name,
                 r.accepted,
                 r.gated,
+                r.out_of_range,
                 r.non_finite + r.non_positive_variance,
                 r.missing,
                 r.disabled,
@@ -252,6 +121,49 @@ impl fmt::Display for RunResult {
             )?;
         }
         Ok(())
+    }
+}
+
+/// Where in the log a run stopped: the sample's file line (0 when not read from a file)
+/// and time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct At {
+    pub line: usize,
+    pub t: f64,
+}
+
+/// Why a run stopped, and at which sample when it is tied to one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunError {
+    pub at: Option<At>,
+    pub reason: String,
+}
+
+impl RunError {
+    /// The error as a [`FileError`] of the log file it was read from.
+    pub fn in_file(&self, log: &Path) -> FileError {
+        FileError {
+            file: log.to_path_buf(),
+            line: self.at.map_or(0, |a| a.line),
+            reason: self.reason.clone(),
+        }
+    }
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.at {
+            Some(At { line, .. }) if line > 0 => write!(f, "line {line}: {}", self.reason),
+            _ => f.write_str(&self.reason),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<RunError> for String {
+    fn from(e: RunError) -> String {
+        e.to_string()
     }
 }
 
@@ -275,6 +187,14 @@ enum Route {
 /// than this, so the Euler step of the attitude stays accurate.
 pub const MAX_STEP: f64 = 0.1;
 
+/// The longest span the filter predicts over, by default [s]: an IMU dropout of more
+/// than 2 s (50 ticks at 25 Hz) stops the run (config `max_gap`).
+pub const DEFAULT_MAX_GAP: f64 = 2.0;
+
+/// The largest `max_gap` a config may set [s]: a span costs at most
+/// `⌈MAX_GAP_LIMIT / MAX_STEP⌉` = 600 predictions.
+pub const MAX_GAP_LIMIT: f64 = 60.0;
+
 /// When a measurement between two IMU ticks is fused.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -287,74 +207,297 @@ pub enum Timing {
     AtLastTick,
 }
 
-/// Predicts over `dt` in equal steps of at most [`MAX_STEP`].
-fn advance(f: &mut dyn DynFilter, dt: f64, u: &[f64]) {
+/// The number of equal steps of at most [`MAX_STEP`] that bridge `dt`, or `None` when
+/// `dt` exceeds `max_gap` (or is not a number): never more than `⌈max_gap / MAX_STEP⌉`.
+pub fn steps_for(dt: f64, max_gap: f64) -> Option<u64> {
+    if dt.is_nan() || dt > max_gap {
+        return None;
+    }
     if dt <= 0.0 {
-        return;
+        return Some(0);
     }
     let steps = (dt / MAX_STEP).ceil().max(1.0);
-    for _ in 0..steps as u64 {
-        f.predict(dt / steps, u);
+    // `dt ≤ max_gap ≤ MAX_GAP_LIMIT` in a checked plan; the cast saturates otherwise.
+    Some(steps as u64)
+}
+
+/// A number for a message: plain for ordinary magnitudes, scientific otherwise.
+fn num(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        let s = format!("{x:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        format!("{x:e}")
     }
 }
 
-/// Runs `f` over `log` (any order: samples are taken by time, file order kept for equal
-/// times) with the fusion `schedule` of [`RunConfig::apply`]. `tick` names the IMU sensor
-/// (default `gyro`, else `accel`). `progress(done, total)` is called now and then.
-pub fn run(
-    f: &mut dyn DynFilter,
-    log: &SensorLog,
-    schedule: &[Every],
-    tick: Option<&str>,
-    timing: Timing,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<RunResult, String> {
-    let tick_name = match tick {
+/// The first sign that `f` is broken: a non-finite state element, or a variance that is
+/// not finite or is negative.
+pub fn health(f: &dyn DynFilter) -> Result<(), String> {
+    let names = f.state_names();
+    for (i, x) in f.state().iter().enumerate() {
+        if !x.is_finite() {
+            let n = names.get(i).copied().unwrap_or("?");
+            return Err(format!("the state element `{n}` is {x}"));
+        }
+    }
+    for (i, n) in names.iter().enumerate() {
+        let v = f.variance(i);
+        if !v.is_finite() {
+            return Err(format!("the variance of `{n}` (var_{n}) is {v}"));
+        }
+        if v < 0.0 {
+            return Err(format!(
+                "the variance of `{n}` (var_{n}) is negative ({})",
+                num(v)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The tick sensor's index in the log.
+fn tick_sensor(log: &SensorLog, tick: Option<&str>) -> Result<usize, RunError> {
+    let name = match tick {
         Some(t) => t,
         None if log.sensors.iter().any(|s| s == "gyro") => "gyro",
         None => "accel",
     };
-    let tick_id = log
-        .sensors
+    log.sensors
         .iter()
-        .position(|s| s == tick_name)
-        .ok_or_else(|| format!("the log has no `{tick_name}` samples to tick the filter"))?;
+        .position(|s| s == name)
+        .ok_or_else(|| RunError {
+            at: None,
+            reason: format!("the log has no `{name}` samples to tick the filter"),
+        })
+}
+
+/// Where each log sensor goes in `f`.
+fn routes(f: &dyn DynFilter, log: &SensorLog) -> Result<Vec<Route>, RunError> {
     let meas = f.measurements();
     let inputs = f.inputs();
-    let routes: Vec<Route> = log
-        .sensors
-        .iter()
-        .map(|s| {
-            if let Some(k) = meas.iter().position(|m| m.name == s) {
-                Route::Rows {
-                    meas: k,
-                    first: meas[k].offset,
-                    len: meas[k].len,
-                }
-            } else if let Some(i) = inputs.iter().find(|i| i.name == s) {
-                Route::Input {
-                    offset: i.offset,
-                    len: i.len,
-                }
-            } else {
-                Route::Ignored
+    let mut out = Vec::with_capacity(log.sensors.len());
+    for s in &log.sensors {
+        let r = if let Some(k) = meas.iter().position(|m| m.name == s) {
+            Route::Rows {
+                meas: k,
+                first: meas[k].offset,
+                len: meas[k].len,
             }
-        })
-        .collect();
-    for (s, r) in log.sensors.iter().zip(&routes) {
+        } else if let Some(i) = inputs.iter().find(|i| i.name == s) {
+            Route::Input {
+                offset: i.offset,
+                len: i.len,
+            }
+        } else {
+            Route::Ignored
+        };
         if let Route::Rows { len, .. } | Route::Input { len, .. } = r {
-            if *len > 3 {
-                return Err(format!("`{s}` has {len} elements; a log row carries 3"));
+            if len > 3 {
+                return Err(RunError {
+                    at: None,
+                    reason: format!("`{s}` has {len} elements; a log row carries 3"),
+                });
+            }
+        }
+        out.push(r);
+    }
+    Ok(out)
+}
+
+/// The state of one run over the samples in time order.
+struct Loop<'a> {
+    f: &'a mut dyn DynFilter,
+    plan: &'a Plan,
+    names: Vec<&'static str>,
+    /// Measurement names, in the filter's order.
+    meas_names: Vec<&'static str>,
+    routes: Vec<Route>,
+    tick_id: usize,
+    u: Vec<f64>,
+    /// The last tick's time, and the filter's time (later when predicted to a sample)
+    /// with the line of the sample that set it.
+    t_tick: Option<f64>,
+    t_filter: f64,
+    line_filter: usize,
+    emitted: bool,
+    tick: u64,
+    ignored: Vec<u64>,
+    result: RunResult,
+}
+
+impl Loop<'_> {
+    fn emit(&mut self, t: f64) {
+        let n = self.names.len();
+        let mut row = Vec::with_capacity(2 * n);
+        row.extend_from_slice(self.f.state());
+        row.extend((0..n).map(|i| self.f.variance(i)));
+        self.result.estimates.t.push(t);
+        self.result.estimates.rows.push(row);
+    }
+
+    /// Predicts from the filter's time to the sample's, refusing a span over `max_gap`.
+    fn advance_to(&mut self, s: &Sample) -> Result<(), RunError> {
+        let dt = s.t - self.t_filter;
+        let Some(steps) = steps_for(dt, self.plan.max_gap) else {
+            let before = match self.line_filter {
+                0 => String::new(),
+                l => format!(", line {l}"),
+            };
+            return Err(RunError {
+                at: Some(At {
+                    line: s.line,
+                    t: s.t,
+                }),
+                reason: format!(
+                    "a gap of {} s between samples (t = {} s{before}, then t = {} s) exceeds \
+                     the limit of {} s (`max_gap` in the run config); the run stops here",
+                    num(dt),
+                    num(self.t_filter),
+                    num(s.t),
+                    num(self.plan.max_gap)
+                ),
+            });
+        };
+        for _ in 0..steps {
+            self.f.predict(dt / steps as f64, &self.u);
+        }
+        self.result.predictions += steps;
+        self.t_filter = s.t;
+        self.line_filter = s.line;
+        Ok(())
+    }
+
+    /// Moves time forward for sample `s`: a new tick, or a measurement fused at arrival.
+    fn clock(&mut self, s: &Sample, route: Route) -> Result<(), RunError> {
+        if s.sensor == self.tick_id {
+            match self.t_tick {
+                None => {
+                    self.t_tick = Some(s.t);
+                    self.t_filter = s.t;
+                    self.line_filter = s.line;
+                }
+                Some(tt) if s.t > tt => {
+                    self.advance_to(s)?;
+                    self.t_tick = Some(s.t);
+                    self.tick += 1;
+                    self.emitted = false;
+                }
+                Some(_) => {}
+            }
+        } else if matches!(route, Route::Rows { .. })
+            && self.t_tick.is_some()
+            && s.t > self.t_filter
+            && self.plan.timing == Timing::AtArrival
+        {
+            self.advance_to(s)?;
+        }
+        Ok(())
+    }
+
+    fn due(&self, row: usize) -> bool {
+        self.plan.schedule.get(row).is_none_or(|e| {
+            (self.tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
+        })
+    }
+
+    /// Fuses the rows of measurement `k` from sample `s`: every row due, present and in
+    /// range through the vector update (P corrected once), otherwise row by row.
+    fn fuse(&mut self, s: &Sample, k: usize, first: usize, len: usize) {
+        let bound = self.plan.bounds.get(k).copied().unwrap_or(f64::INFINITY);
+        let ys = &s.v[..len.min(s.v.len())];
+        let all_due = ys.len() == len
+            && len > 1
+            && ys.iter().all(|&y| !y.is_nan() && plausible(y, bound))
+            && (first..first + len).all(|r| self.due(r));
+        let mut out = [Err(Reject::Disabled); 3];
+        let name = self.meas_names.get(k).copied();
+        if let (true, Some(name)) = (all_due, name) {
+            if self.f.update_measurement(name, ys, &self.u, &mut out[..len]) {
+                for (j, r) in out[..len].iter().enumerate() {
+                    if let Some(st) = self.result.rows.get_mut(first + j) {
+                        st.count(*r);
+                    }
+                }
+                return;
+            }
+        }
+        for (j, &y) in ys.iter().enumerate() {
+            let row = first + j;
+            let due = self.due(row);
+            let Some(st) = self.result.rows.get_mut(row) else {
+                continue;
+            };
+            if !due {
+                st.not_due += 1;
+            } else if y.is_nan() {
+                st.missing += 1;
+            } else if !plausible(y, bound) {
+                st.out_of_range += 1;
+            } else {
+                st.count(self.f.update_row(row, y, &self.u));
             }
         }
     }
+
+    fn sample(&mut self, s: &Sample) -> Result<(), RunError> {
+        if let Some(tt) = self.t_tick {
+            if s.t > tt && !self.emitted {
+                self.emit(tt);
+                self.emitted = true;
+            }
+        }
+        let route = self.routes.get(s.sensor).copied().unwrap_or(Route::Ignored);
+        self.clock(s, route)?;
+        match route {
+            Route::Ignored => {
+                if let Some(c) = self.ignored.get_mut(s.sensor) {
+                    *c += 1;
+                }
+            }
+            Route::Input { offset, len } => {
+                for (j, v) in s.v.iter().take(len).enumerate() {
+                    if let Some(slot) = self.u.get_mut(offset + j) {
+                        *slot = *v;
+                    }
+                }
+            }
+            Route::Rows { meas, first, len } => self.fuse(s, meas, first, len),
+        }
+        health(&*self.f).map_err(|e| {
+            let sensor = self.f.name();
+            RunError {
+                at: Some(At {
+                    line: s.line,
+                    t: s.t,
+                }),
+                reason: format!(
+                    "after this sample (t = {} s) the `{sensor}` filter is broken: {e}; \
+                     the run stops here (no estimate written)",
+                    num(s.t)
+                ),
+            }
+        })
+    }
+}
+
+/// Runs `f` over `log` (any order: samples are taken by time, file order kept for equal
+/// times) with the [`Plan`] of [`RunConfig::apply`]. Stops with the sample's line and
+/// time at a span longer than `plan.max_gap` or when the state or a variance stops being
+/// finite and non-negative. `progress(done, total)` is called now and then.
+pub fn run(
+    f: &mut dyn DynFilter,
+    log: &SensorLog,
+    plan: &Plan,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RunResult, RunError> {
+    let tick_id = tick_sensor(log, plan.tick.as_deref())?;
+    let routes = routes(&*f, log)?;
     let mut order: Vec<usize> = (0..log.samples.len()).collect();
     order.sort_by(|&a, &b| log.samples[a].t.total_cmp(&log.samples[b].t));
-
-    let names = f.state_names();
-    let n = names.len();
-    let mut result = RunResult {
-        estimates: Table::new(estimate_columns(names)),
+    let names = f.state_names().to_vec();
+    let result = RunResult {
+        estimates: Table::new(estimate_columns(&names)),
         rows: f
             .row_names()
             .iter()
@@ -363,123 +506,42 @@ pub fn run(
                 ..RowStats::default()
             })
             .collect(),
-        ignored: Vec::new(),
-        ticks: 0,
+        ..RunResult::default()
     };
-    let mut ignored = vec![0u64; log.sensors.len()];
-    let mut u = vec![0.0; f.n_inputs()];
-    // The last tick's time, and the filter's time (later when predicted to a sample).
-    let mut t_tick: Option<f64> = None;
-    let mut t_filter = 0.0;
-    let mut emitted = false;
-    let mut tick: u64 = 0;
-    let emit = |f: &dyn DynFilter, t: f64, table: &mut Table| {
-        let mut row = Vec::with_capacity(2 * n);
-        row.extend_from_slice(f.state());
-        row.extend((0..n).map(|i| f.variance(i)));
-        table.t.push(t);
-        table.rows.push(row);
+    let meas_names = f.measurements().iter().map(|m| m.name).collect();
+    let mut l = Loop {
+        u: vec![0.0; f.n_inputs()],
+        f,
+        plan,
+        names,
+        meas_names,
+        routes,
+        tick_id,
+        t_tick: None,
+        t_filter: 0.0,
+        line_filter: 0,
+        emitted: false,
+        tick: 0,
+        ignored: vec![0; log.sensors.len()],
+        result,
     };
     let total = order.len();
     for (k, &si) in order.iter().enumerate() {
         if k % 4096 == 0 {
             progress(k, total);
         }
-        let s = &log.samples[si];
-        if let Some(tt) = t_tick {
-            if s.t > tt && !emitted {
-                emit(&*f, tt, &mut result.estimates);
-                emitted = true;
-            }
-        }
-        let route = routes.get(s.sensor).copied().unwrap_or(Route::Ignored);
-        if s.sensor == tick_id {
-            match t_tick {
-                None => {
-                    t_tick = Some(s.t);
-                    t_filter = s.t;
-                }
-                Some(tt) if s.t > tt => {
-                    advance(&mut *f, s.t - t_filter, &u);
-                    t_filter = s.t;
-                    t_tick = Some(s.t);
-                    tick += 1;
-                    emitted = false;
-                }
-                Some(_) => {}
-            }
-        } else if matches!(route, Route::Rows { .. }) && t_tick.is_some() && s.t > t_filter {
-            if let Timing::AtArrival = timing {
-                advance(&mut *f, s.t - t_filter, &u);
-                t_filter = s.t;
-            }
-        }
-        match route {
-            Route::Ignored => {
-                if let Some(c) = ignored.get_mut(s.sensor) {
-                    *c += 1;
-                }
-            }
-            Route::Input { offset, len } => {
-                for (j, v) in s.v.iter().take(len).enumerate() {
-                    if let Some(slot) = u.get_mut(offset + j) {
-                        *slot = *v;
-                    }
-                }
-            }
-            Route::Rows {
-                meas: k,
-                first,
-                len,
-            } => {
-                // Every row due and present: the vector update (the rows in order, P
-                // corrected once); otherwise row by row.
-                let due = |row: usize| {
-                    schedule.get(row).is_none_or(|e| {
-                        (tick + u64::from(e.phase)).checked_rem(u64::from(e.every)) == Some(0)
-                    })
-                };
-                let ys = &s.v[..len.min(s.v.len())];
-                let all_due = ys.len() == len
-                    && len > 1
-                    && ys.iter().all(|y| !y.is_nan())
-                    && (first..first + len).all(due);
-                let mut out = [Err(Reject::Disabled); 3];
-                if all_due && f.update_measurement(meas[k].name, ys, &u, &mut out[..len]) {
-                    for (j, r) in out[..len].iter().enumerate() {
-                        if let Some(st) = result.rows.get_mut(first + j) {
-                            st.count(*r);
-                        }
-                    }
-                    continue;
-                }
-                for (j, &y) in s.v.iter().take(len).enumerate() {
-                    let row = first + j;
-                    let Some(st) = result.rows.get_mut(row) else {
-                        continue;
-                    };
-                    if !due(row) {
-                        st.not_due += 1;
-                        continue;
-                    }
-                    if y.is_nan() {
-                        st.missing += 1;
-                        continue;
-                    }
-                    st.count(f.update_row(row, y, &u));
-                }
-            }
-        }
+        l.sample(&log.samples[si])?;
     }
-    if let (Some(tt), false) = (t_tick, emitted) {
-        emit(&*f, tt, &mut result.estimates);
+    if let (Some(tt), false) = (l.t_tick, l.emitted) {
+        l.emit(tt);
     }
     progress(total, total);
-    result.ticks = tick + u64::from(t_tick.is_some());
+    let mut result = l.result;
+    result.ticks = l.tick + u64::from(l.t_tick.is_some());
     result.ignored = log
         .sensors
         .iter()
-        .zip(ignored)
+        .zip(l.ignored)
         .filter(|(_, c)| *c > 0)
         .map(|(s, c)| (s.clone(), c))
         .collect();
@@ -513,15 +575,15 @@ mod tests {
         )
         .expect("parses");
         let mut f = by_name("tracking").expect("tracking");
-        let schedule = cfg.apply(&mut *f).expect("applies");
+        let plan = cfg.apply(&mut *f).expect("applies");
         assert_eq!(f.param("r_mag"), Some(&[2e-3; 3][..]));
         assert_eq!(f.param("m_ned"), Some(&[1.0, 0.0, 0.0][..]));
         assert_eq!(f.param("gate_mag"), Some(&[16.0][..]));
         assert_eq!(&f.state()[9..13], &[0.0, 1.0, 0.0, 0.0]);
         assert_eq!(f.variance(17), 0.5);
         assert_eq!(f.variance(16), 1e-3);
-        assert_eq!(schedule[6], Every { every: 3, phase: 1 });
-        assert_eq!(schedule[7], Every { every: 1, phase: 0 });
+        assert_eq!(plan.schedule[6], Every { every: 3, phase: 1 });
+        assert_eq!(plan.schedule[7], Every { every: 1, phase: 0 });
         assert_eq!(f.update_row(2, 0.0, &[]), Err(Reject::Disabled));
         assert_eq!(f.update_row(4, 0.0, &[]), Err(Reject::Disabled));
     }
@@ -538,7 +600,7 @@ mod tests {
         for (text, want) in cases {
             let cfg = RunConfig::from_toml(text).expect("parses");
             let mut f = by_name("tracking").expect("tracking");
-            let e = cfg.apply(&mut *f).expect_err(text);
+            let e = cfg.apply(&mut *f).expect_err(text).to_string();
             assert!(e.contains(want), "{text}: {e}");
         }
         assert!(RunConfig::from_toml("unknown_key = 1").is_err());
@@ -559,16 +621,8 @@ mod tests {
         let mut f = by_name("tracking").expect("tracking");
         let cfg = RunConfig::from_toml("[schedule]\naccel_x = { every = 2 }\n[gate]\nmag = 1e-12")
             .expect("config");
-        let schedule = cfg.apply(&mut *f).expect("applies");
-        let r = run(
-            &mut *f,
-            &log,
-            &schedule,
-            None,
-            Timing::AtArrival,
-            &mut |_, _| {},
-        )
-        .expect("runs");
+        let plan = cfg.apply(&mut *f).expect("applies");
+        let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
         assert_eq!(r.estimates.t.len(), 10);
         assert_eq!(r.ticks, 10);
         assert_eq!(r.estimates.columns.len(), 38);

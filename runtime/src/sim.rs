@@ -67,12 +67,35 @@ pub fn box_profile(repeats: usize) -> Vec<Motion> {
     p
 }
 
+/// The longest simulation [s]: one hour (90,001 IMU ticks, a 17 MB log and a 40 MB
+/// truth file); longer profiles are refused before anything is generated.
+pub const MAX_DURATION: f64 = 3600.0;
+
+/// The duration of one `box` repeat [s].
+fn box_repeat_seconds() -> f64 {
+    box_profile(1).iter().map(Motion::duration).sum::<f64>() - 2.0
+}
+
+/// Refuses a profile longer than [`MAX_DURATION`].
+fn check_duration(total: f64, what: &str) -> Result<(), String> {
+    if total <= MAX_DURATION {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what}: the profile lasts {total:.0} s; the simulator's limit is {MAX_DURATION:.0} s \
+             (one hour)"
+        ))
+    }
+}
+
 /// Parses a profile: segments joined by `+`, each `rest[:SECONDS]`, `box[:REPEATS]`,
 /// `flight[:SECONDS]`, `spin[:x|y|z]` (10 turns about one axis, 40 s, a poor motion),
 /// `yaw[:SECONDS]` (a slow yaw oscillation, level). `seed` seeds the flights.
 pub fn parse_profile(text: &str, seed: u64) -> Result<Vec<Motion>, String> {
     let mut out = Vec::new();
+    let mut total = 0.0;
     for (k, part) in text.split('+').enumerate() {
+        let before = out.len();
         let (name, arg) = match part.split_once(':') {
             Some((n, a)) => (n.trim(), Some(a.trim())),
             None => (part.trim(), None),
@@ -99,6 +122,8 @@ pub fn parse_profile(text: &str, seed: u64) -> Result<Vec<Motion>, String> {
                         .filter(|&n| n > 0)
                         .ok_or_else(|| format!("`{part}`: `{a}` is not a repeat count"))?,
                 };
+                // Checked before the segments are built (a huge count must not allocate).
+                check_duration(total + 2.0 + n as f64 * box_repeat_seconds(), part)?;
                 out.extend(box_profile(n));
             }
             "flight" => out.push(Motion::Flight {
@@ -124,6 +149,8 @@ pub fn parse_profile(text: &str, seed: u64) -> Result<Vec<Motion>, String> {
                 ))
             }
         }
+        total += out[before..].iter().map(Motion::duration).sum::<f64>();
+        check_duration(total, part)?;
     }
     Ok(out)
 }
@@ -392,6 +419,7 @@ pub fn simulate(profile: &[Motion], sensors: &Sensors, seed: u64) -> Result<Simu
     let per_tick = per_tick as u64;
     let truth_fn = Truth::new(profile);
     let total = truth_fn.duration();
+    check_duration(total, "simulate")?;
     let mut rng = StdRng::seed_from_u64(seed);
     let mut log = SensorLog::default();
     let mut truth = Table::new(truth_columns());
@@ -551,5 +579,17 @@ mod tests {
         assert!(norm([last[0], last[1], last[2]]) < 1e-6);
         assert!(parse_profile("rest+hover", 0).is_err());
         assert!(parse_profile("box:0", 0).is_err());
+    }
+
+    #[test]
+    fn profiles_longer_than_an_hour_are_refused_before_anything_is_built() {
+        assert!(parse_profile("box:42+rest:28", 1).is_ok(), "the README's hour");
+        for p in ["rest:1e300", "rest:3601", "box:1000000000000000000", "box:42+rest:29"] {
+            let e = parse_profile(p, 1).expect_err(p);
+            assert!(e.contains("limit is 3600 s"), "{p}: {e}");
+        }
+        let long = [Motion::Rest { duration: 1e9 }];
+        let e = simulate(&long, &Sensors::default(), 1).expect_err("refused");
+        assert!(e.contains("limit"), "{e}");
     }
 }

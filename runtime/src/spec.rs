@@ -6,6 +6,26 @@ use std::path::Path;
 
 use crate::filter::{by_name, names, DynFilter};
 
+/// Why a spec file does not give a built-in filter.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SpecError {
+    /// The file's diagnostics as `estc check` renders them (each already headed `error`,
+    /// with file, line and column): print as they are.
+    Invalid(String),
+    /// The file is valid but is not (or differs from) a built-in filter.
+    NotBuiltin(String),
+}
+
+impl std::fmt::Display for SpecError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SpecError::Invalid(d) | SpecError::NotBuiltin(d) => f.write_str(d.trim_end()),
+        }
+    }
+}
+
+impl std::error::Error for SpecError {}
+
 /// The checked model's `Debug` text without spans and doc comments (the parts that do
 /// not change what the filter computes).
 fn normalized(spec: &estimator_spec::model::Estimator) -> String {
@@ -46,27 +66,27 @@ fn normalized(spec: &estimator_spec::model::Estimator) -> String {
 
 /// Loads `file`, checks it, and returns the built-in filter of the same estimator name,
 /// provided the two checked models agree.
-pub fn builtin_for_file(file: &Path) -> Result<Box<dyn DynFilter + Send>, String> {
-    let spec = estimator_spec::load_file(file).map_err(|d| d.render(false))?;
+pub fn builtin_for_file(file: &Path) -> Result<Box<dyn DynFilter + Send>, SpecError> {
+    let spec = estimator_spec::load_file(file).map_err(|d| SpecError::Invalid(d.render(false)))?;
     let filter = by_name(&spec.name).ok_or_else(|| {
-        format!(
+        SpecError::NotBuiltin(format!(
             "{}: estimator `{}` is not one of the built-in filters ({}); add the spec to \
              estimator-spec/specs/ and rebuild",
             file.display(),
             spec.name,
             names().join(", ")
-        )
+        ))
     })?;
     let builtin = estimator_spec::parse_str(&format!("{}.est", spec.name), filter.source())
-        .map_err(|d| d.render(false))?;
+        .map_err(|d| SpecError::Invalid(d.render(false)))?;
     if normalized(&spec) != normalized(&builtin) {
-        return Err(format!(
+        return Err(SpecError::NotBuiltin(format!(
             "{}: estimator `{}` differs from the built-in `{}` (compiled from \
              estimator-spec/specs/); rebuild with this spec in estimator-spec/specs/ to run it",
             file.display(),
             spec.name,
             spec.name
-        ));
+        )));
     }
     Ok(filter)
 }
@@ -105,7 +125,10 @@ mod tests {
             src.replace("variance = 1e-3;", "variance = 2e-3;"),
         )
         .expect("w");
-        let e = builtin_for_file(&changed).map(|_| ()).expect_err("differs");
+        let e = builtin_for_file(&changed)
+            .map(|_| ())
+            .expect_err("differs")
+            .to_string();
         assert!(e.contains("differs from the built-in"), "{e}");
         let other = dir.join("other.est");
         std::fs::write(
@@ -113,7 +136,10 @@ mod tests {
             src.replace("estimator tracking;", "estimator mine;"),
         )
         .expect("w");
-        let e = builtin_for_file(&other).map(|_| ()).expect_err("unknown");
+        let e = builtin_for_file(&other)
+            .map(|_| ())
+            .expect_err("unknown")
+            .to_string();
         assert!(e.contains("not one of the built-in"), "{e}");
     }
 }

@@ -1,0 +1,645 @@
+//! The run configuration of `estc run --config` (its keys are documented in
+//! [`crate::run`]): parsed from TOML with every error located — line, column and key, from
+//! the spans of `toml`'s document parser — and checked against the filter before anything
+//! runs, like the spec: names exist, lengths match, every number is finite, variances and
+//! initial variances are positive, noise densities non-negative, gates and bounds positive
+//! (`inf` allowed: no gate, no bound), `every ≥ 1`, `max_gap` within its limit, and every
+//! quaternion state non-zero (then normalised).
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::ops::Range as Span;
+
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::Deserialize;
+
+use crate::filter::{select_rows, select_states, DynFilter, Range};
+use crate::plausible::default_bound;
+use crate::run::{Timing, DEFAULT_MAX_GAP, MAX_GAP_LIMIT};
+
+/// The largest run config file read [bytes].
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// One number (filling the whole field) or one per element (a matrix row-major).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    One(f64),
+    Many(Vec<f64>),
+}
+
+impl Values {
+    fn fill(&self, out: &mut [f64]) -> Result<(), String> {
+        match self {
+            Values::One(v) => out.iter_mut().for_each(|o| *o = *v),
+            Values::Many(v) if v.len() == out.len() => out.copy_from_slice(v),
+            Values::Many(v) => {
+                return Err(format!(
+                    "{} values given, {} expected",
+                    v.len(),
+                    out.len()
+                ))
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A number of a list: any other value, a nested list in particular, is an error that
+/// says what is expected.
+struct Number(f64);
+
+struct NumberVisitor;
+
+impl<'de> Visitor<'de> for NumberVisitor {
+    type Value = f64;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a number")
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<f64, E> {
+        Ok(v)
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<f64, E> {
+        Ok(v as f64)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<f64, E> {
+        Ok(v as f64)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, _: A) -> Result<f64, A::Error> {
+        Err(de::Error::custom(
+            "a nested list: expected a flat list of numbers (a matrix row-major, e.g. \
+             S_a = [1, 0, 0, 0, 1, 0, 0, 0, 1])",
+        ))
+    }
+}
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(NumberVisitor).map(Number)
+    }
+}
+
+struct ValuesVisitor;
+
+impl<'de> Visitor<'de> for ValuesVisitor {
+    type Value = Values;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a number or a flat list of numbers")
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Values, E> {
+        Ok(Values::One(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Values, E> {
+        Ok(Values::One(v as f64))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Values, E> {
+        Ok(Values::One(v as f64))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Values, A::Error> {
+        let mut v = Vec::new();
+        while let Some(Number(x)) = seq.next_element()? {
+            v.push(x);
+        }
+        Ok(Values::Many(v))
+    }
+}
+
+impl<'de> Deserialize<'de> for Values {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(ValuesVisitor)
+    }
+}
+
+/// A row's decimation: fused when `(tick + phase) % every == 0`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct Every {
+    pub every: u32,
+    #[serde(default)]
+    pub phase: u32,
+}
+
+/// The overrides of a run (see [`crate::run`] for the TOML form).
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    #[serde(default)]
+    pub tick: Option<String>,
+    #[serde(default)]
+    pub timing: Timing,
+    /// The longest span the filter predicts over [s] (default [`DEFAULT_MAX_GAP`]).
+    #[serde(default)]
+    pub max_gap: Option<f64>,
+    #[serde(default)]
+    pub params: BTreeMap<String, Values>,
+    #[serde(default)]
+    pub init: BTreeMap<String, Values>,
+    #[serde(default)]
+    pub init_var: BTreeMap<String, Values>,
+    #[serde(default)]
+    pub disable: Vec<String>,
+    #[serde(default)]
+    pub inhibit: Vec<String>,
+    #[serde(default)]
+    pub gate: BTreeMap<String, f64>,
+    /// Absolute plausibility bound per measurement ([`crate::plausible`]).
+    #[serde(default)]
+    pub bound: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub schedule: BTreeMap<String, Every>,
+    /// Where each key was in the TOML text (empty for a config built in code).
+    #[serde(skip)]
+    positions: Positions,
+}
+
+/// What the run loop needs besides the filter's own settings ([`RunConfig::apply`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Per row: its decimation.
+    pub schedule: Vec<Every>,
+    /// Per measurement (in the filter's order): the absolute bound of its rows' values.
+    pub bounds: Vec<f64>,
+    /// The longest span the filter predicts over [s].
+    pub max_gap: f64,
+    /// The sensor whose samples are the IMU ticks (default `gyro`, else `accel`).
+    pub tick: Option<String>,
+    pub timing: Timing,
+}
+
+impl Plan {
+    /// The plan of a run without overrides.
+    pub fn defaults(f: &dyn DynFilter) -> Self {
+        Plan {
+            schedule: vec![Every { every: 1, phase: 0 }; f.row_names().len()],
+            bounds: f.measurements().iter().map(|m| default_bound(m.name)).collect(),
+            max_gap: DEFAULT_MAX_GAP,
+            tick: None,
+            timing: Timing::default(),
+        }
+    }
+}
+
+/// A config error: where (1-based line and column, 0 when unknown), which key, and what
+/// was expected.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConfigError {
+    pub line: usize,
+    pub column: usize,
+    /// The dotted key (`init_var.b_g`), empty when the error is not in one.
+    pub key: String,
+    pub reason: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line > 0 {
+            write!(f, "{}:{}: ", self.line, self.column)?;
+        }
+        if !self.key.is_empty() {
+            write!(f, "{}: ", self.key)?;
+        }
+        f.write_str(&self.reason)
+    }
+}
+
+impl ConfigError {
+    /// The error prefixed with the config file: `file:line:column: key: reason`.
+    pub fn in_file(&self, file: &std::path::Path) -> String {
+        if self.line > 0 {
+            format!("{}:{self}", file.display())
+        } else {
+            format!("{}: {self}", file.display())
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl From<ConfigError> for String {
+    fn from(e: ConfigError) -> String {
+        e.to_string()
+    }
+}
+
+/// One key of the document: its dotted path, where its key and value are.
+#[derive(Clone, Debug, PartialEq)]
+struct Entry {
+    path: String,
+    key: Span<usize>,
+    value: Span<usize>,
+}
+
+/// The keys of a TOML document and a byte-offset → line:column map.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Positions {
+    entries: Vec<Entry>,
+    /// Byte offset of each line's start.
+    line_starts: Vec<usize>,
+    text: String,
+}
+
+impl Positions {
+    fn new(text: &str, doc: &toml::de::DeTable<'_>) -> Self {
+        let mut p = Positions {
+            entries: Vec::new(),
+            line_starts: std::iter::once(0)
+                .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+                .collect(),
+            text: text.to_owned(),
+        };
+        p.walk("", doc);
+        p
+    }
+
+    fn walk(&mut self, prefix: &str, table: &toml::de::DeTable<'_>) {
+        for (k, v) in table {
+            let path = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
+            self.entries.push(Entry {
+                path: path.clone(),
+                key: k.span(),
+                value: v.span(),
+            });
+            if let toml::de::DeValue::Table(t) = v.get_ref() {
+                self.walk(&path, t);
+            }
+        }
+    }
+
+    /// 1-based line and column (in characters) of a byte offset.
+    fn line_col(&self, offset: usize) -> (usize, usize) {
+        let line = self.line_starts.partition_point(|&s| s <= offset).max(1);
+        let start = self.line_starts.get(line - 1).copied().unwrap_or(0);
+        let end = offset.min(self.text.len());
+        let column = self
+            .text
+            .get(start..end)
+            .map_or(end.saturating_sub(start), |s| s.chars().count());
+        (line, column + 1)
+    }
+
+    /// The innermost key whose key or value contains byte `offset`.
+    fn key_at(&self, offset: usize) -> Option<&Entry> {
+        let contains = |s: &Span<usize>| s.start <= offset && offset < s.end.max(s.start + 1);
+        self.entries
+            .iter()
+            .filter(|e| contains(&e.key) || contains(&e.value))
+            .min_by_key(|e| e.value.end - e.value.start)
+    }
+
+    /// The value's position of key `path` (0:0 when unknown).
+    fn of(&self, path: &str) -> (usize, usize) {
+        self.entries
+            .iter()
+            .find(|e| e.path == path)
+            .map_or((0, 0), |e| self.line_col(e.value.start))
+    }
+}
+
+/// A TOML error located by its span.
+fn toml_error(e: &toml::de::Error, positions: Option<&Positions>, text: &str) -> ConfigError {
+    let fallback = Positions {
+        line_starts: std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect(),
+        text: text.to_owned(),
+        ..Positions::default()
+    };
+    let p = positions.unwrap_or(&fallback);
+    let start = e.span().map_or(0, |s| s.start);
+    let (line, column) = p.line_col(start);
+    ConfigError {
+        line,
+        column,
+        key: p.key_at(start).map(|e| e.path.clone()).unwrap_or_default(),
+        reason: e.message().trim().to_owned(),
+    }
+}
+
+/// What a `Params` field is, by its name: the generated `q_<block>` (noise density),
+/// `r_<measurement>` (variance), `gate_<measurement>`, or a spec parameter.
+enum ParamKind {
+    NoiseDensity,
+    Variance,
+    Gate,
+    Spec,
+}
+
+fn param_kind(f: &dyn DynFilter, field: &str) -> ParamKind {
+    let is = |prefix: &str, names: &[Range]| {
+        field
+            .strip_prefix(prefix)
+            .is_some_and(|rest| names.iter().any(|r| r.name == rest))
+    };
+    if is("q_", &f.blocks()) {
+        ParamKind::NoiseDensity
+    } else if is("r_", &f.measurements()) {
+        ParamKind::Variance
+    } else if is("gate_", &f.measurements()) {
+        ParamKind::Gate
+    } else {
+        ParamKind::Spec
+    }
+}
+
+/// Checks one number: `what` says what it must be.
+fn check(v: f64, ok: bool, what: &str) -> Result<(), String> {
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("{v} is not {what}"))
+    }
+}
+
+fn positive_finite(v: f64) -> Result<(), String> {
+    check(v, v > 0.0 && v.is_finite(), "a positive finite number (> 0)")
+}
+
+fn non_negative_finite(v: f64) -> Result<(), String> {
+    check(v, v >= 0.0 && v.is_finite(), "a finite number ≥ 0")
+}
+
+fn finite(v: f64) -> Result<(), String> {
+    check(v, v.is_finite(), "a finite number")
+}
+
+/// Gates and bounds: positive, `inf` allowed (none).
+fn positive_or_inf(v: f64) -> Result<(), String> {
+    check(v, v > 0.0, "a positive number (> 0, or inf for none)")
+}
+
+/// Checks every value with `rule`, naming the element of a list.
+fn check_all(vals: &[f64], rule: fn(f64) -> Result<(), String>) -> Result<(), String> {
+    for (i, &v) in vals.iter().enumerate() {
+        rule(v).map_err(|e| {
+            if vals.len() > 1 {
+                format!("element {i}: {e}")
+            } else {
+                e
+            }
+        })?;
+    }
+    Ok(())
+}
+
+/// The quaternion state blocks of `f` (from its spec source).
+fn quaternion_blocks(f: &dyn DynFilter) -> Vec<Range> {
+    let Ok(spec) = estimator_spec::parse_str(&format!("{}.est", f.name()), f.source()) else {
+        return Vec::new();
+    };
+    let quats: Vec<String> = spec
+        .states
+        .iter()
+        .filter(|s| s.ty == estimator_spec::model::Type::Quat)
+        .map(|s| s.name.clone())
+        .collect();
+    f.blocks()
+        .into_iter()
+        .filter(|b| quats.iter().any(|q| q == b.name))
+        .collect()
+}
+
+impl RunConfig {
+    /// Parses the TOML text of a config; errors located (line:column: key: reason).
+    pub fn parse(text: &str) -> Result<Self, ConfigError> {
+        let doc = toml::de::DeTable::parse(text).map_err(|e| toml_error(&e, None, text))?;
+        let positions = Positions::new(text, doc.get_ref());
+        let mut cfg: RunConfig =
+            toml::from_str(text).map_err(|e| toml_error(&e, Some(&positions), text))?;
+        cfg.positions = positions;
+        Ok(cfg)
+    }
+
+    /// Reads and parses a config file; errors as `file:line:column: key: reason`. A
+    /// config is a few hundred bytes: a file over [`MAX_CONFIG_BYTES`] is refused unread.
+    pub fn load(file: &std::path::Path) -> Result<Self, String> {
+        let at = |e: &dyn fmt::Display| format!("{}: {e}", file.display());
+        let len = std::fs::metadata(file).map_err(|e| at(&e))?.len();
+        if len > MAX_CONFIG_BYTES {
+            return Err(at(&format!(
+                "{len} bytes: a run config is at most {MAX_CONFIG_BYTES} bytes of TOML"
+            )));
+        }
+        let bytes = std::fs::read(file).map_err(|e| at(&e))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let head = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = head.iter().filter(|&&b| b == b'\n').count() + 1;
+            format!("{}:{line}: not UTF-8 text: expected a TOML file", file.display())
+        })?;
+        Self::parse(&text).map_err(|e| e.in_file(file))
+    }
+
+    /// [`RunConfig::parse`] with the error as text.
+    pub fn from_toml(text: &str) -> Result<Self, String> {
+        Self::parse(text).map_err(String::from)
+    }
+
+    /// An error at key `key` (located when the config came from text).
+    fn error(&self, key: String, reason: impl Into<String>) -> ConfigError {
+        let (line, column) = self.positions.of(&key);
+        ConfigError {
+            line,
+            column,
+            key,
+            reason: reason.into(),
+        }
+    }
+
+    /// Applies the overrides to `f`, checked, and returns the run's [`Plan`].
+    pub fn apply(&self, f: &mut dyn DynFilter) -> Result<Plan, ConfigError> {
+        self.apply_params(f)?;
+        self.apply_init(f)?;
+        self.apply_init_var(f)?;
+        for sel in &self.disable {
+            for r in self.rows(f, sel, "disable".into())? {
+                f.set_row_enabled(r, false);
+            }
+        }
+        for sel in &self.inhibit {
+            for i in self.states(f, sel, "inhibit".into())? {
+                f.set_inhibited(i, true);
+            }
+        }
+        let mut plan = Plan::defaults(f);
+        plan.tick = self.tick.clone();
+        plan.timing = self.timing;
+        if let Some(g) = self.max_gap {
+            let ok = g > 0.0 && g <= MAX_GAP_LIMIT;
+            check(g, ok, &format!("a time in (0, {MAX_GAP_LIMIT}] s"))
+                .map_err(|e| self.error("max_gap".into(), e))?;
+            plan.max_gap = g;
+        }
+        self.apply_bounds(f, &mut plan)?;
+        self.apply_schedule(f, &mut plan)?;
+        Ok(plan)
+    }
+
+    fn apply_params(&self, f: &mut dyn DynFilter) -> Result<(), ConfigError> {
+        let name = f.name();
+        let known = f.param_fields().join(", ");
+        for (field, v) in &self.params {
+            let key = format!("params.{field}");
+            let rule = match param_kind(f, field) {
+                ParamKind::NoiseDensity => non_negative_finite,
+                ParamKind::Variance => positive_finite,
+                ParamKind::Gate => positive_or_inf,
+                ParamKind::Spec => finite,
+            };
+            let slot = f.param_mut(field).ok_or_else(|| {
+                self.error(
+                    key.clone(),
+                    format!("`{name}` has no such parameter (known: {known})"),
+                )
+            })?;
+            let mut vals = vec![0.0; slot.len()];
+            v.fill(&mut vals)
+                .and_then(|()| check_all(&vals, rule))
+                .map_err(|e| self.error(key.clone(), e))?;
+            slot.copy_from_slice(&vals);
+        }
+        for (m, &gamma) in &self.gate {
+            let key = format!("gate.{m}");
+            positive_or_inf(gamma).map_err(|e| self.error(key.clone(), e))?;
+            let slot = f.param_mut(&format!("gate_{m}")).ok_or_else(|| {
+                self.error(key.clone(), format!("`{name}` has no measurement `{m}`"))
+            })?;
+            slot.iter_mut().for_each(|s| *s = gamma);
+        }
+        Ok(())
+    }
+
+    fn apply_init(&self, f: &mut dyn DynFilter) -> Result<(), ConfigError> {
+        for (sel, v) in &self.init {
+            let key = format!("init.{sel}");
+            let idx = self.states(f, sel, key.clone())?;
+            let mut vals = vec![0.0; idx.len()];
+            v.fill(&mut vals)
+                .and_then(|()| check_all(&vals, finite))
+                .map_err(|e| self.error(key.clone(), e))?;
+            for (i, val) in idx.into_iter().zip(vals) {
+                if let Some(x) = f.state_mut().get_mut(i) {
+                    *x = val;
+                }
+            }
+        }
+        for q in quaternion_blocks(f) {
+            let key = self
+                .init
+                .keys()
+                .rev()
+                .find(|sel| sel.as_str() == q.name || sel.starts_with(&format!("{}_", q.name)))
+                .map_or_else(|| format!("init.{}", q.name), |s| format!("init.{s}"));
+            let x = f.state_mut();
+            let Some(block) = x.get_mut(q.offset..q.offset + q.len) else {
+                continue;
+            };
+            let norm = block.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(norm > 0.0 && norm.is_finite()) {
+                return Err(self.error(
+                    key,
+                    format!(
+                        "the quaternion `{}` would be {block:?}: expected a non-zero \
+                         quaternion (scalar first, e.g. [1, 0, 0, 0]; it is normalised)",
+                        q.name
+                    ),
+                ));
+            }
+            block.iter_mut().for_each(|v| *v /= norm);
+        }
+        Ok(())
+    }
+
+    fn apply_init_var(&self, f: &mut dyn DynFilter) -> Result<(), ConfigError> {
+        if self.init_var.is_empty() {
+            return Ok(());
+        }
+        let mut diag: Vec<f64> = (0..f.state_names().len()).map(|i| f.variance(i)).collect();
+        for (sel, v) in &self.init_var {
+            let key = format!("init_var.{sel}");
+            let idx = self.states(f, sel, key.clone())?;
+            let mut vals = vec![0.0; idx.len()];
+            v.fill(&mut vals)
+                .and_then(|()| check_all(&vals, positive_finite))
+                .map_err(|e| self.error(key.clone(), e))?;
+            for (i, val) in idx.into_iter().zip(vals) {
+                if let Some(d) = diag.get_mut(i) {
+                    *d = val;
+                }
+            }
+        }
+        f.set_diagonal_covariance(&diag);
+        Ok(())
+    }
+
+    fn apply_bounds(&self, f: &dyn DynFilter, plan: &mut Plan) -> Result<(), ConfigError> {
+        let meas = f.measurements();
+        for (m, &b) in &self.bound {
+            let key = format!("bound.{m}");
+            positive_or_inf(b).map_err(|e| self.error(key.clone(), e))?;
+            let k = meas.iter().position(|r| r.name == m).ok_or_else(|| {
+                let names: Vec<&str> = meas.iter().map(|r| r.name).collect();
+                self.error(
+                    key.clone(),
+                    format!(
+                        "`{}` has no measurement `{m}` (known: {})",
+                        f.name(),
+                        names.join(", ")
+                    ),
+                )
+            })?;
+            if let Some(slot) = plan.bounds.get_mut(k) {
+                *slot = b;
+            }
+        }
+        Ok(())
+    }
+
+    fn apply_schedule(&self, f: &dyn DynFilter, plan: &mut Plan) -> Result<(), ConfigError> {
+        for (sel, e) in &self.schedule {
+            if e.every == 0 {
+                return Err(self.error(
+                    format!("schedule.{sel}.every"),
+                    "0 is not a decimation: expected every ≥ 1 (1 fuses every tick)",
+                ));
+            }
+            for r in self.rows(f, sel, format!("schedule.{sel}"))? {
+                if let Some(s) = plan.schedule.get_mut(r) {
+                    *s = *e;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn states(&self, f: &dyn DynFilter, sel: &str, key: String) -> Result<Vec<usize>, ConfigError> {
+        select_states(f, sel).ok_or_else(|| {
+            let blocks: Vec<&str> = f.blocks().iter().map(|b| b.name).collect();
+            self.error(
+                key,
+                format!(
+                    "`{}` has no state block or element `{sel}` (blocks: {})",
+                    f.name(),
+                    blocks.join(", ")
+                ),
+            )
+        })
+    }
+
+    fn rows(&self, f: &dyn DynFilter, sel: &str, key: String) -> Result<Vec<usize>, ConfigError> {
+        select_rows(f, sel).ok_or_else(|| {
+            let meas: Vec<&str> = f.measurements().iter().map(|m| m.name).collect();
+            self.error(
+                key,
+                format!(
+                    "`{}` has no measurement or row `{sel}` (measurements: {})",
+                    f.name(),
+                    meas.join(", ")
+                ),
+            )
+        })
+    }
+}
