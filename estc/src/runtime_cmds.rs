@@ -86,9 +86,9 @@ pub fn run_cmd(
         Some(c) => RunConfig::load(c).map_err(fail)?,
         None => RunConfig::default(),
     };
-    let plan = cfg.apply(&mut *filter).map_err(|e| {
-        fail(config.map_or_else(|| e.to_string(), |c| e.in_file(c)))
-    })?;
+    let plan = cfg
+        .apply(&mut *filter)
+        .map_err(|e| fail(config.map_or_else(|| e.to_string(), |c| e.in_file(c))))?;
     let bad = if skip_bad_rows {
         BadRows::Skip
     } else {
@@ -186,7 +186,8 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
     };
     let r = readings(&data, name);
     if name == "mag" {
-        let f = fit_mag(&r).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+        let f =
+            fit_mag(&r).map_err(|e| fail(format!("{}: `mag` sphere fit: {e}", log.display())))?;
         println!("magnetometer sphere fit of {} readings:", f.samples);
         println!(
             "centre (bias): [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
@@ -205,7 +206,8 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
             }
         }
     } else {
-        let f = fit_accel(&r, g0).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+        let f = fit_accel(&r, g0)
+            .map_err(|e| fail(format!("{}: `accel` sphere fit: {e}", log.display())))?;
         println!(
             "accelerometer sphere fit of {} readings (g0 = {g0}):",
             f.samples

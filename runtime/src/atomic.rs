@@ -71,8 +71,12 @@ pub fn replace<E: std::fmt::Display>(
     tmp.as_file()
         .sync_all()
         .map_err(|e| file_error(target, e))?;
-    tmp.persist(target)
-        .map_err(|e| file_error(target, format!("cannot rename the written file into place: {}", e.error)))?;
+    tmp.persist(target).map_err(|e| {
+        file_error(
+            target,
+            format!("cannot rename the written file into place: {}", e.error),
+        )
+    })?;
     Ok(())
 }
 

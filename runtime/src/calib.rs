@@ -16,6 +16,7 @@ use crate::filter::DynFilter;
 use crate::log::SensorLog;
 use crate::math::{dot, norm, sub, V3};
 use crate::run::Values;
+use crate::text::num;
 
 /// A magnetometer sphere: `m = ρ u + c` for unit `u`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -150,13 +151,23 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Sphere<'_> {
     }
 }
 
+/// What a fit on readings from too few attitudes needs.
+const COVERAGE: &str = "the log does not cover enough attitudes (rotate the sensor through \
+                        all orientations, about itself, while logging)";
+
+/// A magnetometer fit whose residual RMS is above this fraction of the radius found no
+/// sphere (readings through all attitudes with 3 % noise give 0.03).
+const MAX_RELATIVE_RMS: f64 = 0.2;
+
+/// Accelerometer gains outside this range, or known worse than [`MAX_GAIN_SE`], are not a
+/// calibration (MEMS scale errors are a few per cent) but a fit on too few attitudes.
+const GAIN_RANGE: std::ops::RangeInclusive<f64> = 0.5..=2.0;
+const MAX_GAIN_SE: f64 = 0.05;
+
 /// A solver failure in the user's terms.
 fn failure(t: &TerminationReason) -> String {
     let why = match t {
-        TerminationReason::LostPatience | TerminationReason::NoImprovementPossible(_) => {
-            "the log does not cover enough attitudes (rotate the sensor through all \
-             orientations while logging)"
-        }
+        TerminationReason::LostPatience | TerminationReason::NoImprovementPossible(_) => COVERAGE,
         TerminationReason::Numerical(_) | TerminationReason::User(_) => {
             "a reading made the sphere non-finite (an outlier, or readings of very \
              different scales)"
@@ -243,9 +254,19 @@ pub fn fit_mag(readings: &[V3]) -> Result<MagFit, String> {
     let (c, h) = extent(readings);
     let rho = (h[0] + h[1] + h[2]) / 3.0;
     let Solution { p, se, rms } = solve(Kind::Mag, readings, vec![c[0], c[1], c[2], rho])?;
+    let radius = p[3].abs();
+    if !(rms <= MAX_RELATIVE_RMS * radius) {
+        return Err(format!(
+            "the fit found no sphere (residual RMS {} is over {:.0} % of the radius {}): \
+             {COVERAGE}",
+            num(rms),
+            MAX_RELATIVE_RMS * 100.0,
+            num(radius)
+        ));
+    }
     Ok(MagFit {
         centre: [p[0], p[1], p[2]],
-        radius: p[3].abs(),
+        radius,
         centre_se: [se[0], se[1], se[2]],
         radius_se: se[3],
         rms,
@@ -263,6 +284,21 @@ pub fn fit_accel(readings: &[V3], g0: f64) -> Result<AccelFit, String> {
     let k = |i: usize| if h[i] > 0.0 { h[i] / g0 } else { 1.0 };
     let start = vec![k(0), k(1), k(2), c[0], c[1], c[2]];
     let Solution { p, se, rms } = solve(Kind::Accel { g0 }, readings, start)?;
+    let plausible = (0..3).all(|i| GAIN_RANGE.contains(&p[i]) && se[i] <= MAX_GAIN_SE);
+    if !plausible {
+        return Err(format!(
+            "the fit did not converge to plausible gains (K = [{}] ± [{}], expected within \
+             {}–{} ± {MAX_GAIN_SE}): {COVERAGE}",
+            (0..3).map(|i| num(p[i])).collect::<Vec<_>>().join(", "),
+            se.iter()
+                .take(3)
+                .map(|v| num(*v))
+                .collect::<Vec<_>>()
+                .join(", "),
+            GAIN_RANGE.start(),
+            GAIN_RANGE.end()
+        ));
+    }
     Ok(AccelFit {
         gain: [p[0], p[1], p[2]],
         bias: [p[3], p[4], p[5]],
@@ -415,9 +451,26 @@ mod tests {
             fit_mag(&[[1e308, -1e308, 1e308]; 10]).map(|_| ()),
         ] {
             if let Err(e) = e {
-                assert!(!e.contains("LostPatience") && !e.contains("Numerical"), "{e}");
+                assert!(
+                    !e.contains("LostPatience") && !e.contains("Numerical"),
+                    "{e}"
+                );
             }
         }
         assert!(!failure(&TerminationReason::LostPatience).contains("Patience"));
+        // Readings at rest (one attitude, noise only) are refused, not fitted to nonsense.
+        let mut rng = StdRng::seed_from_u64(3);
+        let mut noisy = |c: V3, s: f64| -> Vec<V3> {
+            (0..100)
+                .map(|_| {
+                    let mut e = || s * rng.sample::<f64, _>(StandardNormal);
+                    add(c, [e(), e(), e()])
+                })
+                .collect()
+        };
+        let e = fit_mag(&noisy([0.45, 0.0, 0.89], 0.03)).expect_err("at rest");
+        assert!(e.contains("does not cover enough attitudes"), "{e}");
+        let e = fit_accel(&noisy([0.0, 0.0, -9.81], 0.1), 9.81).expect_err("at rest");
+        assert!(e.contains("does not cover enough attitudes"), "{e}");
     }
 }

@@ -16,6 +16,7 @@ use serde::Deserialize;
 use crate::filter::{select_rows, select_states, DynFilter, Range};
 use crate::plausible::default_bound;
 use crate::run::{Timing, DEFAULT_MAX_GAP, MAX_GAP_LIMIT};
+use crate::text::num;
 
 /// The largest run config file read [bytes].
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
@@ -33,11 +34,7 @@ impl Values {
             Values::One(v) => out.iter_mut().for_each(|o| *o = *v),
             Values::Many(v) if v.len() == out.len() => out.copy_from_slice(v),
             Values::Many(v) => {
-                return Err(format!(
-                    "{} values given, {} expected",
-                    v.len(),
-                    out.len()
-                ))
+                return Err(format!("{} values given, {} expected", v.len(), out.len()))
             }
         }
         Ok(())
@@ -172,7 +169,11 @@ impl Plan {
     pub fn defaults(f: &dyn DynFilter) -> Self {
         Plan {
             schedule: vec![Every { every: 1, phase: 0 }; f.row_names().len()],
-            bounds: f.measurements().iter().map(|m| default_bound(m.name)).collect(),
+            bounds: f
+                .measurements()
+                .iter()
+                .map(|m| default_bound(m.name))
+                .collect(),
             max_gap: DEFAULT_MAX_GAP,
             tick: None,
             timing: Timing::default(),
@@ -351,12 +352,16 @@ fn check(v: f64, ok: bool, what: &str) -> Result<(), String> {
     if ok {
         Ok(())
     } else {
-        Err(format!("{v} is not {what}"))
+        Err(format!("{} is not {what}", num(v)))
     }
 }
 
 fn positive_finite(v: f64) -> Result<(), String> {
-    check(v, v > 0.0 && v.is_finite(), "a positive finite number (> 0)")
+    check(
+        v,
+        v > 0.0 && v.is_finite(),
+        "a positive finite number (> 0)",
+    )
 }
 
 fn non_negative_finite(v: f64) -> Result<(), String> {
@@ -372,18 +377,15 @@ fn positive_or_inf(v: f64) -> Result<(), String> {
     check(v, v > 0.0, "a positive number (> 0, or inf for none)")
 }
 
-/// Checks every value with `rule`, naming the element of a list.
-fn check_all(vals: &[f64], rule: fn(f64) -> Result<(), String>) -> Result<(), String> {
-    for (i, &v) in vals.iter().enumerate() {
-        rule(v).map_err(|e| {
-            if vals.len() > 1 {
-                format!("element {i}: {e}")
-            } else {
-                e
-            }
-        })?;
+/// Checks every given value with `rule`, naming the element of a list.
+fn check_values(v: &Values, rule: fn(f64) -> Result<(), String>) -> Result<(), String> {
+    match v {
+        Values::One(x) => rule(*x),
+        Values::Many(xs) => xs
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, &x)| rule(x).map_err(|e| format!("element {i} (0-based): {e}"))),
     }
-    Ok(())
 }
 
 /// The quaternion state blocks of `f` (from its spec source).
@@ -428,7 +430,10 @@ impl RunConfig {
         let text = String::from_utf8(bytes).map_err(|e| {
             let head = &e.as_bytes()[..e.utf8_error().valid_up_to()];
             let line = head.iter().filter(|&&b| b == b'\n').count() + 1;
-            format!("{}:{line}: not UTF-8 text: expected a TOML file", file.display())
+            format!(
+                "{}:{line}: not UTF-8 text: expected a TOML file",
+                file.display()
+            )
         })?;
         Self::parse(&text).map_err(|e| e.in_file(file))
     }
@@ -496,8 +501,8 @@ impl RunConfig {
                 )
             })?;
             let mut vals = vec![0.0; slot.len()];
-            v.fill(&mut vals)
-                .and_then(|()| check_all(&vals, rule))
+            check_values(v, rule)
+                .and_then(|()| v.fill(&mut vals))
                 .map_err(|e| self.error(key.clone(), e))?;
             slot.copy_from_slice(&vals);
         }
@@ -517,8 +522,8 @@ impl RunConfig {
             let key = format!("init.{sel}");
             let idx = self.states(f, sel, key.clone())?;
             let mut vals = vec![0.0; idx.len()];
-            v.fill(&mut vals)
-                .and_then(|()| check_all(&vals, finite))
+            check_values(v, finite)
+                .and_then(|()| v.fill(&mut vals))
                 .map_err(|e| self.error(key.clone(), e))?;
             for (i, val) in idx.into_iter().zip(vals) {
                 if let Some(x) = f.state_mut().get_mut(i) {
@@ -542,9 +547,10 @@ impl RunConfig {
                 return Err(self.error(
                     key,
                     format!(
-                        "the quaternion `{}` would be {block:?}: expected a non-zero \
+                        "the quaternion `{}` would be [{}]: expected a non-zero \
                          quaternion (scalar first, e.g. [1, 0, 0, 0]; it is normalised)",
-                        q.name
+                        q.name,
+                        block.iter().map(|&v| num(v)).collect::<Vec<_>>().join(", ")
                     ),
                 ));
             }
@@ -562,8 +568,8 @@ impl RunConfig {
             let key = format!("init_var.{sel}");
             let idx = self.states(f, sel, key.clone())?;
             let mut vals = vec![0.0; idx.len()];
-            v.fill(&mut vals)
-                .and_then(|()| check_all(&vals, positive_finite))
+            check_values(v, positive_finite)
+                .and_then(|()| v.fill(&mut vals))
                 .map_err(|e| self.error(key.clone(), e))?;
             for (i, val) in idx.into_iter().zip(vals) {
                 if let Some(d) = diag.get_mut(i) {

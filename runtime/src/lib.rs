@@ -17,3 +17,4 @@ pub mod run;
 pub mod score;
 pub mod sim;
 pub mod spec;
+pub mod text;

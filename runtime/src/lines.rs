@@ -197,16 +197,6 @@ fn fill<R: BufRead>(r: &mut R) -> std::io::Result<&[u8]> {
     r.fill_buf()
 }
 
-/// At most 60 characters of `s`, control characters escaped, for echoing input in a
-/// message.
-pub fn excerpt(s: &str) -> String {
-    let mut out: String = s.chars().take(60).flat_map(char::escape_debug).collect();
-    if s.chars().nth(60).is_some() {
-        out.push('…');
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,7 +225,10 @@ mod tests {
         assert_eq!(all(b"\xEF\xBB\xBF"), [ok(1, "")]);
         // A BOM is dropped on the first line only.
         assert_eq!(all(b"a\n\xEF\xBB\xBFb")[1].0, 2);
-        assert!(all(b"a\n\xEF\xBB\xBFb")[1].1.as_ref().is_ok_and(|s| s.starts_with('\u{feff}')));
+        assert!(all(b"a\n\xEF\xBB\xBFb")[1]
+            .1
+            .as_ref()
+            .is_ok_and(|s| s.starts_with('\u{feff}')));
     }
 
     #[test]
@@ -247,7 +240,5 @@ mod tests {
         assert_eq!(lines[1], ok(2, "next"));
         assert_eq!(lines[2], (3, Err(BadLine::NotUtf8 { at: 0 })));
         assert_eq!(lines[3], ok(4, "last"));
-        assert_eq!(excerpt("a\u{feff}b"), "a\\u{feff}b");
-        assert_eq!(excerpt(&"y".repeat(100)).chars().count(), 61);
     }
 }

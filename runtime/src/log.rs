@@ -10,7 +10,8 @@ use std::fmt;
 use std::io::{BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::lines::{excerpt, BadLine, LineReader};
+use crate::lines::{BadLine, LineReader};
+use crate::text::excerpt;
 
 /// The exact header of a sensor log.
 pub const LOG_HEADER: &str = "t,sensor,x,y,z";
@@ -117,7 +118,10 @@ fn open(file: &Path) -> Result<Reader, FileError> {
 }
 
 /// Advances `r` to its next non-blank line (see [`LineReader::advance_nonblank`]).
-fn next_line(file: &Path, r: &mut Reader) -> Result<Option<(usize, Result<(), BadLine>)>, FileError> {
+fn next_line(
+    file: &Path,
+    r: &mut Reader,
+) -> Result<Option<(usize, Result<(), BadLine>)>, FileError> {
     r.advance_nonblank().map_err(|e| io_error(file, &e))
 }
 
@@ -158,7 +162,9 @@ fn parse_sample(text: &str, line: usize, log: &mut SensorLog) -> Result<Sample, 
     for (slot, (field, axis)) in v.iter_mut().zip(fields[2..].iter().zip(["x", "y", "z"])) {
         let value = number(field, axis)?;
         if value.is_infinite() {
-            return Err(format!("{axis}: infinite value (expected a finite number, or NaN for a missing axis)"));
+            return Err(format!(
+                "{axis}: infinite value (expected a finite number, or NaN for a missing axis)"
+            ));
         }
         *slot = value;
     }

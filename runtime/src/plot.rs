@@ -11,6 +11,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::log::Table;
+use crate::text::excerpt;
 
 /// At most this many points per curve (rows are decimated evenly).
 const MAX_POINTS: usize = 2000;
@@ -214,7 +215,10 @@ pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<Pa
     register_font();
     let figs = figures(est);
     if figs.is_empty() {
-        let have: Vec<&str> = est.columns.iter().map(|c| excerpt_name(c)).take(20).collect();
+        let mut have: Vec<String> = est.columns.iter().take(20).map(|c| excerpt(c)).collect();
+        if est.columns.len() > 20 {
+            have.push(format!("… ({} columns)", est.columns.len()));
+        }
         return Err(format!(
             "nothing to plot: expected some of the columns {}; the file has {}",
             plotted_columns(),
@@ -234,14 +238,6 @@ pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<Pa
         written.push(file);
     }
     Ok(written)
-}
-
-/// A column name cut for a message.
-fn excerpt_name(c: &str) -> &str {
-    match c.char_indices().nth(40) {
-        Some((i, _)) => &c[..i],
-        None => c,
-    }
 }
 
 #[cfg(test)]
@@ -279,7 +275,10 @@ mod tests {
         let t = Table::new(vec!["speed".into(), "depth".into()]);
         let dir = std::env::temp_dir().join(format!("runtime_plot_none_{}", std::process::id()));
         let e = plot_run(&t, None, &dir).expect_err("nothing to plot");
-        assert!(e.contains("nothing to plot") && e.contains("speed, depth"), "{e}");
+        assert!(
+            e.contains("nothing to plot") && e.contains("speed, depth"),
+            "{e}"
+        );
         assert!(!dir.exists(), "nothing created");
     }
 

@@ -32,6 +32,7 @@ pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
 use crate::filter::{DynFilter, Innovation, Reject};
 use crate::log::{estimate_columns, FileError, Sample, SensorLog, Table};
 use crate::plausible::plausible;
+use crate::text::num;
 
 /// What happened to one measurement row over a run.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -96,7 +97,14 @@ impl fmt::Display for RunResult {
         writeln!(
             f,
             "{:<14}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10}",
-            "row", "accepted", "gated", "range", "other", "missing", "disabled", "not due",
+            "row",
+            "accepted",
+            "gated",
+            "range",
+            "other",
+            "missing",
+            "disabled",
+            "not due",
             "mean NIS"
         )?;
         for r in &self.rows {
@@ -219,16 +227,6 @@ pub fn steps_for(dt: f64, max_gap: f64) -> Option<u64> {
     let steps = (dt / MAX_STEP).ceil().max(1.0);
     // `dt ≤ max_gap ≤ MAX_GAP_LIMIT` in a checked plan; the cast saturates otherwise.
     Some(steps as u64)
-}
-
-/// A number for a message: plain for ordinary magnitudes, scientific otherwise.
-fn num(x: f64) -> String {
-    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
-        let s = format!("{x:.6}");
-        s.trim_end_matches('0').trim_end_matches('.').to_owned()
-    } else {
-        format!("{x:e}")
-    }
 }
 
 /// The first sign that `f` is broken: a non-finite state element, or a variance that is
@@ -413,7 +411,10 @@ impl Loop<'_> {
         let mut out = [Err(Reject::Disabled); 3];
         let name = self.meas_names.get(k).copied();
         if let (true, Some(name)) = (all_due, name) {
-            if self.f.update_measurement(name, ys, &self.u, &mut out[..len]) {
+            if self
+                .f
+                .update_measurement(name, ys, &self.u, &mut out[..len])
+            {
                 for (j, r) in out[..len].iter().enumerate() {
                     if let Some(st) = self.result.rows.get_mut(first + j) {
                         st.count(*r);

@@ -82,8 +82,9 @@ fn check_duration(total: f64, what: &str) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!(
-            "{what}: the profile lasts {total:.0} s; the simulator's limit is {MAX_DURATION:.0} s \
-             (one hour)"
+            "{what}: the profile lasts {} s; the simulator's limit is {MAX_DURATION:.0} s \
+             (one hour)",
+            crate::text::num(total)
         ))
     }
 }
@@ -583,8 +584,16 @@ mod tests {
 
     #[test]
     fn profiles_longer_than_an_hour_are_refused_before_anything_is_built() {
-        assert!(parse_profile("box:42+rest:28", 1).is_ok(), "the README's hour");
-        for p in ["rest:1e300", "rest:3601", "box:1000000000000000000", "box:42+rest:29"] {
+        assert!(
+            parse_profile("box:42+rest:28", 1).is_ok(),
+            "the README's hour"
+        );
+        for p in [
+            "rest:1e300",
+            "rest:3601",
+            "box:1000000000000000000",
+            "box:42+rest:29",
+        ] {
             let e = parse_profile(p, 1).expect_err(p);
             assert!(e.contains("limit is 3600 s"), "{p}: {e}");
         }
