@@ -265,9 +265,26 @@ impl Positions {
                 key: k.span(),
                 value: v.span(),
             });
-            if let toml::de::DeValue::Table(t) = v.get_ref() {
-                self.walk(&path, t);
+            self.walk_value(&path, v.get_ref());
+        }
+    }
+
+    /// Records the elements of an array value as `path[i]`, and walks nested tables.
+    fn walk_value(&mut self, path: &str, v: &toml::de::DeValue<'_>) {
+        match v {
+            toml::de::DeValue::Table(t) => self.walk(path, t),
+            toml::de::DeValue::Array(a) => {
+                for (i, e) in a.into_iter().enumerate() {
+                    let path = format!("{path}[{i}]");
+                    self.entries.push(Entry {
+                        path: path.clone(),
+                        key: e.span(),
+                        value: e.span(),
+                    });
+                    self.walk_value(&path, e.get_ref());
+                }
             }
+            _ => {}
         }
     }
 
@@ -292,12 +309,14 @@ impl Positions {
             .min_by_key(|e| e.value.end - e.value.start)
     }
 
-    /// The value's position of key `path` (0:0 when unknown).
-    fn of(&self, path: &str) -> (usize, usize) {
+    /// The position of key `path`'s value, or of the key itself (0:0 when unknown).
+    fn of(&self, path: &str, at_key: bool) -> (usize, usize) {
         self.entries
             .iter()
             .find(|e| e.path == path)
-            .map_or((0, 0), |e| self.line_col(e.value.start))
+            .map_or((0, 0), |e| {
+                self.line_col(if at_key { e.key.start } else { e.value.start })
+            })
     }
 }
 
@@ -443,9 +462,18 @@ impl RunConfig {
         Self::parse(text).map_err(String::from)
     }
 
-    /// An error at key `key` (located when the config came from text).
+    /// An error in the value of key `key` (located when the config came from text).
     fn error(&self, key: String, reason: impl Into<String>) -> ConfigError {
-        let (line, column) = self.positions.of(&key);
+        self.error_at(key, reason, false)
+    }
+
+    /// An error in the name of key `key` (an unknown parameter, state, measurement).
+    fn name_error(&self, key: String, reason: impl Into<String>) -> ConfigError {
+        self.error_at(key, reason, true)
+    }
+
+    fn error_at(&self, key: String, reason: impl Into<String>, at_key: bool) -> ConfigError {
+        let (line, column) = self.positions.of(&key, at_key);
         ConfigError {
             line,
             column,
@@ -459,13 +487,13 @@ impl RunConfig {
         self.apply_params(f)?;
         self.apply_init(f)?;
         self.apply_init_var(f)?;
-        for sel in &self.disable {
-            for r in self.rows(f, sel, "disable".into())? {
+        for (i, sel) in self.disable.iter().enumerate() {
+            for r in self.rows(f, sel, format!("disable[{i}]"))? {
                 f.set_row_enabled(r, false);
             }
         }
-        for sel in &self.inhibit {
-            for i in self.states(f, sel, "inhibit".into())? {
+        for (k, sel) in self.inhibit.iter().enumerate() {
+            for i in self.states(f, sel, format!("inhibit[{k}]"))? {
                 f.set_inhibited(i, true);
             }
         }
@@ -495,7 +523,7 @@ impl RunConfig {
                 ParamKind::Spec => finite,
             };
             let slot = f.param_mut(field).ok_or_else(|| {
-                self.error(
+                self.name_error(
                     key.clone(),
                     format!("`{name}` has no such parameter (known: {known})"),
                 )
@@ -510,7 +538,7 @@ impl RunConfig {
             let key = format!("gate.{m}");
             positive_or_inf(gamma).map_err(|e| self.error(key.clone(), e))?;
             let slot = f.param_mut(&format!("gate_{m}")).ok_or_else(|| {
-                self.error(key.clone(), format!("`{name}` has no measurement `{m}`"))
+                self.name_error(key.clone(), format!("`{name}` has no measurement `{m}`"))
             })?;
             slot.iter_mut().for_each(|s| *s = gamma);
         }
@@ -588,7 +616,7 @@ impl RunConfig {
             positive_or_inf(b).map_err(|e| self.error(key.clone(), e))?;
             let k = meas.iter().position(|r| r.name == m).ok_or_else(|| {
                 let names: Vec<&str> = meas.iter().map(|r| r.name).collect();
-                self.error(
+                self.name_error(
                     key.clone(),
                     format!(
                         "`{}` has no measurement `{m}` (known: {})",
@@ -624,7 +652,7 @@ impl RunConfig {
     fn states(&self, f: &dyn DynFilter, sel: &str, key: String) -> Result<Vec<usize>, ConfigError> {
         select_states(f, sel).ok_or_else(|| {
             let blocks: Vec<&str> = f.blocks().iter().map(|b| b.name).collect();
-            self.error(
+            self.name_error(
                 key,
                 format!(
                     "`{}` has no state block or element `{sel}` (blocks: {})",
@@ -638,7 +666,7 @@ impl RunConfig {
     fn rows(&self, f: &dyn DynFilter, sel: &str, key: String) -> Result<Vec<usize>, ConfigError> {
         select_rows(f, sel).ok_or_else(|| {
             let meas: Vec<&str> = f.measurements().iter().map(|m| m.name).collect();
-            self.error(
+            self.name_error(
                 key,
                 format!(
                     "`{}` has no measurement or row `{sel}` (measurements: {})",
@@ -647,5 +675,146 @@ impl RunConfig {
                 ),
             )
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::by_name;
+
+    /// Parses and applies `text` to the tracking filter.
+    fn outcome(text: &str) -> Result<Plan, ConfigError> {
+        let cfg = RunConfig::parse(text)?;
+        let mut f = by_name("tracking").expect("tracking");
+        cfg.apply(&mut *f)
+    }
+
+    #[test]
+    fn every_error_is_located_by_line_column_and_key() {
+        // (config, line, column, key, part of the reason)
+        let cases: &[(&str, usize, usize, &str, &str)] = &[
+            ("[init_var]\nb_g = -1", 2, 7, "init_var.b_g", "positive"),
+            (
+                "[init_var]\nb_g = [1, 0, 1]",
+                2,
+                7,
+                "init_var.b_g",
+                "element 1",
+            ),
+            ("[params]\nr_mag = 0", 2, 9, "params.r_mag", "positive"),
+            ("[params]\nq_b_g = -1e-9", 2, 9, "params.q_b_g", "≥ 0"),
+            ("[params]\ng0 = nan", 2, 6, "params.g0", "finite"),
+            (
+                "[params]\nm_ned = [1, inf, 0]",
+                2,
+                9,
+                "params.m_ned",
+                "finite",
+            ),
+            (
+                "[params]\ngate_mag = nan",
+                2,
+                12,
+                "params.gate_mag",
+                "positive",
+            ),
+            (
+                "[params]\nS_a = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]",
+                2,
+                8,
+                "params.S_a[0]",
+                "nested list",
+            ),
+            (
+                "[init]\nq = [0, 0, 0, 0]",
+                2,
+                5,
+                "init.q",
+                "non-zero quaternion",
+            ),
+            ("[init]\nq_0 = 0.0", 2, 7, "init.q_0", "non-zero quaternion"),
+            ("[init]\nw = [1, 2, nan]", 2, 5, "init.w", "finite"),
+            ("[gate]\nmag = nan", 2, 7, "gate.mag", "positive"),
+            ("[gate]\nmag = -1", 2, 7, "gate.mag", "positive"),
+            (
+                "[schedule]\naccel_x = { every = 0 }",
+                2,
+                21,
+                "schedule.accel_x.every",
+                "every ≥ 1",
+            ),
+            (
+                "[schedule]\naccel_x = { every = -1 }",
+                2,
+                21,
+                "schedule.accel_x.every",
+                "u32",
+            ),
+            (
+                "[schedule]\nsonar = { every = 2 }",
+                2,
+                1,
+                "schedule.sonar",
+                "sonar",
+            ),
+            ("max_gap = 0", 1, 11, "max_gap", "(0, 60]"),
+            ("max_gap = 1e300", 1, 11, "max_gap", "1e300 is not"),
+            ("[bound]\ngyro = nan", 2, 8, "bound.gyro", "positive"),
+            ("[bound]\nsonar = 3", 2, 1, "bound.sonar", "no measurement"),
+            ("[init]\nzz = 3", 2, 1, "init.zz", "no state block"),
+            ("inhibit = [\"b_g\", \"zz\"]", 1, 18, "inhibit[1]", "zz"),
+            ("disable = [\"sonar\"]", 1, 12, "disable[0]", "sonar"),
+            (
+                "[params]\nm_ned = [1, \"a\", 3]",
+                2,
+                13,
+                "params.m_ned[1]",
+                "expected a number",
+            ),
+            ("tick = 3", 1, 8, "tick", "expected a string"),
+            ("\n\nunknown = 1", 3, 1, "unknown", "unknown field"),
+            ("[params\n", 1, 8, "", "expected `]`"),
+            (
+                "[params]\nnope = 1",
+                2,
+                1,
+                "params.nope",
+                "no such parameter",
+            ),
+        ];
+        for &(text, line, column, key, reason) in cases {
+            let e = outcome(text).expect_err(text);
+            assert_eq!(
+                (e.line, e.column, e.key.as_str()),
+                (line, column, key),
+                "{text:?}: {e}"
+            );
+            assert!(e.reason.contains(reason), "{text:?}: {e}");
+            assert!(!e.reason.contains("untagged"), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn quaternions_are_normalised_and_inf_means_no_gate_or_bound() {
+        let cfg =
+            RunConfig::parse("[init]\nq = [2, 0, 0, 0]\n[gate]\nmag = inf\n[bound]\ngyro = inf")
+                .expect("parses");
+        let mut f = by_name("tracking").expect("tracking");
+        let plan = cfg.apply(&mut *f).expect("applies");
+        assert_eq!(&f.state()[9..13], &[1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(plan.bounds[0], f64::INFINITY);
+        assert_eq!(plan.bounds[2], default_bound("mag"));
+        assert_eq!(plan.max_gap, DEFAULT_MAX_GAP);
+        let e = ConfigError {
+            line: 2,
+            column: 7,
+            key: "gate.mag".into(),
+            reason: "bad".into(),
+        };
+        assert_eq!(
+            e.in_file(std::path::Path::new("run.toml")),
+            "run.toml:2:7: gate.mag: bad"
+        );
     }
 }

@@ -7,7 +7,7 @@
 //! counts malformed rows instead.
 
 use std::fmt;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use crate::lines::{BadLine, LineReader};
@@ -118,9 +118,9 @@ fn open(file: &Path) -> Result<Reader, FileError> {
 }
 
 /// Advances `r` to its next non-blank line (see [`LineReader::advance_nonblank`]).
-fn next_line(
+fn next_line<R: BufRead>(
     file: &Path,
-    r: &mut Reader,
+    r: &mut LineReader<R>,
 ) -> Result<Option<(usize, Result<(), BadLine>)>, FileError> {
     r.advance_nonblank().map_err(|e| io_error(file, &e))
 }
@@ -188,7 +188,15 @@ fn line_error(file: &Path, line: usize, reason: impl fmt::Display) -> FileError 
 /// and counted with [`BadRows::Skip`]) without reading further. Returns the log and the
 /// number of skipped rows. The header must be right in either mode.
 pub fn read_log(file: &Path, bad: BadRows) -> Result<(SensorLog, usize), FileError> {
-    let mut r = open(file)?;
+    read_log_from(file, open(file)?, bad)
+}
+
+/// [`read_log`] from a stream (`file` names it in errors).
+pub fn read_log_from<R: BufRead>(
+    file: &Path,
+    mut r: LineReader<R>,
+    bad: BadRows,
+) -> Result<(SensorLog, usize), FileError> {
     match next_line(file, &mut r)? {
         Some((_, Ok(()))) if r.text().trim() == LOG_HEADER => {}
         Some((n, Ok(()))) => {
@@ -461,5 +469,94 @@ mod tests {
         assert!(text.starts_with("t,q_0,b_g_2,var_q_0,var_b_g_2\n"));
         assert_eq!(read_table(&q).expect("read"), t);
         assert_eq!(t.at(1, 1.0), Some(0.5));
+    }
+
+    #[test]
+    fn bom_and_cr_only_logs_read_like_plain_ones() {
+        let plain = "t,sensor,x,y,z\n0,gyro,1,2,3\n0.04,mag,0.25,0.5,1e-3\n";
+        let (want, _) = read_log(&temp("plain.csv", plain), BadRows::Fail).expect("plain");
+        for (name, text) in [
+            ("bom.csv", format!("\u{feff}{plain}")),
+            ("cr.csv", plain.replace('\n', "\r")),
+            ("crlf.csv", plain.replace('\n', "\r\n")),
+        ] {
+            let (log, _) = read_log(&temp(name, &text), BadRows::Fail).expect(name);
+            assert_eq!(log, want, "{name}");
+        }
+        // A CR-only log with a bad row points at that row, not at the whole file.
+        let p = temp(
+            "crbad.csv",
+            "t,sensor,x,y,z\r0,gyro,1,2,3\r0.04,gyro,zz,1,1\r",
+        );
+        let e = read_log(&p, BadRows::Fail).expect_err("bad row");
+        assert_eq!(e.line, 3, "{e}");
+        assert!(e.reason.len() < 200, "{e}");
+    }
+
+    #[test]
+    fn non_utf8_and_overlong_rows_are_refused_at_their_line_or_skipped() {
+        let mut bytes = b"t,sensor,x,y,z\n0,gyro,1,2,3\n0.04,gyro,\xff,1,1\n".to_vec();
+        bytes.extend(vec![b'7'; crate::lines::MAX_LINE_BYTES + 1]);
+        bytes.extend(b"\n0.08,gyro,1,2,3\n");
+        let p = temp("nonutf8.csv", "");
+        std::fs::write(&p, &bytes).expect("write");
+        let e = read_log(&p, BadRows::Fail).expect_err("not UTF-8");
+        assert_eq!(e.line, 3, "{e}");
+        assert!(e.reason.contains("not UTF-8"), "{e}");
+        let (log, skipped) = read_log(&p, BadRows::Skip).expect("skips");
+        assert_eq!((log.samples.len(), skipped), (2, 2));
+        assert_eq!(log.samples[1].line, 5);
+    }
+
+    /// A stream that counts the bytes read from it.
+    struct Counting<'a> {
+        inner: &'a [u8],
+        read: std::rc::Rc<std::cell::Cell<usize>>,
+    }
+
+    impl std::io::Read for Counting<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let n = self.inner.read(buf)?;
+            self.read.set(self.read.get() + n);
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn a_garbage_log_is_refused_at_its_first_line_without_reading_the_rest() {
+        // 8 MB of pseudo-random bytes (a xorshift), newlines included.
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        let garbage: Vec<u8> = (0..8 << 20)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x as u8
+            })
+            .collect();
+        for bad in [BadRows::Fail, BadRows::Skip] {
+            let read = std::rc::Rc::new(std::cell::Cell::new(0));
+            let stream = Counting {
+                inner: &garbage,
+                read: read.clone(),
+            };
+            let r = LineReader::new(BufReader::new(stream));
+            let e = read_log_from(Path::new("garbage.csv"), r, bad).expect_err("garbage");
+            assert!(e.line >= 1 && e.line <= 2, "{e}");
+            assert!(
+                read.get() <= crate::lines::MAX_LINE_BYTES + 16 * 1024,
+                "{}",
+                read.get()
+            );
+        }
+    }
+
+    #[test]
+    fn tables_stream_too_and_refuse_bad_rows_at_their_line() {
+        let p = temp("table.csv", "\u{feff}t,q_0\r0,1\r0.04,x\r");
+        let e = read_table(&p).expect_err("bad");
+        assert_eq!(e.line, 3, "{e}");
+        let p = temp("table_ok.csv", "t,q_0\r\n0,1\r\n");
+        assert_eq!(read_table(&p).expect("reads").rows, [vec![1.0]]);
     }
 }

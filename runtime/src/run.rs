@@ -635,4 +635,110 @@ mod tests {
         assert_eq!(r.ignored, vec![("sonar".to_owned(), 10)]);
         assert!(by("gyro_x").mean_nis().is_finite());
     }
+
+    /// A log of gyro ticks at `times` (lines 2, 3, …, as in a file).
+    fn ticks(times: &[f64]) -> SensorLog {
+        let mut log = SensorLog::default();
+        for (k, &t) in times.iter().enumerate() {
+            log.push(t, "gyro", [0.0; 3]);
+            if let Some(s) = log.samples.last_mut() {
+                s.line = k + 2;
+            }
+        }
+        log
+    }
+
+    fn run_default(name: &str, log: &SensorLog) -> Result<RunResult, RunError> {
+        let mut f = by_name(name).expect("filter");
+        let plan = RunConfig::default().apply(&mut *f).expect("applies");
+        run(&mut *f, log, &plan, &mut |_, _| {})
+    }
+
+    #[test]
+    fn spans_are_bridged_in_a_bounded_number_of_steps() {
+        assert_eq!(steps_for(0.04, DEFAULT_MAX_GAP), Some(1));
+        assert_eq!(steps_for(1.9, DEFAULT_MAX_GAP), Some(19));
+        assert_eq!(steps_for(MAX_GAP_LIMIT, MAX_GAP_LIMIT), Some(600));
+        assert_eq!(steps_for(-1.0, DEFAULT_MAX_GAP), Some(0));
+        for dt in [2.1, 1e9, 1e300, f64::INFINITY, f64::NAN] {
+            assert_eq!(steps_for(dt, DEFAULT_MAX_GAP), None, "{dt}");
+        }
+        // Deterministic: a 1.9 s gap costs 1 + 19 predictions after the first tick.
+        let r = run_default("tracking", &ticks(&[0.0, 0.04, 1.94])).expect("runs");
+        assert_eq!((r.ticks, r.predictions), (3, 20));
+    }
+
+    #[test]
+    fn a_gap_over_the_limit_stops_the_run_at_its_line() {
+        for far in [2.5, 1000.0, 1e9, 1e300] {
+            let e = run_default("tracking", &ticks(&[0.0, 0.04, far, far + 0.04]))
+                .expect_err("refused");
+            assert_eq!(e.at.map(|a| a.line), Some(4), "{e}");
+            assert!(e.reason.contains("exceeds the limit of 2 s"), "{e}");
+            assert!(e.reason.contains("line 3"), "{e}");
+            let located = e.in_file(Path::new("log.csv")).to_string();
+            assert!(located.starts_with("log.csv:4: a gap of"), "{located}");
+        }
+        // A longer limit in the config lets a 50 s gap through.
+        let mut f = by_name("tracking").expect("filter");
+        let plan = RunConfig::from_toml("max_gap = 60")
+            .expect("parses")
+            .apply(&mut *f)
+            .expect("applies");
+        let r = run(&mut *f, &ticks(&[0.0, 50.0]), &plan, &mut |_, _| {}).expect("runs");
+        assert_eq!(r.predictions, 500);
+        assert!(r.estimates.rows.iter().flatten().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn absurd_values_are_out_of_range_and_the_filter_keeps_running() {
+        let mut log = ticks(&[0.0, 0.04, 0.08, 0.12]);
+        log.push(0.05, "gyro", [1e308, 0.0, 0.0]);
+        log.push(0.06, "accel", [0.0, -1e154, -9.81]);
+        log.push(0.07, "mag", [f64::NAN, 1e300, 0.5]);
+        let r = run_default("tracking", &log).expect("runs");
+        let by = |n: &str| r.rows.iter().find(|s| s.name == n).expect("row");
+        assert_eq!(by("gyro_x").out_of_range, 1);
+        assert_eq!(by("accel_y").out_of_range, 1);
+        assert_eq!((by("mag_x").missing, by("mag_y").out_of_range), (1, 1));
+        assert_eq!(by("accel_z").accepted, 1);
+        assert!(r.estimates.rows.iter().flatten().all(|v| v.is_finite()));
+        // A config bound rejects what the default lets through.
+        let mut f = by_name("tracking").expect("filter");
+        let plan = RunConfig::from_toml("[bound]\ngyro = 0.5")
+            .expect("parses")
+            .apply(&mut *f)
+            .expect("applies");
+        let mut log = ticks(&[0.0]);
+        log.push(0.0, "gyro", [1.0, 0.1, 0.1]);
+        let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
+        assert_eq!(r.rows[0].out_of_range, 1);
+        assert_eq!(r.rows[1].accepted, 2);
+    }
+
+    #[test]
+    fn a_broken_filter_stops_the_run_naming_the_line_and_the_culprit() {
+        let mut f = by_name("tracking").expect("filter");
+        assert_eq!(health(&*f), Ok(()));
+        f.state_mut()[9] = f64::NAN;
+        let e = health(&*f).expect_err("NaN");
+        assert!(e.contains("`q_0` is NaN"), "{e}");
+        let mut f = by_name("tracking").expect("filter");
+        let mut diag: Vec<f64> = (0..19).map(|i| f.variance(i)).collect();
+        diag[17] = -1e-3;
+        f.set_diagonal_covariance(&diag);
+        let e = health(&*f).expect_err("negative");
+        assert!(e.contains("var_b_g_1") && e.contains("negative"), "{e}");
+        // A finite but absurd initial rate overflows P at the first prediction: the run
+        // stops at that tick's line instead of writing non-finite estimates.
+        let mut f = by_name("tracking").expect("filter");
+        let plan = RunConfig::from_toml("[init]\nw = 1e200")
+            .expect("parses")
+            .apply(&mut *f)
+            .expect("applies");
+        let e =
+            run(&mut *f, &ticks(&[0.0, 0.04, 0.08]), &plan, &mut |_, _| {}).expect_err("broken");
+        assert!(e.reason.contains("filter is broken"), "{e}");
+        assert_eq!(e.at.map(|a| a.line), Some(3), "{e}");
+    }
 }
