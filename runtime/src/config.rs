@@ -763,7 +763,7 @@ mod tests {
             ("[bound]\ngyro = nan", 2, 8, "bound.gyro", "positive"),
             ("[bound]\nsonar = 3", 2, 1, "bound.sonar", "no measurement"),
             ("[init]\nzz = 3", 2, 1, "init.zz", "no state block"),
-            ("inhibit = [\"b_g\", \"zz\"]", 1, 18, "inhibit[1]", "zz"),
+            ("inhibit = [\"b_g\", \"zz\"]", 1, 19, "inhibit[1]", "zz"),
             ("disable = [\"sonar\"]", 1, 12, "disable[0]", "sonar"),
             (
                 "[params]\nm_ned = [1, \"a\", 3]",
