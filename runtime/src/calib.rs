@@ -218,7 +218,7 @@ fn solve(kind: Kind, data: &[V3], start: Vec<f64>) -> Result<Solution, String> {
         .ok_or("the fit ended on a non-finite Jacobian")?;
     let cov = jtj
         .try_inverse()
-        .ok_or("the readings do not determine the sphere (singular normal matrix)")?;
+        .ok_or_else(|| format!("the readings do not determine the sphere: {COVERAGE}"))?;
     let se = (0..n)
         .map(|i| (cov[(i, i)] * sigma2).max(0.0).sqrt())
         .collect();
