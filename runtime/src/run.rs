@@ -1,27 +1,53 @@
 //! The run loop of the report's Figure 6, generic over every generated filter: predict at
 //! each IMU tick, fuse each measurement row as its sample arrives (in time order), under
-//! the row mask, the fusion schedule, state inhibition and the innovation gate; keep
-//! per-row statistics (accepted, rejected by reason, mean normalised innovation squared).
+//! the row mask, the fusion schedule, state inhibition, the plausibility bound and the
+//! innovation gate; keep per-row statistics (accepted, rejected by reason, mean normalised
+//! innovation squared).
 //!
-//! [`RunConfig`] is the TOML file of `estc run --config`:
+//! [`RunConfig`] is the TOML file of `estc run --config` (parsed and checked in
+//! [`crate::config`]):
 //!
 //! ```toml
 //! tick = "gyro"                    # the sensor whose samples are the IMU ticks
 //! timing = "at_arrival"            # or "at_last_tick": see [`Timing`]
+//! max_gap = 2.0                    # the longest span predicted over [s], ≤ 60
 //! disable = ["gyro_z", "accel_z"]  # rows or whole measurements not fused
 //! inhibit = ["b_g"]                # state blocks or elements frozen (gain forced to 0)
 //! [params]                         # any Params field: spec parameters, q_<block>
 //! m_ned = [0.454, 0.0, 0.891]      # (noise density), r_<measurement> (variance),
-//! r_mag = 2e-3                     # gate_<measurement>; a single number fills a block
+//! r_mag = 2e-3                     # gate_<measurement>; a single number fills a block,
+//! S_a = [1, 0, 0, 0, 1, 0, 0, 0, 1] # a matrix is a flat list, row-major
 //! [init]                           # initial state, by block or element
-//! q = [1, 0, 0, 0]
+//! q = [1, 0, 0, 0]                 # (a quaternion is normalised; zero is refused)
 //! [init_var]                       # initial variances (diagonal of P0)
 //! b_g = 1e-3
 //! [gate]                           # innovation gates γ (ν² > γ·s rejects), by measurement
 //! mag = 16.0
+//! [bound]                          # plausibility: |y| above it is "out of range"
+//! gyro = 35.0                      # (defaults in [`crate::plausible`])
 //! [schedule]                       # decimation: fused when (tick + phase) % every == 0
 //! accel_x = { every = 3, phase = 0 }
 //! ```
+//!
+//! Checks, each error naming the config file, line, column and key: every number finite
+//! (`inf` only for a gate or a bound: none), variances (`r_*`) and initial variances > 0,
+//! noise densities (`q_*`) ≥ 0, gates and bounds > 0, `every ≥ 1`, `0 < max_gap ≤ 60`, a
+//! quaternion state non-zero; names must exist in the filter, lists have the block's length.
+//!
+//! Limits of a run (it never loops without end, nor ends with exit 0 on a broken state):
+//! - a span of `dt` between the filter's time and the next tick (or measurement fused at
+//!   arrival) is predicted in `⌈dt / 0.1 s⌉` equal steps ([`MAX_STEP`]); a span longer
+//!   than `max_gap` (default [`DEFAULT_MAX_GAP`] = 2 s, at most [`MAX_GAP_LIMIT`] = 60 s)
+//!   stops the run with `log:line: a gap of N s between samples (…) exceeds the limit of
+//!   M s` — a far-off timestamp (1e300) or an IMU dropout is an error at its line, never
+//!   millions of predictions, nor the negative variances of a 1,000 s prediction;
+//! - after every sample the state and the diagonal of P must be finite and the variances
+//!   non-negative ([`health`]): otherwise the run stops at that sample's line, naming the
+//!   element, and no estimate file is written;
+//! - a row whose `|y|` exceeds its measurement's bound is not fused and counted "range".
+//!
+//! Samples are taken in time order (the file order kept for equal times), so a log need
+//! not be sorted: a sample out of order is fused at its time.
 
 use std::fmt;
 use std::path::Path;
