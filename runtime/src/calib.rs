@@ -255,7 +255,9 @@ pub fn fit_mag(readings: &[V3]) -> Result<MagFit, String> {
     let rho = (h[0] + h[1] + h[2]) / 3.0;
     let Solution { p, se, rms } = solve(Kind::Mag, readings, vec![c[0], c[1], c[2], rho])?;
     let radius = p[3].abs();
-    if !(rms <= MAX_RELATIVE_RMS * radius) {
+    // Written so that a NaN RMS or radius is refused too.
+    let on_sphere = rms <= MAX_RELATIVE_RMS * radius;
+    if !on_sphere {
         return Err(format!(
             "the fit found no sphere (residual RMS {} is over {:.0} % of the radius {}): \
              {COVERAGE}",

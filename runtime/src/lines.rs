@@ -40,6 +40,9 @@ impl fmt::Display for BadLine {
     }
 }
 
+/// A line's 1-based number and whether it is text.
+pub type Line = (usize, Result<(), BadLine>);
+
 /// Lines of a byte stream with their 1-based numbers.
 pub struct LineReader<R> {
     r: R,
@@ -128,7 +131,7 @@ impl<R: BufRead> LineReader<R> {
 
     /// Advances to the next line: `None` at the end, else its 1-based number and whether
     /// it is text (then [`LineReader::text`] holds it). I/O errors are returned as they are.
-    pub fn advance(&mut self) -> std::io::Result<Option<(usize, Result<(), BadLine>)>> {
+    pub fn advance(&mut self) -> std::io::Result<Option<Line>> {
         if std::mem::take(&mut self.in_long_line) {
             self.skip_line()?;
         }
@@ -162,7 +165,7 @@ impl<R: BufRead> LineReader<R> {
     }
 
     /// Like [`LineReader::advance`], passing over lines that are blank text.
-    pub fn advance_nonblank(&mut self) -> std::io::Result<Option<(usize, Result<(), BadLine>)>> {
+    pub fn advance_nonblank(&mut self) -> std::io::Result<Option<Line>> {
         loop {
             match self.advance()? {
                 Some((_, Ok(()))) if self.text().trim().is_empty() => {}

@@ -10,7 +10,7 @@ use std::fmt;
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::lines::{BadLine, LineReader};
+use crate::lines::{Line, LineReader};
 use crate::text::excerpt;
 
 /// The exact header of a sensor log.
@@ -118,10 +118,7 @@ fn open(file: &Path) -> Result<Reader, FileError> {
 }
 
 /// Advances `r` to its next non-blank line (see [`LineReader::advance_nonblank`]).
-fn next_line<R: BufRead>(
-    file: &Path,
-    r: &mut LineReader<R>,
-) -> Result<Option<(usize, Result<(), BadLine>)>, FileError> {
+fn next_line<R: BufRead>(file: &Path, r: &mut LineReader<R>) -> Result<Option<Line>, FileError> {
     r.advance_nonblank().map_err(|e| io_error(file, &e))
 }
 
