@@ -570,7 +570,14 @@ impl RunConfig {
             let Some(block) = x.get_mut(q.offset..q.offset + q.len) else {
                 continue;
             };
-            let norm = block.iter().map(|v| v * v).sum::<f64>().sqrt();
+            // Scaled by the largest element, so that huge finite values do not overflow.
+            let scale = block.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let norm = scale
+                * block
+                    .iter()
+                    .map(|v| (v / scale).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
             if !(norm > 0.0 && norm.is_finite()) {
                 return Err(self.error(
                     key,
@@ -734,6 +741,7 @@ mod tests {
                 "non-zero quaternion",
             ),
             ("[init]\nq_0 = 0.0", 2, 7, "init.q_0", "non-zero quaternion"),
+            ("[init]\nq = [nan, 0, 0, 1]", 2, 5, "init.q", "finite"),
             ("[init]\nw = [1, 2, nan]", 2, 5, "init.w", "finite"),
             ("[gate]\nmag = nan", 2, 7, "gate.mag", "positive"),
             ("[gate]\nmag = -1", 2, 7, "gate.mag", "positive"),

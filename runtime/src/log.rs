@@ -13,6 +13,10 @@ use std::path::{Path, PathBuf};
 use crate::lines::{Line, LineReader};
 use crate::text::excerpt;
 
+/// The most distinct sensor names a log may have (a real log has a handful; the bound
+/// keeps the name lookup cheap on hostile files).
+pub const MAX_SENSORS: usize = 64;
+
 /// The exact header of a sensor log.
 pub const LOG_HEADER: &str = "t,sensor,x,y,z";
 
@@ -149,6 +153,14 @@ fn parse_sample(text: &str, line: usize, log: &mut SensorLog) -> Result<Sample, 
         ));
     }
     let name = fields[1].trim();
+    if log.sensors.len() >= MAX_SENSORS && !log.sensors.iter().any(|s| s == name) {
+        return Err(format!(
+            "sensor: `{}` would be the log's {}th sensor name: expected at most {MAX_SENSORS} \
+             (is the second column the sensor?)",
+            excerpt(name),
+            MAX_SENSORS + 1
+        ));
+    }
     if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
         return Err(format!(
             "sensor: `{}` is not a sensor name (expected letters, digits and `_`)",
@@ -466,6 +478,22 @@ mod tests {
         assert!(text.starts_with("t,q_0,b_g_2,var_q_0,var_b_g_2\n"));
         assert_eq!(read_table(&q).expect("read"), t);
         assert_eq!(t.at(1, 1.0), Some(0.5));
+    }
+
+    #[test]
+    fn a_log_of_ever_new_sensor_names_is_refused_at_the_first_too_many() {
+        let mut text = String::from("t,sensor,x,y,z\n");
+        for k in 0..100 {
+            text.push_str(&format!("0,s{k},1,2,3\n"));
+        }
+        let e = read_log(&temp("names.csv", &text), BadRows::Fail).expect_err("too many");
+        assert_eq!(e.line, MAX_SENSORS + 2, "{e}");
+        assert!(e.reason.contains("at most 64"), "{e}");
+        let (log, skipped) = read_log(&temp("names.csv", &text), BadRows::Skip).expect("skips");
+        assert_eq!(
+            (log.sensors.len(), skipped),
+            (MAX_SENSORS, 100 - MAX_SENSORS)
+        );
     }
 
     #[test]
