@@ -110,7 +110,10 @@ impl<'de> Deserialize<'de> for Values {
 
 /// A row's decimation: fused when `(tick + phase) % every == 0`.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
-#[serde(deny_unknown_fields, expecting = "a table like { every = 3, phase = 0 }")]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table like { every = 3, phase = 0 }"
+)]
 pub struct Every {
     pub every: u32,
     #[serde(default)]
