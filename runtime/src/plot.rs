@@ -150,6 +150,19 @@ pub fn axis_range(values: impl Iterator<Item = f64>, pad: f64) -> Option<std::op
     Some(mid - half..mid + half)
 }
 
+/// The points moved into the axis ranges (values beyond ±f64::MAX/4 drawn at the edge:
+/// the bitmap coordinates of a point far outside overflow).
+fn clip(
+    points: Vec<(f64, f64)>,
+    x: &std::ops::Range<f64>,
+    y: &std::ops::Range<f64>,
+) -> Vec<(f64, f64)> {
+    points
+        .into_iter()
+        .map(|(t, v)| (t.clamp(x.start, x.end), v.clamp(y.start, y.end)))
+        .collect()
+}
+
 fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", file.display());
     let n = fig.columns.len();
@@ -173,6 +186,7 @@ fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result
         ) else {
             continue;
         };
+        let (e, tr) = (clip(e, &x_range, &y_range), clip(tr, &x_range, &y_range));
         let mut chart = ChartBuilder::on(panel)
             .margin(8)
             .x_label_area_size(28)
@@ -273,6 +287,17 @@ mod tests {
     #[test]
     fn an_estimate_without_plotted_columns_is_an_error_listing_its_columns() {
         let t = Table::new(vec!["speed".into(), "depth".into()]);
+        // Values far beyond the clipped axis range are drawn at its edge, not overflowed.
+        let mut extreme = Table::new(vec!["q_0".into(), "w_1".into()]);
+        extreme.t.extend([f64::NAN, 1e-300, 1.0]);
+        extreme.rows.extend([
+            vec![-1e308, 1e300],
+            vec![-1e308, -1e308],
+            vec![f64::MAX, 0.0],
+        ]);
+        let out = std::env::temp_dir().join(format!("runtime_plot_far_{}", std::process::id()));
+        assert_eq!(plot_run(&extreme, None, &out).expect("plots").len(), 2);
+        let _ = std::fs::remove_dir_all(&out);
         let dir = std::env::temp_dir().join(format!("runtime_plot_none_{}", std::process::id()));
         let e = plot_run(&t, None, &dir).expect_err("nothing to plot");
         assert!(

@@ -282,18 +282,18 @@ pub fn health(f: &dyn DynFilter) -> Result<(), String> {
 
 /// The tick sensor's index in the log.
 fn tick_sensor(log: &SensorLog, tick: Option<&str>) -> Result<usize, RunError> {
-    let name = match tick {
-        Some(t) => t,
-        None if log.sensors.iter().any(|s| s == "gyro") => "gyro",
-        None => "accel",
+    let find = |name: &str| log.sensors.iter().position(|s| s == name);
+    let found = match tick {
+        Some(t) => {
+            find(t).ok_or_else(|| format!("the log has no `{t}` samples to tick the filter"))
+        }
+        None => find("gyro").or_else(|| find("accel")).ok_or_else(|| {
+            "the log has neither `gyro` nor `accel` samples to tick the filter (name the \
+             tick sensor with `tick = \"…\"` in the run config)"
+                .to_owned()
+        }),
     };
-    log.sensors
-        .iter()
-        .position(|s| s == name)
-        .ok_or_else(|| RunError {
-            at: None,
-            reason: format!("the log has no `{name}` samples to tick the filter"),
-        })
+    found.map_err(|reason| RunError { at: None, reason })
 }
 
 /// Where each log sensor goes in `f`.

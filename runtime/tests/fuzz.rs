@@ -63,7 +63,7 @@ fn check_run(log: &SensorLog, config: &RunConfig, what: &str) {
             }
         }
         Err(e) => assert!(
-            e.at.is_some() || e.reason.contains("no `gyro`") || e.reason.contains("no `accel`"),
+            e.at.is_some() || e.reason.contains("to tick the filter"),
             "{what}: {e}"
         ),
     }
