@@ -365,6 +365,22 @@ fn cases() -> Vec<Case> {
             &["est.csv"],
         ),
         c(
+            "endless log (/dev/zero)",
+            vec![],
+            "run {spec} --log /dev/zero -o {d}/est.csv --skip-bad-rows",
+            1,
+            "/dev/zero:1: header: line longer than",
+            &["est.csv"],
+        ),
+        c(
+            "endless config (/dev/zero)",
+            vec![("log.csv", log())],
+            "run {spec} --log {d}/log.csv --config /dev/zero -o {d}/est.csv",
+            1,
+            "/dev/zero: more than",
+            &["est.csv"],
+        ),
+        c(
             "non-UTF-8 row",
             vec![("log.csv", non_utf8.clone())],
             RUN,

@@ -439,16 +439,20 @@ impl RunConfig {
     }
 
     /// Reads and parses a config file; errors as `file:line:column: key: reason`. A
-    /// config is a few hundred bytes: a file over [`MAX_CONFIG_BYTES`] is refused unread.
+    /// config is a few hundred bytes: reading stops past [`MAX_CONFIG_BYTES`] (a device
+    /// or a huge file is refused, not read whole).
     pub fn load(file: &std::path::Path) -> Result<Self, String> {
+        use std::io::Read;
         let at = |e: &dyn fmt::Display| format!("{}: {e}", file.display());
-        let len = std::fs::metadata(file).map_err(|e| at(&e))?.len();
-        if len > MAX_CONFIG_BYTES {
+        let mut bytes = Vec::new();
+        std::fs::File::open(file)
+            .and_then(|f| f.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(|e| at(&e))?;
+        if bytes.len() as u64 > MAX_CONFIG_BYTES {
             return Err(at(&format!(
-                "{len} bytes: a run config is at most {MAX_CONFIG_BYTES} bytes of TOML"
+                "more than {MAX_CONFIG_BYTES} bytes: expected a run config of a few lines of TOML"
             )));
         }
-        let bytes = std::fs::read(file).map_err(|e| at(&e))?;
         let text = String::from_utf8(bytes).map_err(|e| {
             let head = &e.as_bytes()[..e.utf8_error().valid_up_to()];
             let line = head.iter().filter(|&&b| b == b'\n').count() + 1;

@@ -483,8 +483,9 @@ impl Loop<'_> {
                 }
             }
             Route::Input { offset, len } => {
+                // A missing (NaN) axis keeps the input's previous value.
                 for (j, v) in s.v.iter().take(len).enumerate() {
-                    if let Some(slot) = self.u.get_mut(offset + j) {
+                    if let (Some(slot), false) = (self.u.get_mut(offset + j), v.is_nan()) {
                         *slot = *v;
                     }
                 }
@@ -740,6 +741,17 @@ mod tests {
         let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
         assert_eq!(r.rows[0].out_of_range, 1);
         assert_eq!(r.rows[1].accepted, 2);
+    }
+
+    #[test]
+    fn a_missing_input_axis_keeps_the_previous_value() {
+        let mut log = ticks(&[0.0, 0.04, 0.08]);
+        log.push(0.01, "a_in", [0.0, 0.0, 0.0]);
+        log.push(0.05, "a_in", [f64::NAN, 0.0, f64::NAN]);
+        log.push(0.06, "accel", [0.0, 0.0, -9.81]);
+        let r = run_default("orientation", &log).expect("runs");
+        assert!(r.estimates.rows.iter().flatten().all(|v| v.is_finite()));
+        assert_eq!(r.rows[3].accepted, 1, "{:?}", r.rows[3]);
     }
 
     #[test]
