@@ -42,8 +42,8 @@ pub fn simulate_cmd(profile: &str, seed: u64, sensors: &str, out: &Path) -> Resu
         "calibration" => calibration_sensors(),
         _ => Sensors::default(),
     };
-    make_dir(out)?;
     let sim = simulate(&motions, &sensors, seed).map_err(fail)?;
+    make_dir(out)?;
     let (log, truth) = (out.join("log.csv"), out.join("truth.csv"));
     write_log(&log, &sim.log).map_err(fail)?;
     write_table(&truth, &sim.truth).map_err(fail)?;

@@ -1,7 +1,10 @@
-//! Runs the generated filters on sensor data: sensor, truth and estimate files ([`log`]),
-//! the artificial data generator ([`sim`]), every generated filter behind one trait
-//! ([`filter`]), the run loop of the report's Figure 6 ([`run`]), sphere-fit calibration
-//! ([`calib`]), PNG figures ([`plot`]) and the report's experiments ([`experiments`]).
+//! Runs the generated filters on sensor data: sensor, truth and estimate files ([`log`],
+//! read through the streaming, bounded [`lines`]), the artificial data generator
+//! ([`sim`]), every generated filter behind one trait ([`filter`]), the run loop of the
+//! report's Figure 6 ([`run`]) with its checked config ([`config`]) and plausibility
+//! bounds ([`plausible`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
+//! the report's experiments ([`experiments`]). Every output is written whole or not at all
+//! ([`atomic`]); input echoed in messages is bounded ([`text`]).
 
 pub mod atomic;
 pub mod calib;
