@@ -8,7 +8,7 @@ use std::time::Instant;
 use estimator_runtime::atomic::{refuse_overwriting_inputs, write_bytes};
 use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario};
 use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRows};
-use estimator_runtime::plot::{figure_files, plot_run};
+use estimator_runtime::plot::{figure_files, plot_run, plottable};
 use estimator_runtime::run::{run, RunConfig};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 use estimator_runtime::spec::{builtin_for_file, SpecError};
@@ -241,6 +241,7 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
 /// `estc plot est.csv [--truth truth.csv] -o DIR`.
 pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
     let est = read_table(estimate).map_err(fail)?;
+    plottable(&est).map_err(|e| fail(format!("{}: {e}", estimate.display())))?;
     let mut inputs = vec![("the estimate", estimate)];
     inputs.extend(truth.map(|t| ("the truth", t)));
     for figure in figure_files(&est, out) {

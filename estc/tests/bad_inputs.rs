@@ -410,7 +410,7 @@ fn cases() -> Vec<Case> {
             vec![("est.csv", text("t,speed,depth\n0,1,2\n"))],
             "plot {d}/est.csv -o {d}/fig",
             1,
-            "the file has `t`, speed, depth",
+            "est.csv: nothing to plot: expected some of the columns q_0…q_3",
             &[],
         ),
         c(

@@ -222,27 +222,33 @@ fn plotted_columns() -> String {
     "q_0…q_3, w_0…w_2, b_g_0…b_g_2, var_q_1…, s_g_0…s_g_8, l_a_0…l_a_5".to_owned()
 }
 
+/// Whether `est` has a column some figure plots; if not, the error lists its columns.
+pub fn plottable(est: &Table) -> Result<(), String> {
+    if !figures(est).is_empty() {
+        return Ok(());
+    }
+    let mut have: Vec<String> = est.columns.iter().take(20).map(|c| excerpt(c)).collect();
+    if est.columns.len() > 20 {
+        have.push(format!("… ({} columns)", est.columns.len()));
+    }
+    Err(format!(
+        "nothing to plot: expected some of the columns {}; the file has {}",
+        plotted_columns(),
+        if have.is_empty() {
+            "only `t`".to_owned()
+        } else {
+            format!("`t`, {}", have.join(", "))
+        }
+    ))
+}
+
 /// Writes the figures of `est` (against `truth` if given) into `dir`; their paths. Each
 /// figure is written whole or not at all ([`crate::atomic::replace`]). An estimate with
-/// no column any figure plots is an error that lists the columns it has.
+/// no column any figure plots is an error ([`plottable`]).
 pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
+    plottable(est)?;
     let figs = figures(est);
-    if figs.is_empty() {
-        let mut have: Vec<String> = est.columns.iter().take(20).map(|c| excerpt(c)).collect();
-        if est.columns.len() > 20 {
-            have.push(format!("… ({} columns)", est.columns.len()));
-        }
-        return Err(format!(
-            "nothing to plot: expected some of the columns {}; the file has {}",
-            plotted_columns(),
-            if have.is_empty() {
-                "only `t`".to_owned()
-            } else {
-                format!("`t`, {}", have.join(", "))
-            }
-        ));
-    }
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let mut written = Vec::new();
     for fig in figs {

@@ -493,15 +493,16 @@ impl Loop<'_> {
             Route::Rows { meas, first, len } => self.fuse(s, meas, first, len),
         }
         health(&*self.f).map_err(|e| {
-            let sensor = self.f.name();
+            let filter = self.f.name();
             RunError {
                 at: Some(At {
                     line: s.line,
                     t: s.t,
                 }),
                 reason: format!(
-                    "after this sample (t = {} s) the `{sensor}` filter is broken: {e}; \
-                     the run stops here (no estimate written)",
+                    "after this sample (t = {} s) the `{filter}` filter is broken: {e} \
+                     (expected a finite state and finite, non-negative variances); the run \
+                     stops here (no estimate written)",
                     num(s.t)
                 ),
             }
