@@ -1,15 +1,19 @@
 //! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `experiments`, `demo`.
 
-use std::io::IsTerminal;
+use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use estimator_runtime::atomic::{refuse_overwriting_inputs, write_bytes};
+use estimator_runtime::atomic::{refuse_overwriting_inputs, replace, write_bytes};
 use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario};
-use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRows};
+use estimator_runtime::filter::DynFilter;
+use estimator_runtime::log::{
+    estimate_columns, read_log, read_table, write_log, write_table, write_table_header,
+    write_table_row, BadRows, SensorLog,
+};
 use estimator_runtime::plot::{figure_files, plot_run, plottable};
-use estimator_runtime::run::{run, RunConfig};
+use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 use estimator_runtime::spec::{builtin_for_file, SpecError};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -103,7 +107,7 @@ pub fn run_cmd(
     }
     let started = Instant::now();
     let bar = progress_bar(log_data.samples.len() as u64);
-    let result = run(&mut *filter, &log_data, &plan, &mut |done, _| {
+    let result = run_to_file(&mut *filter, &log_data, &plan, log, out, &mut |done, _| {
         if let Some(b) = &bar {
             b.set_position(done as u64);
         }
@@ -111,18 +115,45 @@ pub fn run_cmd(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let result = result.map_err(|e| fail(e.in_file(log)))?;
-    let elapsed = started.elapsed();
-    write_table(out, &result.estimates).map_err(fail)?;
+    let result = result.map_err(fail)?;
     eprint!("{result}");
     eprintln!(
-        "{}: {} ticks of `{}` in {:.3} s",
+        "{}: {} ticks of `{}` in {:.3} s (run and write)",
         out.display(),
         result.ticks,
         filter.name(),
-        elapsed.as_secs_f64()
+        started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// Runs the filter, streaming each tick's estimate into a temporary file that becomes
+/// `out` only when the whole run succeeded (memory does not grow with the ticks; a run
+/// that stops leaves no estimate file, or the previous one).
+fn run_to_file(
+    filter: &mut dyn DynFilter,
+    log_data: &SensorLog,
+    plan: &Plan,
+    log: &Path,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RunResult, String> {
+    let columns = estimate_columns(filter.state_names());
+    replace(out, |_, file| {
+        let mut w = BufWriter::new(file);
+        let mut failed: Option<String> = None;
+        let io = |e: &dyn std::fmt::Display| format!("{}: cannot write: {e}", out.display());
+        write_table_header(&mut w, &columns).map_err(|e| io(&e))?;
+        let r = run_into(filter, log_data, plan, progress, &mut |t, row| {
+            write_table_row(&mut w, t, row).inspect_err(|e| failed = Some(e.to_string()))
+        });
+        if let Some(e) = failed {
+            return Err(io(&e));
+        }
+        let r = r.map_err(|e| e.in_file(log).to_string())?;
+        w.flush().map_err(|e| io(&e))?;
+        Ok(r)
+    })
 }
 
 /// `estc demo [--seed N] [-o DIR]`.

@@ -52,11 +52,13 @@ fn temporary_next_to(target: &Path) -> std::io::Result<tempfile::NamedTempFile> 
 
 /// Writes `target` through `write`, which gets the temporary file's path and an open
 /// handle on it; on success the temporary file is flushed to disk and renamed over
-/// `target`, on failure it is removed and `target` is left as it was.
-pub fn replace<E: std::fmt::Display>(
+/// `target`, on failure it is removed and `target` is left as it was. `write`'s own error
+/// is returned as it is; failing to create, sync or rename the file is a [`FileError`]
+/// of `target`.
+pub fn replace<T, E: From<FileError>>(
     target: &Path,
-    write: impl FnOnce(&Path, &mut File) -> Result<(), E>,
-) -> Result<(), FileError> {
+    write: impl FnOnce(&Path, &mut File) -> Result<T, E>,
+) -> Result<T, E> {
     let mut tmp = temporary_next_to(target).map_err(|e| {
         file_error(
             target,
@@ -67,7 +69,7 @@ pub fn replace<E: std::fmt::Display>(
         )
     })?;
     let path = tmp.path().to_path_buf();
-    write(&path, tmp.as_file_mut()).map_err(|e| file_error(target, e))?;
+    let value = write(&path, tmp.as_file_mut())?;
     tmp.as_file()
         .sync_all()
         .map_err(|e| file_error(target, e))?;
@@ -77,7 +79,7 @@ pub fn replace<E: std::fmt::Display>(
             format!("cannot rename the written file into place: {}", e.error),
         )
     })?;
-    Ok(())
+    Ok(value)
 }
 
 /// Writes `target` through a buffered writer (see [`replace`]).
@@ -87,7 +89,9 @@ pub fn write_file(
 ) -> Result<(), FileError> {
     replace(target, |_, file| {
         let mut w = BufWriter::new(file);
-        body(&mut w).and_then(|()| w.flush())
+        body(&mut w)
+            .and_then(|()| w.flush())
+            .map_err(|e| file_error(target, e))
     })
 }
 

@@ -312,14 +312,20 @@ impl Positions {
             .min_by_key(|e| e.value.end - e.value.start)
     }
 
-    /// The position of key `path`'s value, or of the key itself (0:0 when unknown).
+    /// The position of key `path`'s value, or of the key itself; a path the text does not
+    /// spell (`schedule.x.every` given as a list) is located at its nearest enclosing key
+    /// (0:0 when none).
     fn of(&self, path: &str, at_key: bool) -> (usize, usize) {
-        self.entries
-            .iter()
-            .find(|e| e.path == path)
-            .map_or((0, 0), |e| {
-                self.line_col(if at_key { e.key.start } else { e.value.start })
-            })
+        let mut p = path;
+        loop {
+            if let Some(e) = self.entries.iter().find(|e| e.path == p) {
+                return self.line_col(if at_key { e.key.start } else { e.value.start });
+            }
+            match p.rfind('.') {
+                Some(i) => p = &p[..i],
+                None => return (0, 0),
+            }
+        }
     }
 }
 
@@ -772,6 +778,13 @@ mod tests {
                 1,
                 "schedule.sonar",
                 "sonar",
+            ),
+            (
+                "[schedule]\nmag = [0, 0]",
+                2,
+                7,
+                "schedule.mag.every",
+                "every ≥ 1",
             ),
             ("max_gap = 0", 1, 11, "max_gap", "(0, 60]"),
             ("max_gap = 1e300", 1, 11, "max_gap", "1e300 is not"),

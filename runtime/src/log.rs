@@ -106,6 +106,12 @@ impl fmt::Display for FileError {
 
 impl std::error::Error for FileError {}
 
+impl From<FileError> for String {
+    fn from(e: FileError) -> String {
+        e.to_string()
+    }
+}
+
 fn io_error(file: &Path, e: &std::io::Error) -> FileError {
     FileError {
         file: file.to_path_buf(),
@@ -374,20 +380,30 @@ fn table_row(line: &str, names: &[String]) -> Result<Vec<f64>, String> {
 /// Writes a table file.
 pub fn write_table(file: &Path, table: &Table) -> Result<(), FileError> {
     write_with(file, |w| {
-        write!(w, "t")?;
-        for c in &table.columns {
-            write!(w, ",{c}")?;
-        }
-        writeln!(w)?;
+        write_table_header(w, &table.columns)?;
         for (t, row) in table.t.iter().zip(&table.rows) {
-            write!(w, "{t:.6}")?;
-            for v in row {
-                write!(w, ",{v:e}")?;
-            }
-            writeln!(w)?;
+            write_table_row(w, *t, row)?;
         }
         Ok(())
     })
+}
+
+/// The header line of a table file: `t` and the columns.
+pub fn write_table_header(w: &mut impl Write, columns: &[String]) -> std::io::Result<()> {
+    write!(w, "t")?;
+    for c in columns {
+        write!(w, ",{c}")?;
+    }
+    writeln!(w)
+}
+
+/// One row of a table file (time to the microsecond, values to 17 significant digits).
+pub fn write_table_row(w: &mut impl Write, t: f64, row: &[f64]) -> std::io::Result<()> {
+    write!(w, "{t:.6}")?;
+    for v in row {
+        write!(w, ",{v:e}")?;
+    }
+    writeln!(w)
 }
 
 /// The columns of an estimate file for these state names: the names, then `var_<name>`.

@@ -253,8 +253,7 @@ pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<Pa
     let mut written = Vec::new();
     for fig in figs {
         let file = dir.join(fig.file);
-        crate::atomic::replace(&file, |tmp, _| draw(&fig, est, truth, tmp))
-            .map_err(|e| e.to_string())?;
+        crate::atomic::replace(&file, |tmp, _| draw(&fig, est, truth, tmp))?;
         written.push(file);
     }
     Ok(written)

@@ -107,7 +107,8 @@ impl RowStats {
 /// The outcome of a run.
 #[derive(Clone, Debug, Default)]
 pub struct RunResult {
-    /// One row per IMU tick: the state then the diagonal of P.
+    /// One row per IMU tick: the state then the diagonal of P (no rows from
+    /// [`run_into`], which hands them to its sink).
     pub estimates: Table,
     pub rows: Vec<RowStats>,
     /// Sensors of the log that the filter has no measurement or input for, with counts.
@@ -348,16 +349,25 @@ struct Loop<'a> {
     tick: u64,
     ignored: Vec<u64>,
     result: RunResult,
+    /// The estimate row being emitted (reused: no allocation per tick).
+    row: Vec<f64>,
+    sink: Sink<'a>,
 }
 
+/// Receives each tick's estimate: the time, then the state and the diagonal of P (the
+/// columns of [`estimate_columns`]).
+pub type Sink<'a> = &'a mut dyn FnMut(f64, &[f64]) -> std::io::Result<()>;
+
 impl Loop<'_> {
-    fn emit(&mut self, t: f64) {
+    fn emit(&mut self, t: f64) -> Result<(), RunError> {
         let n = self.names.len();
-        let mut row = Vec::with_capacity(2 * n);
-        row.extend_from_slice(self.f.state());
-        row.extend((0..n).map(|i| self.f.variance(i)));
-        self.result.estimates.t.push(t);
-        self.result.estimates.rows.push(row);
+        self.row.clear();
+        self.row.extend_from_slice(self.f.state());
+        self.row.extend((0..n).map(|i| self.f.variance(i)));
+        (self.sink)(t, &self.row).map_err(|e| RunError {
+            at: None,
+            reason: format!("cannot write the estimate at t = {} s: {e}", num(t)),
+        })
     }
 
     /// Predicts from the filter's time to the sample's, refusing a span over `max_gap`.
@@ -470,7 +480,7 @@ impl Loop<'_> {
     fn sample(&mut self, s: &Sample) -> Result<(), RunError> {
         if let Some(tt) = self.t_tick {
             if s.t > tt && !self.emitted {
-                self.emit(tt);
+                self.emit(tt)?;
                 self.emitted = true;
             }
         }
@@ -511,14 +521,35 @@ impl Loop<'_> {
 }
 
 /// Runs `f` over `log` (any order: samples are taken by time, file order kept for equal
-/// times) with the [`Plan`] of [`RunConfig::apply`]. Stops with the sample's line and
-/// time at a span longer than `plan.max_gap` or when the state or a variance stops being
-/// finite and non-negative. `progress(done, total)` is called now and then.
+/// times) with the [`Plan`] of [`RunConfig::apply`]; the estimates are collected in
+/// `RunResult::estimates`. Stops with the sample's line and time at a span longer than
+/// `plan.max_gap` or when the state or a variance stops being finite and non-negative.
+/// `progress(done, total)` is called now and then.
 pub fn run(
     f: &mut dyn DynFilter,
     log: &SensorLog,
     plan: &Plan,
     progress: &mut dyn FnMut(usize, usize),
+) -> Result<RunResult, RunError> {
+    let mut table = Table::new(estimate_columns(f.state_names()));
+    let mut result = run_into(f, log, plan, progress, &mut |t, row| {
+        table.t.push(t);
+        table.rows.push(row.to_vec());
+        Ok(())
+    })?;
+    result.estimates = table;
+    Ok(result)
+}
+
+/// [`run`], handing each tick's estimate to `sink` as it is computed instead of keeping
+/// it (`RunResult::estimates` has the columns and no rows): memory does not grow with
+/// the number of ticks.
+pub fn run_into(
+    f: &mut dyn DynFilter,
+    log: &SensorLog,
+    plan: &Plan,
+    progress: &mut dyn FnMut(usize, usize),
+    sink: Sink<'_>,
 ) -> Result<RunResult, RunError> {
     let tick_id = tick_sensor(log, plan.tick.as_deref())?;
     let routes = routes(&*f, log)?;
@@ -540,6 +571,7 @@ pub fn run(
     let meas_names = f.measurements().iter().map(|m| m.name).collect();
     let mut l = Loop {
         u: vec![0.0; f.n_inputs()],
+        row: Vec::with_capacity(2 * names.len()),
         f,
         plan,
         names,
@@ -553,6 +585,7 @@ pub fn run(
         tick: 0,
         ignored: vec![0; log.sensors.len()],
         result,
+        sink,
     };
     let total = order.len();
     for (k, &si) in order.iter().enumerate() {
@@ -562,7 +595,7 @@ pub fn run(
         l.sample(&log.samples[si])?;
     }
     if let (Some(tt), false) = (l.t_tick, l.emitted) {
-        l.emit(tt);
+        l.emit(tt)?;
     }
     progress(total, total);
     let mut result = l.result;
