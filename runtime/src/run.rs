@@ -778,6 +778,27 @@ mod tests {
     }
 
     #[test]
+    fn estimates_stream_to_the_sink_and_a_sink_error_stops_the_run() {
+        let log = ticks(&[0.0, 0.04, 0.08]);
+        let mut f = by_name("tracking").expect("filter");
+        let plan = Plan::defaults(&*f);
+        let mut seen = Vec::new();
+        let r = run_into(&mut *f, &log, &plan, &mut |_, _| {}, &mut |t, row| {
+            seen.push((t, row.len()));
+            Ok(())
+        })
+        .expect("runs");
+        assert_eq!(seen, [(0.0, 38), (0.04, 38), (0.08, 38)]);
+        assert!(r.estimates.rows.is_empty() && r.estimates.columns.len() == 38);
+        let mut f = by_name("tracking").expect("filter");
+        let e = run_into(&mut *f, &log, &plan, &mut |_, _| {}, &mut |_, _| {
+            Err(std::io::Error::other("disk full"))
+        })
+        .expect_err("stops");
+        assert!(e.reason.contains("cannot write the estimate") && e.reason.contains("disk full"));
+    }
+
+    #[test]
     fn a_missing_input_axis_keeps_the_previous_value() {
         let mut log = ticks(&[0.0, 0.04, 0.08]);
         log.push(0.01, "a_in", [0.0, 0.0, 0.0]);
