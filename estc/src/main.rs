@@ -122,7 +122,8 @@ enum Command {
         spec: PathBuf,
         #[arg(long)]
         log: PathBuf,
-        /// TOML overrides: params, init, init_var, disable, inhibit, gate, schedule, tick.
+        /// TOML overrides: params, init, init_var, disable, inhibit, gate, bound, schedule,
+        /// tick, timing, max_gap (checked; errors as file:line:column: key).
         #[arg(long)]
         config: Option<PathBuf>,
         #[arg(short, long)]
