@@ -36,11 +36,14 @@ fn main() {
     };
     // Features `f64` and `f32` (both by default) choose the precisions compiled: the
     // runtime needs only f64, the firmware only f32.
-    let precisions: Vec<Precision> = [("CARGO_FEATURE_F64", Precision::F64), ("CARGO_FEATURE_F32", Precision::F32)]
-        .into_iter()
-        .filter(|(feature, _)| env::var_os(feature).is_some())
-        .map(|(_, p)| p)
-        .collect();
+    let precisions: Vec<Precision> = [
+        ("CARGO_FEATURE_F64", Precision::F64),
+        ("CARGO_FEATURE_F32", Precision::F32),
+    ]
+    .into_iter()
+    .filter(|(feature, _)| env::var_os(feature).is_some())
+    .map(|(_, p)| p)
+    .collect();
     let mut modules: Vec<(String, String, Precision)> = Vec::new();
     for path in &specs {
         println!("cargo:rerun-if-changed={}", path.display());

@@ -1,20 +1,32 @@
 //! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `experiments`, `demo`.
 
-use std::io::IsTerminal;
+use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use estimator_runtime::atomic::{refuse_overwriting_inputs, replace, write_bytes};
 use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario, run_scenario_with};
-use estimator_runtime::log::{read_log, read_table, write_log, write_table, BadRows};
-use estimator_runtime::plot::plot_run;
-use estimator_runtime::run::{run, RunConfig};
+use estimator_runtime::filter::DynFilter;
+use estimator_runtime::log::{
+    estimate_columns, read_log, read_table, write_log, write_table, write_table_header,
+    write_table_row, BadRows, SensorLog,
+};
+use estimator_runtime::plot::{figure_files, plot_run, plottable};
+use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
-use estimator_runtime::spec::{filter_for_file, Engine};
+use estimator_runtime::spec::{filter_for_file, Engine, SpecError};
 use indicatif::{ProgressBar, ProgressStyle};
 
+/// Prints `error: msg` (the one place that adds the prefix) and gives exit status 1.
 fn fail(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {msg}");
+    ExitCode::from(1)
+}
+
+/// A spec that gives no built-in filter: its diagnostics as rendered, or the reason.
+fn spec_failure(e: SpecError) -> ExitCode {
+    eprint!("{}", e.0);
     ExitCode::from(1)
 }
 
@@ -66,26 +78,22 @@ pub fn run_cmd(
     skip_bad_rows: bool,
     interpret: bool,
 ) -> Result<(), ExitCode> {
+    let mut inputs = vec![("the log", log), ("the spec", spec)];
+    inputs.extend(config.map(|c| ("the run config", c)));
+    refuse_overwriting_inputs(out, &inputs).map_err(fail)?;
     let prefer = if interpret {
         Engine::Interpreted
     } else {
         Engine::Compiled
     };
-    let (mut filter, engine) = filter_for_file(spec, prefer).map_err(fail)?;
+    let (mut filter, engine) = filter_for_file(spec, prefer).map_err(spec_failure)?;
     let cfg = match config {
-        Some(c) => {
-            let text =
-                std::fs::read_to_string(c).map_err(|e| fail(format!("{}: {e}", c.display())))?;
-            RunConfig::from_toml(&text).map_err(|e| fail(format!("{}: {e}", c.display())))?
-        }
+        Some(c) => RunConfig::load(c).map_err(fail)?,
         None => RunConfig::default(),
     };
-    let schedule = cfg.apply(&mut *filter).map_err(|e| {
-        fail(format!(
-            "{}: {e}",
-            config.map_or_else(|| "config".into(), |c| c.display().to_string())
-        ))
-    })?;
+    let plan = cfg
+        .apply(&mut *filter)
+        .map_err(|e| fail(config.map_or_else(|| e.to_string(), |c| e.in_file(c))))?;
     let bad = if skip_bad_rows {
         BadRows::Skip
     } else {
@@ -100,27 +108,18 @@ pub fn run_cmd(
     }
     let started = Instant::now();
     let bar = progress_bar(log_data.samples.len() as u64);
-    let result = run(
-        &mut *filter,
-        &log_data,
-        &schedule,
-        cfg.tick.as_deref(),
-        cfg.timing,
-        &mut |done, _| {
-            if let Some(b) = &bar {
-                b.set_position(done as u64);
-            }
-        },
-    )
-    .map_err(fail)?;
+    let result = run_to_file(&mut *filter, &log_data, &plan, log, out, &mut |done, _| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    });
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let elapsed = started.elapsed();
-    write_table(out, &result.estimates).map_err(fail)?;
+    let result = result.map_err(fail)?;
     eprint!("{result}");
     eprintln!(
-        "{}: {} ticks of `{}` ({}) in {:.3} s",
+        "{}: {} ticks of `{}` ({}) in {:.3} s (run and write)",
         out.display(),
         result.ticks,
         filter.name(),
@@ -128,9 +127,38 @@ pub fn run_cmd(
             Engine::Compiled => "compiled",
             Engine::Interpreted => "interpreted",
         },
-        elapsed.as_secs_f64()
+        started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// Runs the filter, streaming each tick's estimate into a temporary file that becomes
+/// `out` only when the whole run succeeded (memory does not grow with the ticks; a run
+/// that stops leaves no estimate file, or the previous one).
+fn run_to_file(
+    filter: &mut dyn DynFilter,
+    log_data: &SensorLog,
+    plan: &Plan,
+    log: &Path,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RunResult, String> {
+    let columns = estimate_columns(&filter.state_names());
+    replace(out, |_, file| {
+        let mut w = BufWriter::new(file);
+        let mut failed: Option<String> = None;
+        let io = |e: &dyn std::fmt::Display| format!("{}: cannot write: {e}", out.display());
+        write_table_header(&mut w, &columns).map_err(|e| io(&e))?;
+        let r = run_into(filter, log_data, plan, progress, &mut |t, row| {
+            write_table_row(&mut w, t, row).inspect_err(|e| failed = Some(e.to_string()))
+        });
+        if let Some(e) = failed {
+            return Err(io(&e));
+        }
+        let r = r.map_err(|e| e.in_file(log).to_string())?;
+        w.flush().map_err(|e| io(&e))?;
+        Ok(r)
+    })
 }
 
 /// `estc demo [--seed N] [-o DIR]`.
@@ -139,7 +167,7 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
     let mut scenario = demo(seed);
     let o = match spec {
         Some(file) => {
-            let (filter, _) = filter_for_file(file, Engine::Compiled).map_err(fail)?;
+            let (filter, _) = filter_for_file(file, Engine::Compiled).map_err(spec_failure)?;
             scenario.name = format!("demo: box profile, `{}`, all sensors", filter.name());
             run_scenario_with(&scenario, filter).map_err(fail)?
         }
@@ -201,7 +229,8 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
     };
     let r = readings(&data, name);
     if name == "mag" {
-        let f = fit_mag(&r).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+        let f =
+            fit_mag(&r).map_err(|e| fail(format!("{}: `mag` sphere fit: {e}", log.display())))?;
         println!("magnetometer sphere fit of {} readings:", f.samples);
         println!(
             "centre (bias): [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
@@ -220,7 +249,8 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
             }
         }
     } else {
-        let f = fit_accel(&r, g0).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+        let f = fit_accel(&r, g0)
+            .map_err(|e| fail(format!("{}: `accel` sphere fit: {e}", log.display())))?;
         println!(
             "accelerometer sphere fit of {} readings (g0 = {g0}):",
             f.samples
@@ -254,6 +284,12 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
 /// `estc plot est.csv [--truth truth.csv] -o DIR`.
 pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
     let est = read_table(estimate).map_err(fail)?;
+    plottable(&est).map_err(|e| fail(format!("{}: {e}", estimate.display())))?;
+    let mut inputs = vec![("the estimate", estimate)];
+    inputs.extend(truth.map(|t| ("the truth", t)));
+    for figure in figure_files(&est, out) {
+        refuse_overwriting_inputs(&figure, &inputs).map_err(fail)?;
+    }
     let truth = truth.map(read_table).transpose().map_err(fail)?;
     for f in plot_run(&est, truth.as_ref(), out).map_err(fail)? {
         println!("{}", f.display());
@@ -265,13 +301,16 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
 pub fn experiments_cmd(out: &Path, spec: Option<&Path>) -> Result<(), ExitCode> {
     let started = Instant::now();
     let user = match spec {
-        Some(file) => Some(estimator_spec::load_file(file).map_err(|d| fail(d.render(false)))?),
+        Some(file) => Some(
+            estimator_spec::load_file(file)
+                .map_err(|d| spec_failure(SpecError(d.render(false))))?,
+        ),
         None => None,
     };
     make_dir(out)?;
     let md = estimator_runtime::experiments::report(out, user.as_ref()).map_err(fail)?;
     let file = out.join("report.md");
-    std::fs::write(&file, &md).map_err(|e| fail(format!("{}: {e}", file.display())))?;
+    write_bytes(&file, md.as_bytes()).map_err(fail)?;
     println!(
         "{} ({:.1} s)",
         file.display(),

@@ -130,7 +130,9 @@ fn own_spec() -> String {
 
 #[test]
 fn any_spec_runs_and_the_interpreter_writes_the_compiled_estimates() {
-    let d = dir().join("any_spec");
+    // A directory of its own: the other test of this file removes `dir()` when done.
+    let d = std::env::temp_dir().join(format!("estc_any_spec_{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
     let sim = d.join("sim");
     stdout(&estc(&["simulate", "--profile", "box:1", "-o", s(&sim)]));
     let log = sim.join("log.csv");
@@ -181,4 +183,5 @@ fn any_spec_runs_and_the_interpreter_writes_the_compiled_estimates() {
     }
     // The noise on v and q is in the model: its variances differ from the shipped run's.
     assert_ne!(text.as_bytes(), a.as_slice());
+    let _ = std::fs::remove_dir_all(&d);
 }

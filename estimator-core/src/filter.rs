@@ -36,6 +36,9 @@ pub trait Filter {
     fn input(&self, k: usize) -> Option<Span<'_>>;
     /// The length of the flat input vector.
     fn input_len(&self) -> usize;
+    /// The quaternion blocks `(first element, length)`, renormalised after every
+    /// prediction and correction.
+    fn quaternion_blocks(&self) -> &[(usize, usize)];
 
     fn state(&self) -> &[Self::Scalar];
     fn state_mut(&mut self) -> &mut [Self::Scalar];

@@ -11,6 +11,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::log::Table;
+use crate::text::excerpt;
 
 /// At most this many points per curve (rows are decimated evenly).
 const MAX_POINTS: usize = 2000;
@@ -124,6 +125,44 @@ fn series(t: &Table, c: &str, log10: bool) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The smallest width of an axis relative to its values' magnitude: a narrower range
+/// has ticks that do not advance in `f64` (the axis code then never ends).
+const MIN_RELATIVE_WIDTH: f64 = 1e-9;
+
+/// An axis range over `values` (finite ones), padded by `pad` of its width on each side:
+/// computed from the half-width so that it cannot overflow, clamped to finite bounds, and
+/// at least [`MIN_RELATIVE_WIDTH`] of the magnitude (and 1e-9) wide. `None` without a
+/// finite value.
+pub fn axis_range(values: impl Iterator<Item = f64>, pad: f64) -> Option<std::ops::Range<f64>> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold(None, |acc: Option<(f64, f64)>, v| {
+            Some(acc.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+        })?;
+    // Centre and half-width within ±f64::MAX/4 (values beyond are clipped), so that the
+    // ends and the width, which the axis code divides by, stay finite.
+    let quarter = f64::MAX / 4.0;
+    let mid = (lo / 2.0 + hi / 2.0).clamp(-quarter, quarter);
+    let half = ((hi / 2.0 - lo / 2.0) * (1.0 + 2.0 * pad))
+        .min(quarter)
+        .max(mid.abs() * MIN_RELATIVE_WIDTH)
+        .max(1e-9);
+    Some(mid - half..mid + half)
+}
+
+/// The points moved into the axis ranges (values beyond ±f64::MAX/4 drawn at the edge:
+/// the bitmap coordinates of a point far outside overflow).
+fn clip(
+    points: Vec<(f64, f64)>,
+    x: &std::ops::Range<f64>,
+    y: &std::ops::Range<f64>,
+) -> Vec<(f64, f64)> {
+    points
+        .into_iter()
+        .map(|(t, v)| (t.clamp(x.start, x.end), v.clamp(y.start, y.end)))
+        .collect()
+}
+
 fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", file.display());
     let n = fig.columns.len();
@@ -140,24 +179,20 @@ fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result
         } else {
             truth.map(|t| series(t, c, false)).unwrap_or_default()
         };
-        let all = e.iter().chain(&tr);
-        let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for &(t, y) in all {
-            t0 = t0.min(t);
-            t1 = t1.max(t);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
-        if t0 > t1 {
+        let all = || e.iter().chain(&tr);
+        let (Some(x_range), Some(y_range)) = (
+            axis_range(all().map(|p| p.0), 0.0),
+            axis_range(all().map(|p| p.1), 0.05),
+        ) else {
             continue;
-        }
-        let pad = ((y1 - y0) * 0.05).max(1e-9);
+        };
+        let (e, tr) = (clip(e, &x_range, &y_range), clip(tr, &x_range, &y_range));
         let mut chart = ChartBuilder::on(panel)
             .margin(8)
             .x_label_area_size(28)
             .y_label_area_size(70)
             .caption(c, ("sans-serif", 16))
-            .build_cartesian_2d(t0..t1.max(t0 + 1e-9), (y0 - pad)..(y1 + pad))
+            .build_cartesian_2d(x_range, y_range)
             .map_err(|e| err(&e))?;
         chart
             .configure_mesh()
@@ -177,14 +212,48 @@ fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result
     root.present().map_err(|e| err(&e))
 }
 
-/// Writes the figures of `est` (against `truth` if given) into `dir`; their paths.
+/// The files [`plot_run`] writes for `est` into `dir`.
+pub fn figure_files(est: &Table, dir: &Path) -> Vec<PathBuf> {
+    figures(est).iter().map(|f| dir.join(f.file)).collect()
+}
+
+/// The columns the figures plot, for a message.
+fn plotted_columns() -> String {
+    "q_0…q_3, w_0…w_2, b_g_0…b_g_2, var_q_1…, s_g_0…s_g_8, l_a_0…l_a_5".to_owned()
+}
+
+/// Whether `est` has a column some figure plots; if not, the error lists its columns.
+pub fn plottable(est: &Table) -> Result<(), String> {
+    if !figures(est).is_empty() {
+        return Ok(());
+    }
+    let mut have: Vec<String> = est.columns.iter().take(20).map(|c| excerpt(c)).collect();
+    if est.columns.len() > 20 {
+        have.push(format!("… ({} columns)", est.columns.len()));
+    }
+    Err(format!(
+        "nothing to plot: expected some of the columns {}; the file has {}",
+        plotted_columns(),
+        if have.is_empty() {
+            "only `t`".to_owned()
+        } else {
+            format!("`t`, {}", have.join(", "))
+        }
+    ))
+}
+
+/// Writes the figures of `est` (against `truth` if given) into `dir`; their paths. Each
+/// figure is written whole or not at all ([`crate::atomic::replace`]). An estimate with
+/// no column any figure plots is an error ([`plottable`]).
 pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
+    plottable(est)?;
+    let figs = figures(est);
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let mut written = Vec::new();
-    for fig in figures(est) {
+    for fig in figs {
         let file = dir.join(fig.file);
-        draw(&fig, est, truth, &file)?;
+        crate::atomic::replace(&file, |tmp, _| draw(&fig, est, truth, tmp))?;
         written.push(file);
     }
     Ok(written)
@@ -195,6 +264,53 @@ mod tests {
     use super::*;
     use crate::experiments::{demo, run_scenario};
     use crate::sim::parse_profile;
+
+    #[test]
+    fn axis_ranges_are_finite_and_wide_enough_for_any_values() {
+        let cases: &[&[f64]] = &[
+            &[-1.7e308, 1.7e308],
+            &[f64::MAX, f64::MAX],
+            &[1e300, 1e300],
+            &[0.0, 0.0],
+            &[f64::MIN_POSITIVE, 5e-324],
+            &[f64::NAN, 1.0, f64::INFINITY],
+            &[-3.0, 2.0],
+        ];
+        for vals in cases {
+            let r = axis_range(vals.iter().copied(), 0.05).expect("a range");
+            assert!(r.start.is_finite() && r.end.is_finite(), "{vals:?}: {r:?}");
+            let width = r.end - r.start;
+            assert!(width > 0.0, "{vals:?}: {r:?}");
+            // Ticks at a tenth of the width advance: start + width/10 > start.
+            assert!(r.start + width / 10.0 > r.start, "{vals:?}: {r:?}");
+            assert!(width.is_finite(), "{vals:?}: {r:?}");
+        }
+        assert!(axis_range([f64::NAN].into_iter(), 0.0).is_none());
+        assert_eq!(axis_range([-3.0, 2.0].into_iter(), 0.0), Some(-3.0..2.0));
+    }
+
+    #[test]
+    fn an_estimate_without_plotted_columns_is_an_error_listing_its_columns() {
+        let t = Table::new(vec!["speed".into(), "depth".into()]);
+        // Values far beyond the clipped axis range are drawn at its edge, not overflowed.
+        let mut extreme = Table::new(vec!["q_0".into(), "w_1".into()]);
+        extreme.t.extend([f64::NAN, 1e-300, 1.0]);
+        extreme.rows.extend([
+            vec![-1e308, 1e300],
+            vec![-1e308, -1e308],
+            vec![f64::MAX, 0.0],
+        ]);
+        let out = std::env::temp_dir().join(format!("runtime_plot_far_{}", std::process::id()));
+        assert_eq!(plot_run(&extreme, None, &out).expect("plots").len(), 2);
+        let _ = std::fs::remove_dir_all(&out);
+        let dir = std::env::temp_dir().join(format!("runtime_plot_none_{}", std::process::id()));
+        let e = plot_run(&t, None, &dir).expect_err("nothing to plot");
+        assert!(
+            e.contains("nothing to plot") && e.contains("speed, depth"),
+            "{e}"
+        );
+        assert!(!dir.exists(), "nothing created");
+    }
 
     #[test]
     fn a_run_gives_its_figures_as_pngs() {

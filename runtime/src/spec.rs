@@ -6,6 +6,19 @@ use std::path::Path;
 
 use crate::filter::{builtin_source, by_name, interpreted, DynFilter};
 
+/// Why a spec file gives no filter: its diagnostics as `estc check` renders them (each
+/// already headed `error`, with file, line and column), to print as they are.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SpecError(pub String);
+
+impl std::fmt::Display for SpecError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.0.trim_end())
+    }
+}
+
+impl std::error::Error for SpecError {}
+
 /// How a spec file is run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Engine {
@@ -58,8 +71,8 @@ fn normalized(spec: &estimator_spec::model::Estimator) -> String {
 pub fn filter_for_file(
     file: &Path,
     prefer: Engine,
-) -> Result<(Box<dyn DynFilter + Send>, Engine), String> {
-    let spec = estimator_spec::load_file(file).map_err(|d| d.render(false))?;
+) -> Result<(Box<dyn DynFilter + Send>, Engine), SpecError> {
+    let spec = estimator_spec::load_file(file).map_err(|d| SpecError(d.render(false)))?;
     if prefer == Engine::Compiled && is_builtin(&spec) {
         if let Some(f) = by_name(&spec.name) {
             return Ok((f, Engine::Compiled));

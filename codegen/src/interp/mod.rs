@@ -84,6 +84,9 @@ impl<S: Scalar> Filter for Interpreter<S> {
     fn input_len(&self) -> usize {
         self.model.input_len
     }
+    fn quaternion_blocks(&self) -> &[(usize, usize)] {
+        &self.model.renormalize
+    }
     fn state(&self) -> &[S] {
         &self.memory.x
     }

@@ -816,6 +816,9 @@ impl<'a> Module<'a> {
                 fn input_len(&self) -> usize {
                     N_INPUTS
                 }
+                fn quaternion_blocks(&self) -> &[(usize, usize)] {
+                    &RENORMALIZE
+                }
                 fn state(&self) -> &[Scalar] {
                     &self.state.x
                 }
