@@ -74,6 +74,9 @@ pub(super) enum Op {
 pub(super) struct Compiled<S> {
     pub ops: Vec<Op>,
     pub registers: Vec<S>,
+    /// Every register the ops name is below `registers.len()` (checked once here; the
+    /// executor relies on it to skip bounds checks).
+    pub registers_valid: bool,
 }
 
 /// Resolves `f`; `param_index` gives each parameter element's slot in the flat
@@ -88,9 +91,52 @@ pub(super) fn compile<S: Scalar>(
         param_index,
     };
     let ops = c.list(&f.body);
+    let registers_valid = ops
+        .iter()
+        .all(|op| op_registers_below(op, c.registers.len()));
     Compiled {
         ops,
         registers: c.registers,
+        registers_valid,
+    }
+}
+
+/// Whether every register `op` (and the ops nested in it) names is below `len`.
+fn op_registers_below(op: &Op, len: usize) -> bool {
+    let ok = |r: &Reg| (*r as usize) < len;
+    let test_ok = |t: &Test| match t {
+        Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => ok(a),
+        Test::Greater(a, b) => ok(a) && ok(b),
+        Test::RowDisabled(_) | Test::Inhibiting => true,
+    };
+    let all = |ops: &[Op]| ops.iter().all(|o| op_registers_below(o, len));
+    match op {
+        Op::Load(d, _) => ok(d),
+        Op::Copy(d, a) | Op::Neg(d, a) | Op::Call(_, d, a) => ok(d) && ok(a),
+        Op::Add(d, a, b) | Op::Sub(d, a, b) | Op::Mul(d, a, b) | Op::Div(d, a, b) => {
+            ok(d) && ok(a) && ok(b)
+        }
+        Op::Select(d, t, a, b) => ok(d) && test_ok(t) && ok(a) && ok(b),
+        Op::StoreState(_, a)
+        | Op::StoreCov(_, a)
+        | Op::UpdateState(_, _, a)
+        | Op::UpdateCov(_, _, a) => ok(a),
+        Op::Block(inner) => all(inner),
+        Op::If(t, a, b) => test_ok(t) && all(a) && all(b),
+        Op::Exit(r, values) => {
+            let result_ok = match r {
+                Ok((nu, s)) => ok(nu) && ok(s),
+                Err(_) => true,
+            };
+            result_ok && values.iter().all(ok)
+        }
+        Op::RowScope { outputs, body, .. } => outputs.iter().all(ok) && all(body),
+        Op::CallRow { .. } => true,
+        Op::Masked {
+            u,
+            nu_over_s,
+            inv_s,
+        } => u.iter().all(ok) && ok(nu_over_s) && ok(inv_s),
     }
 }
 

@@ -89,46 +89,53 @@ impl<S: Scalar> Interpreter<S> {
     ) -> Option<RowResult<S>> {
         let model = std::sync::Arc::clone(&self.model);
         let compiled = model.functions.get(f)?;
-        let mut regs = std::mem::take(&mut self.registers[f]);
+        let mut file = std::mem::take(&mut self.registers[f]);
+        if file.len() != compiled.registers.len() || !compiled.registers_valid {
+            self.registers[f] = file;
+            return None;
+        }
+        // SAFETY: `registers_valid`: every register of `compiled.ops` is below the length
+        // of its initial register file, which `file` is a copy of (same length).
+        let mut regs = unsafe { Regs::new(&mut file) };
         let flow = self.list(&compiled.ops, &mut regs, call, results);
         let out = match flow {
             Flow::Next => None,
             Flow::Exit(r, _) => Some(outcome(r, &regs)),
         };
-        self.registers[f] = regs;
+        self.registers[f] = file;
         out
     }
 
     fn list<'a>(
         &mut self,
         ops: &'a [Op],
-        regs: &mut [S],
+        regs: &mut Regs<'_, S>,
         call: &Call<'_, S>,
         results: &mut [RowResult<S>],
     ) -> Flow<'a> {
         for op in ops {
             match op {
-                Op::Load(d, src) => regs[*d as usize] = self.load(*src, call),
-                Op::Copy(d, a) => regs[*d as usize] = regs[*a as usize],
-                Op::Neg(d, a) => regs[*d as usize] = -regs[*a as usize],
-                Op::Add(d, a, b) => regs[*d as usize] = regs[*a as usize] + regs[*b as usize],
-                Op::Sub(d, a, b) => regs[*d as usize] = regs[*a as usize] - regs[*b as usize],
-                Op::Mul(d, a, b) => regs[*d as usize] = regs[*a as usize] * regs[*b as usize],
-                Op::Div(d, a, b) => regs[*d as usize] = regs[*a as usize] / regs[*b as usize],
-                Op::Call(func, d, a) => regs[*d as usize] = apply(*func, regs[*a as usize]),
+                Op::Load(d, src) => regs.set(*d, self.load(*src, call)),
+                Op::Copy(d, a) => regs.set(*d, regs.get(*a)),
+                Op::Neg(d, a) => regs.set(*d, -regs.get(*a)),
+                Op::Add(d, a, b) => regs.set(*d, regs.get(*a) + regs.get(*b)),
+                Op::Sub(d, a, b) => regs.set(*d, regs.get(*a) - regs.get(*b)),
+                Op::Mul(d, a, b) => regs.set(*d, regs.get(*a) * regs.get(*b)),
+                Op::Div(d, a, b) => regs.set(*d, regs.get(*a) / regs.get(*b)),
+                Op::Call(func, d, a) => regs.set(*d, apply(*func, regs.get(*a))),
                 Op::Select(d, t, a, b) => {
                     let pick = if self.test(t, regs) { a } else { b };
-                    regs[*d as usize] = regs[*pick as usize];
+                    regs.set(*d, regs.get(*pick));
                 }
-                Op::StoreState(i, a) => self.memory.x[*i as usize] = regs[*a as usize],
-                Op::StoreCov(k, a) => self.memory.p[*k as usize] = regs[*a as usize],
+                Op::StoreState(i, a) => self.memory.x[*i as usize] = regs.get(*a),
+                Op::StoreCov(k, a) => self.memory.p[*k as usize] = regs.get(*a),
                 Op::UpdateState(o, i, a) => {
                     let x = &mut self.memory.x[*i as usize];
-                    *x = binary(*o, *x, regs[*a as usize]);
+                    *x = binary(*o, *x, regs.get(*a));
                 }
                 Op::UpdateCov(o, k, a) => {
                     let p = &mut self.memory.p[*k as usize];
-                    *p = binary(*o, *p, regs[*a as usize]);
+                    *p = binary(*o, *p, regs.get(*a));
                 }
                 Op::Block(inner) => {
                     if let Flow::Exit(r, v) = self.list(inner, regs, call, results) {
@@ -150,7 +157,7 @@ impl<S: Scalar> Interpreter<S> {
                     if let Flow::Exit(r, values) = self.list(body, regs, call, results) {
                         results[*slot as usize] = outcome(r, regs);
                         for (&o, &v) in outputs.iter().zip(values) {
-                            regs[o as usize] = regs[v as usize];
+                            regs.set(o, regs.get(v));
                         }
                     }
                 }
@@ -170,7 +177,7 @@ impl<S: Scalar> Interpreter<S> {
                     u,
                     nu_over_s,
                     inv_s,
-                } => self.masked(u, regs[*nu_over_s as usize], regs[*inv_s as usize], regs),
+                } => self.masked(u, regs.get(*nu_over_s), regs.get(*inv_s), regs),
             }
         }
         Flow::Next
@@ -188,8 +195,8 @@ impl<S: Scalar> Interpreter<S> {
         }
     }
 
-    fn test(&self, t: &Test, regs: &[S]) -> bool {
-        let r = |a: &Reg| regs[*a as usize];
+    fn test(&self, t: &Test, regs: &Regs<'_, S>) -> bool {
+        let r = |a: &Reg| regs.get(*a);
         match t {
             Test::NotFinite(a) => !r(a).is_finite(),
             Test::NotPositiveFinite(a) => !(r(a) > S::ZERO && r(a).is_finite()),
@@ -200,11 +207,11 @@ impl<S: Scalar> Interpreter<S> {
         }
     }
 
-    fn masked(&mut self, u: &[Reg], nu_over_s: S, inv_s: S, regs: &[S]) {
+    fn masked(&mut self, u: &[Reg], nu_over_s: S, inv_s: S, regs: &Regs<'_, S>) {
         let model = &self.model;
         let m = &mut self.memory;
         for (slot, &r) in m.u.iter_mut().zip(u) {
-            *slot = regs[r as usize];
+            *slot = regs.get(r);
         }
         let layout = Layout {
             row: &model.cov_row,
@@ -225,11 +232,39 @@ impl<S: Scalar> Interpreter<S> {
     }
 }
 
-fn outcome<S: Scalar>(r: Result<(Reg, Reg), Reject>, regs: &[S]) -> RowResult<S> {
+fn outcome<S: Scalar>(r: Result<(Reg, Reg), Reject>, regs: &Regs<'_, S>) -> RowResult<S> {
     r.map(|(nu, s)| Innovation {
-        nu: regs[nu as usize],
-        s: regs[s as usize],
+        nu: regs.get(nu),
+        s: regs.get(s),
     })
+}
+
+/// A function's register file. Every register an op names is below its length:
+/// [`super::compile::compile`] allocates them and checks it (`Compiled::registers_valid`),
+/// and the interpreter refuses a function that fails the check, so the accesses need no
+/// bounds check of their own (the interpreter's inner loop).
+pub(super) struct Regs<'a, S>(&'a mut [S]);
+
+impl<'a, S: Scalar> Regs<'a, S> {
+    /// # Safety
+    /// Every register of the ops run with this file is below `file.len()`.
+    pub(super) unsafe fn new(file: &'a mut [S]) -> Self {
+        Regs(file)
+    }
+
+    #[inline(always)]
+    fn get(&self, r: Reg) -> S {
+        debug_assert!((r as usize) < self.0.len());
+        // SAFETY: `Regs::new`'s contract: every register run is in range.
+        unsafe { *self.0.get_unchecked(r as usize) }
+    }
+
+    #[inline(always)]
+    fn set(&mut self, r: Reg, v: S) {
+        debug_assert!((r as usize) < self.0.len());
+        // SAFETY: as in `get`.
+        unsafe { *self.0.get_unchecked_mut(r as usize) = v }
+    }
 }
 
 fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
