@@ -8,17 +8,14 @@
 //! rounded to its scalar), so the f32 bound measures the f32 arithmetic alone. The error
 //! measure is described in `estimator_tests::harness::compare`.
 
+use estimator_core::Filter;
 use estimator_spec::model::Estimator;
 use estimator_tests::harness::cases::{measurement, spec_for};
 use estimator_tests::harness::compare::{filter_deviation, state_deviation};
-use estimator_tests::harness::{CovPattern, Deviation, EquivCase, GeneratedFilter, Tolerance};
+use estimator_tests::harness::view::{self, precision, round};
+use estimator_tests::harness::{CovPattern, Deviation, EquivCase, Tolerance};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
-
-mod adapters {
-    use estimator_tests::generated_adapter;
-    generated::for_each_filter!(generated_adapter);
-}
 
 /// Random configurations per generated function.
 const CASES: u64 = 200;
@@ -41,21 +38,20 @@ fn assert_no_leak(pattern: &CovPattern, p: &nalgebra::DMatrix<f64>, what: &str) 
     );
 }
 
-fn check_predict<G: GeneratedFilter>(name: &str, tol: Tolerance) {
-    let (model, pattern, _) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+fn check_predict<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
+    let (model, pattern, _) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
     let mut worst = Deviation::default();
     for seed in 0..CASES {
-        let case = EquivCase::new(&model, &pattern, seed).rounded::<G>();
+        let case = EquivCase::new(&model, &pattern, seed).rounded::<F::Scalar>();
         let mut reference = case.reference(&model);
-        let mut gen: G = case
-            .generated(&model, &pattern)
+        let mut gen = case
+            .load(fresh, &model, &pattern)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         reference
             .predict(case.dt, &case.inputs)
             .unwrap_or_else(|e| panic!("{name} seed {seed}: reference predict: {e}"));
-        gen.predict(case.dt, &case.inputs)
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
-        let what = format!("{name} {} predict seed {seed}", G::PRECISION);
+        view::predict(&mut gen, case.dt, &case.inputs).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let what = format!("{name} {} predict seed {seed}", precision(fresh));
         assert_no_leak(&pattern, &reference.p, &what);
         let d = filter_deviation(&gen, &reference, &case, &pattern);
         d.assert_within(tol, &what);
@@ -63,35 +59,34 @@ fn check_predict<G: GeneratedFilter>(name: &str, tol: Tolerance) {
     }
     eprintln!(
         "{name} {} predict: worst relative error {:e} at {}",
-        G::PRECISION,
+        precision(fresh),
         worst.max_rel,
         worst.at
     );
 }
 
-fn check_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
-    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+fn check_rows<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
     for (k, row) in rows.iter().enumerate() {
-        let row_name = G::row_names()[k];
+        let row_name = fresh.row_name(k).unwrap_or_default();
         let mut worst = Deviation::default();
         for seed in 0..CASES {
             let case_seed = 1_000_000 + 1000 * k as u64 + seed;
-            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<G>();
+            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<F::Scalar>();
             let mut reference = case.reference(&model);
-            let mut gen: G = case
-                .generated(&model, &pattern)
+            let mut gen = case
+                .load(fresh, &model, &pattern)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let r = case.r[row.meas][row.row];
             let mut rng = StdRng::seed_from_u64(case_seed);
-            let y = G::round(
+            let y = round::<F::Scalar>(
                 measurement(&reference, *row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")),
             );
-            let what = format!("{name} {} {row_name} seed {case_seed}", G::PRECISION);
+            let what = format!("{name} {} {row_name} seed {case_seed}", precision(fresh));
             let want = reference
                 .update_scalar(row.meas, row.row, y, r, case.gate[row.meas])
                 .unwrap_or_else(|e| panic!("{what}: the reference rejects: {e}"));
-            let got = gen
-                .update(k, y, &case.inputs)
+            let got = view::update_row(&mut gen, k, y, &case.inputs)
                 .unwrap_or_else(|e| panic!("{what}: {e}"))
                 .unwrap_or_else(|e| panic!("{what}: the generated code rejects: {e:?}"));
             assert_no_leak(&pattern, &reference.p, &what);
@@ -111,42 +106,42 @@ fn check_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
         }
         eprintln!(
             "{name} {} {row_name}: worst relative error {:e} at {}",
-            G::PRECISION,
+            precision(fresh),
             worst.max_rel,
             worst.at
         );
     }
 }
 
-/// The loaded configuration is exactly the case: the adapters and the parameter layout
+/// The loaded configuration is exactly the case: the harness and the parameter layout
 /// put every value where the reference has it.
-fn check_loading<G: GeneratedFilter>(name: &str) {
-    let (model, pattern, _) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
-    let case = EquivCase::new(&model, &pattern, 99).rounded::<G>();
-    let gen: G = case
-        .generated(&model, &pattern)
+fn check_loading<F: Filter + Clone>(name: &str, fresh: &F) {
+    let (model, pattern, _) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let round = round::<F::Scalar>;
+    let case = EquivCase::new(&model, &pattern, 99).rounded::<F::Scalar>();
+    let gen = case
+        .load(fresh, &model, &pattern)
         .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(gen.x(), case.x.as_slice());
-    assert_eq!(pattern.unpack(&gen.p()), case.p);
-    assert_eq!(gen.model_params(), case.params);
+    assert_eq!(view::x_f64(&gen), case.x.as_slice());
+    assert_eq!(pattern.unpack(&view::p_f64(&gen)), case.p);
+    assert_eq!(view::model_params(&gen, &model), Ok(case.params.clone()));
     for (block, q) in model.states.iter().zip(&case.q) {
         if let Some(q) = q {
             let field = format!("q_{}", block.name);
-            assert_eq!(gen.param_field(&field).as_ref(), Ok(q), "{field}");
+            assert_eq!(view::param_f64(&gen, &field).as_ref(), Ok(q), "{field}");
         }
     }
     for (m, r) in model.measurements.iter().zip(&case.r) {
         let field = format!("r_{}", m.name);
-        assert_eq!(gen.param_field(&field).as_ref(), Ok(r), "{field}");
+        assert_eq!(view::param_f64(&gen, &field).as_ref(), Ok(r), "{field}");
     }
     // The defaults of a fresh filter are the spec's.
-    let fresh = G::new();
-    assert_eq!(fresh.x(), Estimator::initial_state(&model));
+    assert_eq!(view::x_f64(fresh), Estimator::initial_state(&model));
     for m in &model.measurements {
-        let gate = fresh.param_field(&format!("gate_{}", m.name));
-        assert_eq!(gate, Ok(vec![G::round(m.gate.unwrap_or(f64::INFINITY))]));
-        let r = fresh.param_field(&format!("r_{}", m.name));
-        let want: Vec<f64> = m.variance.iter().map(|&v| G::round(v)).collect();
+        let gate = view::param_f64(fresh, &format!("gate_{}", m.name));
+        assert_eq!(gate, Ok(vec![round(m.gate.unwrap_or(f64::INFINITY))]));
+        let r = view::param_f64(fresh, &format!("r_{}", m.name));
+        let want: Vec<f64> = m.variance.iter().map(|&v| round(v)).collect();
         assert_eq!(r, Ok(want), "r_{}", m.name);
     }
 }
@@ -155,30 +150,29 @@ macro_rules! equivalence_tests {
     ($name:ident) => {
         mod $name {
             use super::*;
-            type F64 = super::adapters::$name::F64;
-            type F32 = super::adapters::$name::F32;
+            use generated::{f32::$name::Filter as F32, f64::$name::Filter as F64};
             const NAME: &str = stringify!($name);
 
             #[test]
             fn loading_is_exact() {
-                check_loading::<F64>(NAME);
-                check_loading::<F32>(NAME);
+                check_loading(NAME, &F64::new());
+                check_loading(NAME, &F32::new());
             }
             #[test]
             fn predict_f64() {
-                check_predict::<F64>(NAME, TOL_F64);
+                check_predict(NAME, &F64::new(), TOL_F64);
             }
             #[test]
             fn predict_f32() {
-                check_predict::<F32>(NAME, TOL_F32);
+                check_predict(NAME, &F32::new(), TOL_F32);
             }
             #[test]
             fn rows_f64() {
-                check_rows::<F64>(NAME, TOL_F64);
+                check_rows(NAME, &F64::new(), TOL_F64);
             }
             #[test]
             fn rows_f32() {
-                check_rows::<F32>(NAME, TOL_F32);
+                check_rows(NAME, &F32::new(), TOL_F32);
             }
         }
     };

@@ -10,16 +10,13 @@
 //! must stay symmetric and positive semi-definite over a long inhibited run (PX4's
 //! inhibition path once broke exactly this).
 
+use estimator_core::{Filter, Reject};
 use estimator_tests::harness::cases::{measurement, spec_for};
 use estimator_tests::harness::compare::{cov_deviation, filter_deviation};
-use estimator_tests::harness::{EquivCase, GeneratedFilter, Rejection, Tolerance};
+use estimator_tests::harness::view::{self, precision, round, unit_roundoff};
+use estimator_tests::harness::{EquivCase, Tolerance};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-
-mod adapters {
-    use estimator_tests::generated_adapter;
-    generated::for_each_filter!(generated_adapter);
-}
 
 /// Random configurations per row.
 const CASES: u64 = 40;
@@ -45,36 +42,37 @@ fn frozen_states(model: &estimator_spec::model::Estimator, rng: &mut StdRng) -> 
     frozen
 }
 
-fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
-    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+fn check_inhibited_rows<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let epsilon = unit_roundoff::<F::Scalar>();
     for (k, row) in rows.iter().enumerate() {
         for seed in 0..CASES {
             let case_seed = 7_000_000 + 1000 * k as u64 + seed;
-            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<G>();
+            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<F::Scalar>();
             let mut rng = StdRng::seed_from_u64(case_seed);
             let frozen = frozen_states(&model, &mut rng);
             let mut reference = case.reference(&model);
             reference.inhibit = (0..model.state_len())
                 .map(|i| frozen.contains(&i))
                 .collect();
-            let mut gen: G = case
-                .generated(&model, &pattern)
+            let mut gen = case
+                .load(fresh, &model, &pattern)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
-            gen.set_inhibit(&frozen);
+            view::set_inhibited_states(&mut gen, &frozen);
             let r = case.r[row.meas][row.row];
-            let y = G::round(
+            let y = round::<F::Scalar>(
                 measurement(&reference, *row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")),
             );
             let what = format!(
                 "{name} {} {} seed {case_seed} frozen {frozen:?}",
-                G::PRECISION,
-                G::row_names()[k]
+                precision(fresh),
+                fresh.row_name(k).unwrap_or_default()
             );
-            let (x0, p0) = (gen.x(), gen.p());
+            let (x0, p0) = (view::x_f64(&gen), view::p_f64(&gen));
             reference
                 .update_scalar(row.meas, row.row, y, r, case.gate[row.meas])
                 .unwrap_or_else(|e| panic!("{what}: the reference rejects: {e}"));
-            gen.update(k, y, &case.inputs)
+            view::update_row(&mut gen, k, y, &case.inputs)
                 .unwrap_or_else(|e| panic!("{what}: {e}"))
                 .unwrap_or_else(|e| panic!("{what}: the generated code rejects: {e:?}"));
             let d = filter_deviation(&gen, &reference, &case, &pattern);
@@ -83,7 +81,7 @@ fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
             // update: wholly frozen, that moves it by rounding only; partly frozen, its
             // frozen elements are rescaled with the others (the reference does the same,
             // checked above), so only the wholly frozen blocks are held here.
-            let (x1, p1) = (gen.x(), gen.p());
+            let (x1, p1) = (view::x_f64(&gen), view::p_f64(&gen));
             for &i in &frozen {
                 let quat = model
                     .states
@@ -92,7 +90,7 @@ fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 match quat {
                     Some(b) if (b.offset..b.offset + b.len()).all(|j| frozen.contains(&j)) => {
                         assert!(
-                            (x1[i] - x0[i]).abs() <= 8.0 * G::EPSILON,
+                            (x1[i] - x0[i]).abs() <= 8.0 * epsilon,
                             "{what}: frozen x[{i}] moved"
                         );
                     }
@@ -100,8 +98,7 @@ fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                     None => assert_eq!(x1[i], x0[i], "{what}: frozen x[{i}] moved"),
                 }
             }
-            let (cov_row, cov_col) = G::cov_layout();
-            for (slot, (&a, &b)) in cov_row.iter().zip(cov_col).enumerate() {
+            for (slot, (&a, &b)) in pattern.row.iter().zip(&pattern.col).enumerate() {
                 if frozen.contains(&a) && frozen.contains(&b) {
                     assert_eq!(p1[slot], p0[slot], "{what}: frozen block P[{a},{b}] moved");
                 }
@@ -112,26 +109,25 @@ fn check_inhibited_rows<G: GeneratedFilter>(name: &str, tol: Tolerance) {
 
 /// A long run of predicts and inhibited updates: the generated covariance stays equal to
 /// the reference's, symmetric (it is stored once) and positive semi-definite.
-fn check_inhibited_sequence<G: GeneratedFilter>(name: &str) {
-    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
-    let case = EquivCase::new(&model, &pattern, 4242).rounded::<G>();
+fn check_inhibited_sequence<F: Filter + Clone>(name: &str, fresh: &F) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let case = EquivCase::new(&model, &pattern, 4242).rounded::<F::Scalar>();
     let mut rng = StdRng::seed_from_u64(4242);
     let frozen = frozen_states(&model, &mut rng);
     let mut reference = case.reference(&model);
     reference.inhibit = (0..model.state_len())
         .map(|i| frozen.contains(&i))
         .collect();
-    let mut gen: G = case
-        .generated(&model, &pattern)
+    let mut gen = case
+        .load(fresh, &model, &pattern)
         .unwrap_or_else(|e| panic!("{e}"));
-    gen.set_inhibit(&frozen);
+    view::set_inhibited_states(&mut gen, &frozen);
     for step in 0..400 {
         if step % 4 == 0 {
             reference
                 .predict(case.dt, &case.inputs)
                 .unwrap_or_else(|e| panic!("{e}"));
-            gen.predict(case.dt, &case.inputs)
-                .unwrap_or_else(|e| panic!("{e}"));
+            view::predict(&mut gen, case.dt, &case.inputs).unwrap_or_else(|e| panic!("{e}"));
         }
         let k = rng.random_range(0..rows.len());
         let row = rows[k];
@@ -140,14 +136,17 @@ fn check_inhibited_sequence<G: GeneratedFilter>(name: &str) {
         let want = reference
             .update_scalar(row.meas, row.row, y, r, None)
             .is_ok();
-        let got = gen
-            .update(k, y, &case.inputs)
+        let got = view::update_row(&mut gen, k, y, &case.inputs)
             .unwrap_or_else(|e| panic!("{e}"))
             .is_ok();
         assert_eq!(want, got, "{name} step {step}: verdicts differ");
     }
-    let what = format!("{name} f64 inhibited sequence, frozen {frozen:?}");
-    let d = cov_deviation(&gen.p(), &reference.p, &[&case.p, &reference.p], &pattern);
+    let what = format!(
+        "{name} {} inhibited sequence, frozen {frozen:?}",
+        precision(fresh)
+    );
+    let p_gen = view::p_f64(&gen);
+    let d = cov_deviation(&p_gen, &reference.p, &[&case.p, &reference.p], &pattern);
     assert!(
         d.within(Tolerance(1e-8)),
         "{what}: relative error {:e} at {}",
@@ -159,7 +158,7 @@ fn check_inhibited_sequence<G: GeneratedFilter>(name: &str) {
         asym <= 1e-12 * reference.p.abs().max(),
         "{what}: reference P asymmetric by {asym:e}"
     );
-    let p = pattern.unpack(&gen.p());
+    let p = pattern.unpack(&p_gen);
     let eig = p.symmetric_eigen();
     let min = eig.eigenvalues.min();
     assert!(
@@ -170,42 +169,39 @@ fn check_inhibited_sequence<G: GeneratedFilter>(name: &str) {
 
 /// A switched-off row is rejected as `Disabled` by the run-time dispatch and leaves the
 /// filter bit-identical; switched back on, the same measurement is fused.
-fn check_row_mask<G: GeneratedFilter>(name: &str) {
-    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+fn check_row_mask<F: Filter + Clone>(name: &str, fresh: &F) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
     for (k, row) in rows.iter().enumerate() {
-        let case = EquivCase::new(&model, &pattern, 90_000 + k as u64).rounded::<G>();
+        let case = EquivCase::new(&model, &pattern, 90_000 + k as u64).rounded::<F::Scalar>();
         let reference = case.reference(&model);
-        let mut gen: G = case
-            .generated(&model, &pattern)
+        let mut gen = case
+            .load(fresh, &model, &pattern)
             .unwrap_or_else(|e| panic!("{e}"));
         let mut rng = StdRng::seed_from_u64(k as u64);
         let r = case.r[row.meas][row.row];
-        let y =
-            G::round(measurement(&reference, *row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")));
-        gen.set_row_enabled(k, false)
-            .unwrap_or_else(|e| panic!("{e}"));
-        let (x0, p0) = (gen.x(), gen.p());
-        let verdict = gen
-            .update(k, y, &case.inputs)
-            .unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(verdict, Err(Rejection::Disabled), "{name} row {k}");
+        let y = round::<F::Scalar>(
+            measurement(&reference, *row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")),
+        );
+        view::set_row(&mut gen, k, false).unwrap_or_else(|e| panic!("{e}"));
+        let (x0, p0) = (view::x_f64(&gen), view::p_f64(&gen));
+        let verdict =
+            view::update_row(&mut gen, k, y, &case.inputs).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(verdict, Err(Reject::Disabled), "{name} row {k}");
         assert_eq!(
-            (gen.x(), gen.p()),
+            (view::x_f64(&gen), view::p_f64(&gen)),
             (x0.clone(), p0.clone()),
             "{name} row {k}: a disabled row moved the filter"
         );
         // Other rows are unaffected by this row's switch.
-        gen.set_row_enabled(k, true)
-            .unwrap_or_else(|e| panic!("{e}"));
-        let verdict = gen
-            .update(k, y, &case.inputs)
-            .unwrap_or_else(|e| panic!("{e}"));
+        view::set_row(&mut gen, k, true).unwrap_or_else(|e| panic!("{e}"));
+        let verdict =
+            view::update_row(&mut gen, k, y, &case.inputs).unwrap_or_else(|e| panic!("{e}"));
         assert!(
             verdict.is_ok(),
             "{name} row {k}: re-enabled row rejected: {verdict:?}"
         );
         assert_ne!(
-            gen.p(),
+            view::p_f64(&gen),
             p0,
             "{name} row {k}: an accepted row left P unchanged"
         );
@@ -216,26 +212,25 @@ macro_rules! inhibit_tests {
     ($name:ident) => {
         mod $name {
             use super::*;
-            type F64 = super::adapters::$name::F64;
-            type F32 = super::adapters::$name::F32;
+            use generated::{f32::$name::Filter as F32, f64::$name::Filter as F64};
             const NAME: &str = stringify!($name);
 
             #[test]
             fn inhibited_rows_f64() {
-                check_inhibited_rows::<F64>(NAME, TOL_F64);
+                check_inhibited_rows(NAME, &F64::new(), TOL_F64);
             }
             #[test]
             fn inhibited_rows_f32() {
-                check_inhibited_rows::<F32>(NAME, TOL_F32);
+                check_inhibited_rows(NAME, &F32::new(), TOL_F32);
             }
             #[test]
             fn inhibited_sequence_stays_symmetric_psd() {
-                check_inhibited_sequence::<F64>(NAME);
+                check_inhibited_sequence(NAME, &F64::new());
             }
             #[test]
             fn row_mask() {
-                check_row_mask::<F64>(NAME);
-                check_row_mask::<F32>(NAME);
+                check_row_mask(NAME, &F64::new());
+                check_row_mask(NAME, &F32::new());
             }
         }
     };

@@ -3,13 +3,10 @@
 //! negative noise variance), and a gate failure (γ = 4, ν = 10·√s). In each case both
 //! sides return the same verdict and leave x and P bit-identical.
 
+use estimator_core::{Filter, Reject};
 use estimator_tests::harness::cases::spec_for;
-use estimator_tests::harness::{EquivCase, GeneratedFilter, Rejection};
-
-mod adapters {
-    use estimator_tests::generated_adapter;
-    generated::for_each_filter!(generated_adapter);
-}
+use estimator_tests::harness::view::{self, precision, reject_of_reference, round};
+use estimator_tests::harness::{EquivCase, RowRef};
 
 /// Random configurations per row and rejection kind.
 const CASES: u64 = 20;
@@ -25,25 +22,24 @@ struct Attempt<'a> {
     y: f64,
     r: f64,
     gate: Option<f64>,
-    expect: Rejection,
+    expect: Reject,
 }
 
-fn check_rejects<G: GeneratedFilter>(
+fn check_rejects<F: Filter>(
     reference: &mut estimator_tests::ReferenceEkf,
-    gen: &mut G,
-    meas_row: estimator_tests::harness::RowRef,
+    gen: &mut F,
+    meas_row: RowRef,
     inputs: &[f64],
     a: &Attempt<'_>,
 ) {
     let (x0, p0) = (bits(reference.x.as_slice()), bits(reference.p.as_slice()));
-    let (gx0, gp0) = (bits(&gen.x()), bits(&gen.p()));
+    let (gx0, gp0) = (bits(&view::x_f64(gen)), bits(&view::p_f64(gen)));
     let want = reference.update_scalar(meas_row.meas, meas_row.row, a.y, a.r, a.gate);
-    let got = gen
-        .update(a.row, a.y, inputs)
-        .unwrap_or_else(|e| panic!("{}: {e}", a.what));
+    let got =
+        view::update_row(gen, a.row, a.y, inputs).unwrap_or_else(|e| panic!("{}: {e}", a.what));
     match &want {
         Err(w) => assert_eq!(
-            Rejection::of_reference(w),
+            reject_of_reference(w),
             Some(a.expect),
             "{}: reference",
             a.what
@@ -53,20 +49,31 @@ fn check_rejects<G: GeneratedFilter>(
     assert_eq!(got, Err(a.expect), "{}: generated", a.what);
     assert_eq!(bits(reference.x.as_slice()), x0, "{}: reference x", a.what);
     assert_eq!(bits(reference.p.as_slice()), p0, "{}: reference P", a.what);
-    assert_eq!(bits(&gen.x()), gx0, "{}: generated x changed", a.what);
-    assert_eq!(bits(&gen.p()), gp0, "{}: generated P changed", a.what);
+    assert_eq!(
+        bits(&view::x_f64(gen)),
+        gx0,
+        "{}: generated x changed",
+        a.what
+    );
+    assert_eq!(
+        bits(&view::p_f64(gen)),
+        gp0,
+        "{}: generated P changed",
+        a.what
+    );
 }
 
-fn run_rejections<G: GeneratedFilter>(name: &str) {
-    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
+fn run_rejections<F: Filter + Clone>(name: &str, fresh: &F) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let round = round::<F::Scalar>;
     for (k, row) in rows.iter().enumerate() {
-        let row_name = G::row_names()[k];
+        let row_name = fresh.row_name(k).unwrap_or_default();
         for seed in 0..CASES {
-            let case =
-                EquivCase::new(&model, &pattern, 5_000_000 + 100 * k as u64 + seed).rounded::<G>();
+            let case_seed = 5_000_000 + 100 * k as u64 + seed;
+            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<F::Scalar>();
             let mut reference = case.reference(&model);
-            let mut gen: G = case
-                .generated(&model, &pattern)
+            let mut gen = case
+                .load(fresh, &model, &pattern)
                 .unwrap_or_else(|e| panic!("{e}"));
             let r = case.r[row.meas][row.row];
             let gate = case.gate[row.meas];
@@ -74,7 +81,7 @@ fn run_rejections<G: GeneratedFilter>(name: &str) {
                 .linearize_measurement(row.meas)
                 .unwrap_or_else(|e| panic!("{e}"))
                 .value[row.row];
-            let p = G::PRECISION;
+            let p = precision(fresh);
             for y in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                 let what = format!("{name} {p} {row_name} seed {seed}: y = {y}");
                 let a = Attempt {
@@ -83,7 +90,7 @@ fn run_rejections<G: GeneratedFilter>(name: &str) {
                     y,
                     r,
                     gate,
-                    expect: Rejection::NonFiniteMeasurement,
+                    expect: Reject::NonFiniteMeasurement,
                 };
                 check_rejects(&mut reference, &mut gen, *row, &case.inputs, &a);
             }
@@ -93,20 +100,18 @@ fn run_rejections<G: GeneratedFilter>(name: &str) {
             let field = format!("r_{}", model.measurements[row.meas].name);
             let mut neg = case.r[row.meas].clone();
             neg[row.row] = r_neg;
-            gen.set_param_field(&field, &neg)
-                .unwrap_or_else(|e| panic!("{e}"));
+            view::set_param(&mut gen, &field, &neg).unwrap_or_else(|e| panic!("{e}"));
             let what = format!("{name} {p} {row_name} seed {seed}: r = {r_neg:e}");
             let a = Attempt {
                 what: &what,
                 row: k,
-                y: G::round(h),
+                y: round(h),
                 r: r_neg,
                 gate,
-                expect: Rejection::NonPositiveVariance,
+                expect: Reject::NonPositiveVariance,
             };
             check_rejects(&mut reference, &mut gen, *row, &case.inputs, &a);
-            gen.set_param_field(&field, &case.r[row.meas])
-                .unwrap_or_else(|e| panic!("{e}"));
+            view::set_param(&mut gen, &field, &case.r[row.meas]).unwrap_or_else(|e| panic!("{e}"));
 
             // s from an accepted update on a copy, then ν = 10·√s against γ = 4.
             let s = reference
@@ -116,24 +121,22 @@ fn run_rejections<G: GeneratedFilter>(name: &str) {
                 .s;
             let gamma = 4.0;
             let field = format!("gate_{}", model.measurements[row.meas].name);
-            gen.set_param_field(&field, &[gamma])
-                .unwrap_or_else(|e| panic!("{e}"));
+            view::set_param(&mut gen, &field, &[gamma]).unwrap_or_else(|e| panic!("{e}"));
             let what = format!("{name} {p} {row_name} seed {seed}: gated");
             let a = Attempt {
                 what: &what,
                 row: k,
-                y: G::round(h + 10.0 * s.sqrt()),
+                y: round(h + 10.0 * s.sqrt()),
                 r,
                 gate: Some(gamma),
-                expect: Rejection::Gate,
+                expect: Reject::Gate,
             };
             check_rejects(&mut reference, &mut gen, *row, &case.inputs, &a);
             // The same gate lets a measurement at h(x) through, on both sides.
-            let y = G::round(h);
+            let y = round(h);
             let want = reference.update_scalar(row.meas, row.row, y, r, Some(gamma));
-            let got = gen
-                .update(k, y, &case.inputs)
-                .unwrap_or_else(|e| panic!("{e}"));
+            let got =
+                view::update_row(&mut gen, k, y, &case.inputs).unwrap_or_else(|e| panic!("{e}"));
             assert!(
                 want.is_ok() && got.is_ok(),
                 "{name} {p} {row_name} seed {seed}: ν ≈ 0 under γ = 4: reference {want:?}, \
@@ -147,13 +150,14 @@ macro_rules! rejection_tests {
     ($name:ident) => {
         mod $name {
             use super::*;
+            use generated::{f32::$name::Filter as F32, f64::$name::Filter as F64};
             #[test]
             fn rejects_f64() {
-                run_rejections::<adapters::$name::F64>(stringify!($name));
+                run_rejections(stringify!($name), &F64::new());
             }
             #[test]
             fn rejects_f32() {
-                run_rejections::<adapters::$name::F32>(stringify!($name));
+                run_rejections(stringify!($name), &F32::new());
             }
         }
     };

@@ -4,16 +4,13 @@
 //! (accepted, or the same rejection) must agree at every step, the innovations at every
 //! accepted update, and x and all of P at every checkpoint and at the end.
 
+use estimator_core::Filter;
 use estimator_tests::harness::cases::spec_for;
 use estimator_tests::harness::compare::{cov_deviation, state_deviation};
-use estimator_tests::harness::{EquivCase, GeneratedFilter, Rejection, Tolerance};
+use estimator_tests::harness::view::{self, reject_of_reference};
+use estimator_tests::harness::{Deviation, EquivCase, Tolerance};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-
-mod adapters {
-    use estimator_tests::generated_adapter;
-    generated::for_each_filter!(generated_adapter);
-}
 
 const STEPS: usize = 2000;
 const CHECKPOINT_EVERY: usize = 250;
@@ -28,16 +25,16 @@ fn normal(rng: &mut StdRng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-fn run_sequence<G: GeneratedFilter>(name: &str, seed: u64) {
-    let (model, pattern, rows) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
-    let case = EquivCase::new(&model, &pattern, seed).rounded::<G>();
+fn run_sequence<F: Filter + Clone>(name: &str, fresh: &F, seed: u64) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let case = EquivCase::new(&model, &pattern, seed).rounded::<F::Scalar>();
     let mut reference = case.reference(&model);
-    let mut gen: G = case
-        .generated(&model, &pattern)
+    let mut gen = case
+        .load(fresh, &model, &pattern)
         .unwrap_or_else(|e| panic!("{e}"));
     let mut rng = StdRng::seed_from_u64(seed);
     let (mut predicts, mut accepted, mut rejected) = (0, 0, 0);
-    let mut worst = estimator_tests::harness::Deviation::default();
+    let mut worst = Deviation::default();
     for step in 1..=STEPS {
         let inputs: Vec<f64> = (0..model.input_len())
             .map(|_| rng.random_range(-1.0..1.0))
@@ -47,8 +44,7 @@ fn run_sequence<G: GeneratedFilter>(name: &str, seed: u64) {
             reference
                 .predict(case.dt, &inputs)
                 .unwrap_or_else(|e| panic!("{what}: reference predict: {e}"));
-            gen.predict(case.dt, &inputs)
-                .unwrap_or_else(|e| panic!("{what}: {e}"));
+            view::predict(&mut gen, case.dt, &inputs).unwrap_or_else(|e| panic!("{what}: {e}"));
             predicts += 1;
         } else {
             let k = rng.random_range(0..rows.len());
@@ -61,10 +57,9 @@ fn run_sequence<G: GeneratedFilter>(name: &str, seed: u64) {
                 .value[row.row];
             let y = h + r.sqrt() * normal(&mut rng);
             let want = reference.update_scalar(row.meas, row.row, y, r, case.gate[row.meas]);
-            let got = gen
-                .update(k, y, &inputs)
-                .unwrap_or_else(|e| panic!("{what}: {e}"));
-            let row_name = G::row_names()[k];
+            let got =
+                view::update_row(&mut gen, k, y, &inputs).unwrap_or_else(|e| panic!("{what}: {e}"));
+            let row_name = fresh.row_name(k).unwrap_or_default();
             match (&want, &got) {
                 (Ok(w), Ok((nu, s))) => {
                     let scale = y.abs().max(w.s.sqrt());
@@ -78,7 +73,7 @@ fn run_sequence<G: GeneratedFilter>(name: &str, seed: u64) {
                 }
                 (Err(w), Err(g)) => {
                     assert_eq!(
-                        Rejection::of_reference(w),
+                        reject_of_reference(w),
                         Some(*g),
                         "{what} {row_name}: rejections differ"
                     );
@@ -88,9 +83,9 @@ fn run_sequence<G: GeneratedFilter>(name: &str, seed: u64) {
             }
         }
         if step % CHECKPOINT_EVERY == 0 || step == STEPS {
-            let d = state_deviation(&gen.x(), &reference.x, &[&reference.x], &[&reference.p]).max(
-                cov_deviation(&gen.p(), &reference.p, &[&reference.p], &pattern),
-            );
+            let (x, p) = (view::x_f64(&gen), view::p_f64(&gen));
+            let d = state_deviation(&x, &reference.x, &[&reference.x], &[&reference.p])
+                .max(cov_deviation(&p, &reference.p, &[&reference.p], &pattern));
             assert!(
                 d.within(TOL),
                 "{what}: relative error {:e} at {}",
@@ -120,7 +115,8 @@ macro_rules! sequence_tests {
     ($name:ident) => {
         #[test]
         fn $name() {
-            run_sequence::<adapters::$name::F64>(stringify!($name), 20_260_101);
+            let fresh = generated::f64::$name::Filter::new();
+            run_sequence(stringify!($name), &fresh, 20_260_101);
         }
     };
 }

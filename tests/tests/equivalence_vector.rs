@@ -8,16 +8,13 @@
 //! cases cover a row rejected in the middle of the vector (a non-finite value, a gate
 //! failure) and a row switched off, which the later rows must not see.
 
+use estimator_core::{Filter, Reject};
 use estimator_tests::harness::cases::{measurement, spec_for};
 use estimator_tests::harness::compare::filter_deviation;
-use estimator_tests::harness::{Deviation, EquivCase, GeneratedFilter, Rejection, Tolerance};
+use estimator_tests::harness::view::{self, precision, reject_of_reference, round};
+use estimator_tests::harness::{Deviation, EquivCase, RowRef, Tolerance, Verdict};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
-
-mod adapters {
-    use estimator_tests::generated_adapter;
-    generated::for_each_filter!(generated_adapter);
-}
 
 /// Random configurations per vector measurement.
 const CASES: u64 = 200;
@@ -35,15 +32,15 @@ enum Middle {
     NotFinite,
     /// Far off with a gate of 9: rejected by the gate.
     Outlier,
-    /// Switched off in `Filter::rows`.
+    /// Switched off in the filter's row mask.
     Disabled,
 }
 
-fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
-    let (model, pattern, _) = spec_for::<G>(name).unwrap_or_else(|e| panic!("{e}"));
-    let rows =
-        estimator_tests::harness::cases::RowRef::all::<G>(&model).unwrap_or_else(|e| panic!("{e}"));
-    for (m, &(first, len)) in G::measurement_rows().iter().enumerate() {
+fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
+    let (model, pattern, _) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let rows = RowRef::all(fresh, &model).unwrap_or_else(|e| panic!("{e}"));
+    let round = round::<F::Scalar>;
+    for (m, (first, len)) in view::measurement_rows(fresh).into_iter().enumerate() {
         if len < 2 {
             continue;
         }
@@ -58,20 +55,19 @@ fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 _ => Middle::Plain,
             };
             let case_seed = 7_000_000 + 1000 * m as u64 + seed;
-            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<G>();
+            let case = EquivCase::new(&model, &pattern, case_seed).rounded::<F::Scalar>();
             let mut reference = case.reference(&model);
-            let mut gen: G = case
-                .generated(&model, &pattern)
+            let mut gen = case
+                .load(fresh, &model, &pattern)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let mut gate = case.gate[m];
             if let Middle::Outlier = middle {
                 gate = Some(9.0);
-                gen.set_param_field(&format!("gate_{meas_name}"), &[9.0])
+                view::set_param(&mut gen, &format!("gate_{meas_name}"), &[9.0])
                     .unwrap_or_else(|e| panic!("{e}"));
             }
             if let Middle::Disabled = middle {
-                gen.set_row_enabled(first + 1, false)
-                    .unwrap_or_else(|e| panic!("{e}"));
+                view::set_row(&mut gen, first + 1, false).unwrap_or_else(|e| panic!("{e}"));
             }
             // The vector sample: every row measured at the prior state.
             let mut rng = StdRng::seed_from_u64(case_seed);
@@ -79,7 +75,7 @@ fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 .map(|k| {
                     let row = rows[first + k];
                     let r = case.r[row.meas][row.row];
-                    G::round(
+                    round(
                         measurement(&reference, row, r, &mut rng).unwrap_or_else(|e| panic!("{e}")),
                     )
                 })
@@ -89,30 +85,29 @@ fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
                 Middle::Outlier => {
                     let r = case.r[m][1];
                     let spread = (r + reference.p.max()).sqrt();
-                    y[1] = G::round(y[1] + 1e3 * spread);
+                    y[1] = round(y[1] + 1e3 * spread);
                 }
                 _ => {}
             }
             let what = format!(
                 "{name} {} {meas_name} seed {case_seed} ({middle:?})",
-                G::PRECISION
+                precision(fresh)
             );
             // The reference: the rows one after the other.
-            let want: Vec<Result<(f64, f64), Rejection>> = (0..len)
+            let want: Vec<Verdict> = (0..len)
                 .map(|k| {
                     if k == 1 && matches!(middle, Middle::Disabled) {
-                        return Err(Rejection::Disabled);
+                        return Err(Reject::Disabled);
                     }
                     let r = case.r[m][k];
                     match reference.update_scalar(m, k, y[k], r, gate) {
                         Ok(i) => Ok((i.nu, i.s)),
-                        Err(e) => Err(Rejection::of_reference(&e)
+                        Err(e) => Err(reject_of_reference(&e)
                             .unwrap_or_else(|| panic!("{what}: reference error {e}"))),
                     }
                 })
                 .collect();
-            let got = gen
-                .update_measurement(m, &y, &case.inputs)
+            let got = view::update_measurement(&mut gen, m, &y, &case.inputs)
                 .unwrap_or_else(|e| panic!("{what}: {e}"));
             for (k, (g, w)) in got.iter().zip(&want).enumerate() {
                 match (g, w) {
@@ -147,7 +142,7 @@ fn check_vectors<G: GeneratedFilter>(name: &str, tol: Tolerance) {
         );
         eprintln!(
             "{name} {} {meas_name}: worst relative error {:e} at {} ({} rows accepted, {} rejected)",
-            G::PRECISION,
+            precision(fresh),
             worst.max_rel,
             worst.at,
             verdicts[0],
@@ -160,13 +155,14 @@ macro_rules! vector_tests {
     ($name:ident) => {
         mod $name {
             use super::*;
+            use generated::{f32::$name::Filter as F32, f64::$name::Filter as F64};
             #[test]
             fn vectors_f64() {
-                check_vectors::<super::adapters::$name::F64>(stringify!($name), TOL_F64);
+                check_vectors(stringify!($name), &F64::new(), TOL_F64);
             }
             #[test]
             fn vectors_f32() {
-                check_vectors::<super::adapters::$name::F32>(stringify!($name), TOL_F32);
+                check_vectors(stringify!($name), &F32::new(), TOL_F32);
             }
         }
     };

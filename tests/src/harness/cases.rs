@@ -1,13 +1,14 @@
-//! Random equivalence cases: a [`RandomCase`] restricted to the generated covariance
-//! pattern, with random noises, period and gates, loaded identically into the reference
-//! EKF and into a generated filter.
+//! Random equivalence cases: a [`RandomCase`] restricted to a filter's covariance pattern,
+//! with random noises, period and gates, loaded identically into the reference EKF and
+//! into any [`Filter`] (a generated module or the interpreter).
 
+use estimator_core::{Filter, Scalar};
 use estimator_spec::model::{Estimator, NoiseKind};
 use nalgebra::{DMatrix, DVector};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use super::adapter::GeneratedFilter;
+use super::view;
 use crate::{RandomCase, ReferenceEkf, UpdateForm};
 
 /// The stored covariance pattern of a generated filter: slot `k` is entry
@@ -48,10 +49,37 @@ impl CovPattern {
         })
     }
 
-    /// The pattern of a generated filter.
-    pub fn of<G: GeneratedFilter>() -> Result<Self, String> {
-        let (row, col) = G::cov_layout();
-        Self::new(G::n_states(), row, col)
+    /// The pattern of a filter, from its `covariance_slot`: every packed slot must hold
+    /// exactly one entry of the upper triangle, and (i, j) and (j, i) the same slot.
+    pub fn of<F: Filter + ?Sized>(f: &F) -> Result<Self, String> {
+        let n = f.state().len();
+        let len = f.covariance().len();
+        let mut entry: Vec<Option<(usize, usize)>> = vec![None; len];
+        for j in 0..n {
+            for i in 0..=j {
+                let Some(k) = f.covariance_slot(i, j) else {
+                    continue;
+                };
+                if f.covariance_slot(j, i) != Some(k) {
+                    return Err(format!("({i}, {j}) in slot {k}, ({j}, {i}) elsewhere"));
+                }
+                match entry.get_mut(k) {
+                    None => return Err(format!("({i}, {j}) in slot {k} of {len}")),
+                    Some(Some((a, b))) => {
+                        return Err(format!("slot {k} holds ({a}, {b}) and ({i}, {j})"))
+                    }
+                    Some(e) => *e = Some((i, j)),
+                }
+            }
+        }
+        let (row, col): (Vec<usize>, Vec<usize>) = entry
+            .iter()
+            .enumerate()
+            .map(|(k, e)| e.ok_or_else(|| format!("slot {k} holds no entry")))
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter()
+            .unzip();
+        Self::new(n, &row, &col)
     }
 
     pub fn slot(&self, i: usize, j: usize) -> Option<usize> {
@@ -118,19 +146,19 @@ pub struct RowRef {
 }
 
 impl RowRef {
-    /// Every scalar row in the order of the generated `Row::ALL` (measurement order, then
-    /// row order), checked against the generated `ROW_NAMES`.
-    pub fn all<G: GeneratedFilter>(model: &Estimator) -> Result<Vec<RowRef>, String> {
+    /// Every scalar row in the filter's row order (measurement order, then row order),
+    /// checked against the filter's row names.
+    pub fn all<F: Filter + ?Sized>(f: &F, model: &Estimator) -> Result<Vec<RowRef>, String> {
         let rows: Vec<RowRef> = model
             .measurements
             .iter()
             .enumerate()
             .flat_map(|(meas, m)| (0..m.rows.len()).map(move |row| RowRef { meas, row }))
             .collect();
-        let names = G::row_names();
+        let names: Vec<&str> = (0..f.row_count()).filter_map(|r| f.row_name(r)).collect();
         if names.len() != rows.len() {
             return Err(format!(
-                "{} generated rows, the spec has {}",
+                "{} filter rows, the spec has {}",
                 names.len(),
                 rows.len()
             ));
@@ -139,14 +167,14 @@ impl RowRef {
             let m = &model.measurements[r.meas];
             let want = format!("{}_{}", m.name, m.rows[r.row]);
             if *name != want {
-                return Err(format!("generated row {name} where the spec has {want}"));
+                return Err(format!("filter row {name} where the spec has {want}"));
             }
         }
         Ok(rows)
     }
 }
 
-/// One random filter configuration, shared by the reference and the generated code.
+/// One random filter configuration, shared by the reference and the filter under test.
 #[derive(Clone, Debug)]
 pub struct EquivCase {
     pub x: DVector<f64>,
@@ -242,19 +270,20 @@ impl EquivCase {
         }
     }
 
-    /// The case with every value rounded to `G`'s scalar, so that the reference (in f64)
-    /// starts from exactly what the generated filter holds.
-    pub fn rounded<G: GeneratedFilter>(&self) -> Self {
-        let round_v = |v: &[f64]| v.iter().map(|&a| G::round(a)).collect::<Vec<f64>>();
+    /// The case with every value rounded to `S`, so that the reference (in f64) starts
+    /// from exactly what a filter in `S` holds.
+    pub fn rounded<S: Scalar>(&self) -> Self {
+        let round = view::round::<S>;
+        let round_v = |v: &[f64]| v.iter().map(|&a| round(a)).collect::<Vec<f64>>();
         EquivCase {
-            x: self.x.map(G::round),
-            p: self.p.map(G::round),
+            x: self.x.map(round),
+            p: self.p.map(round),
             params: round_v(&self.params),
             inputs: round_v(&self.inputs),
             q: self.q.iter().map(|q| q.as_deref().map(round_v)).collect(),
             r: self.r.iter().map(|r| round_v(r)).collect(),
-            gate: self.gate.iter().map(|g| g.map(G::round)).collect(),
-            dt: G::round(self.dt),
+            gate: self.gate.iter().map(|g| g.map(round)).collect(),
+            dt: round(self.dt),
         }
     }
 
@@ -280,29 +309,29 @@ impl EquivCase {
         ekf
     }
 
-    /// A generated filter in this configuration.
-    pub fn generated<G: GeneratedFilter>(
+    /// A copy of `fresh` (a filter of `model` with pattern `pattern`) in this
+    /// configuration.
+    pub fn load<F: Filter + Clone>(
         &self,
+        fresh: &F,
         model: &Estimator,
         pattern: &CovPattern,
-    ) -> Result<G, String> {
-        let mut g = G::new();
-        g.set_x(self.x.as_slice())?;
-        g.set_p(&pattern.pack(&self.p))?;
-        g.set_model_params(&self.params)?;
+    ) -> Result<F, String> {
+        let mut f = fresh.clone();
+        view::set_x(&mut f, self.x.as_slice())?;
+        view::set_p(&mut f, &pattern.pack(&self.p))?;
+        view::set_model_params(&mut f, model, &self.params)?;
         for (block, q) in model.states.iter().zip(&self.q) {
             if let Some(q) = q {
-                g.set_param_field(&format!("q_{}", block.name), q)?;
+                view::set_param(&mut f, &format!("q_{}", block.name), q)?;
             }
         }
         for ((meas, r), gate) in model.measurements.iter().zip(&self.r).zip(&self.gate) {
-            g.set_param_field(&format!("r_{}", meas.name), r)?;
-            g.set_param_field(
-                &format!("gate_{}", meas.name),
-                &[gate.unwrap_or(f64::INFINITY)],
-            )?;
+            view::set_param(&mut f, &format!("r_{}", meas.name), r)?;
+            let gate = [gate.unwrap_or(f64::INFINITY)];
+            view::set_param(&mut f, &format!("gate_{}", meas.name), &gate)?;
         }
-        Ok(g)
+        Ok(f)
     }
 }
 
@@ -325,30 +354,46 @@ pub fn measurement(
     Ok(h + r.max(0.0).sqrt() * rng.random_range(-1.0..1.0))
 }
 
-/// The checked spec `name` with the pattern and rows of its generated module `G`, after
-/// checking that the module's sizes are the spec's.
-pub fn spec_for<G: GeneratedFilter>(
+/// The checked spec `name` with the pattern and rows of `f`, a filter of it, after
+/// checking that the filter's name and sizes are the spec's.
+pub fn spec_for<F: Filter + ?Sized>(
     name: &str,
+    f: &F,
 ) -> Result<(Estimator, CovPattern, Vec<RowRef>), String> {
     let model = spec_named(name)?;
-    if G::name() != model.name {
-        return Err(format!("module {} for spec {}", G::name(), model.name));
+    if f.name() != model.name {
+        return Err(format!("filter {} for spec {}", f.name(), model.name));
     }
+    check_sizes(f, &model)?;
+    let pattern = CovPattern::of(f)?;
+    let rows = RowRef::all(f, &model)?;
+    Ok((model, pattern, rows))
+}
+
+/// The filter has the spec's states and inputs, and every spec parameter by name with the
+/// spec's number of elements.
+fn check_sizes<F: Filter + ?Sized>(f: &F, model: &Estimator) -> Result<(), String> {
+    let name = &model.name;
     let sizes = [
-        ("states", G::n_states(), model.state_len()),
-        ("params", G::n_params(), model.param_len()),
-        ("inputs", G::n_inputs(), model.input_len()),
+        ("states", f.state().len(), model.state_len()),
+        ("inputs", f.input_len(), model.input_len()),
     ];
     for (what, got, want) in sizes {
         if got != want {
+            return Err(format!("{name}: {got} filter {what}, the spec has {want}"));
+        }
+    }
+    for p in &model.params {
+        let got = f.param(&p.name).map(<[F::Scalar]>::len);
+        if got != Some(p.ty.len()) {
             return Err(format!(
-                "{name}: {got} generated {what}, the spec has {want}"
+                "{name}: parameter `{}`: {got:?} values, the spec has {}",
+                p.name,
+                p.ty.len()
             ));
         }
     }
-    let pattern = CovPattern::of::<G>()?;
-    let rows = RowRef::all::<G>(&model)?;
-    Ok((model, pattern, rows))
+    Ok(())
 }
 
 /// Every spec file of `estimator-spec/specs/`, sorted by path (the order of the generated

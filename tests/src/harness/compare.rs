@@ -14,9 +14,12 @@
 //!   `|Te·v| ≤ |r| + |r⁺|`), an update's correction `K_i ν` by `√P_ii·|ν|/√s`, and the
 //!   measurements of the tests have `|ν| ≤ √s`.
 
+use estimator_core::Filter;
 use nalgebra::{DMatrix, DVector};
 
-use super::cases::CovPattern;
+use super::cases::{CovPattern, EquivCase};
+use super::view;
+use crate::ReferenceEkf;
 
 /// The largest relative error found, and where.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -70,7 +73,7 @@ impl Deviation {
     }
 }
 
-/// Relative deviation of the generated state `got` from the reference `want`.
+/// Relative deviation of a filter's state `got` from the reference `want`.
 pub fn state_deviation(
     got: &[f64],
     want: &DVector<f64>,
@@ -94,7 +97,7 @@ pub fn state_deviation(
     d
 }
 
-/// Relative deviation of the generated packed covariance `got` from the reference `want`,
+/// Relative deviation of a filter's packed covariance `got` from the reference `want`,
 /// against both triangles of `want`.
 pub fn cov_deviation(
     got: &[f64],
@@ -119,25 +122,21 @@ pub fn cov_deviation(
     d
 }
 
-/// The worst deviation of a generated filter's state and packed covariance from the
-/// reference's after the same step, each entry scaled by the case it started from and the
-/// reference it ended at.
-pub fn filter_deviation<G: crate::harness::GeneratedFilter>(
-    gen: &G,
-    reference: &crate::ReferenceEkf,
-    case: &crate::harness::EquivCase,
-    pattern: &crate::harness::CovPattern,
+/// The worst deviation of a filter's state and packed covariance from the reference's
+/// after the same step, each entry scaled by the case it started from and the reference it
+/// ended at.
+pub fn filter_deviation<F: Filter + ?Sized>(
+    f: &F,
+    reference: &ReferenceEkf,
+    case: &EquivCase,
+    pattern: &CovPattern,
 ) -> Deviation {
+    let covs = [&case.p, &reference.p];
     state_deviation(
-        &gen.x(),
+        &view::x_f64(f),
         &reference.x,
         &[&case.x, &reference.x],
-        &[&case.p, &reference.p],
+        &covs,
     )
-    .max(cov_deviation(
-        &gen.p(),
-        &reference.p,
-        &[&case.p, &reference.p],
-        pattern,
-    ))
+    .max(cov_deviation(&view::p_f64(f), &reference.p, &covs, pattern))
 }

@@ -1,16 +1,17 @@
-//! Test harness for the generated filters: a uniform, `f64`-facing view of every generated
-//! module ([`GeneratedFilter`], implemented per module by [`generated_adapter!`]), random
-//! equivalence cases restricted to the generated covariance pattern ([`cases`]), and the
+//! Test harness for the generated filters, written over `estimator_core::Filter` so that
+//! every test is generic over `F: Filter + Clone` and instantiated for every spec and
+//! precision with `generated::{f64,f32}::<name>::Filter` (through
+//! `generated::for_each_filter!`): any filter seen through `f64` values ([`view`]), random
+//! equivalence cases restricted to the filter's covariance pattern ([`cases`]), and the
 //! error measures of the comparisons ([`compare`]).
 //!
-//! The `generated` crate is only a dev-dependency of this crate, so the adapters are
-//! instantiated inside the integration tests (the macro names `::generated::…` paths that
-//! resolve there).
+//! The `generated` crate is only a dev-dependency of this crate: the harness names no
+//! generated module, the integration tests instantiate it.
 
-pub mod adapter;
 pub mod cases;
 pub mod compare;
+pub mod view;
 
-pub use adapter::{GeneratedFilter, Rejection};
 pub use cases::{CovPattern, EquivCase, RowRef};
 pub use compare::{Deviation, Tolerance};
+pub use view::Verdict;
