@@ -42,6 +42,14 @@ pub(super) enum Op {
     Sub(Reg, Reg, Reg),
     Mul(Reg, Reg, Reg),
     Div(Reg, Reg, Reg),
+    /// `d = c + a·b`, the product rounded first (a product read once, by the next sum).
+    MulAdd(Reg, Reg, Reg, Reg),
+    /// `d = c − a·b`.
+    SubMul(Reg, Reg, Reg, Reg),
+    /// `d = a·b − c`.
+    MulSub(Reg, Reg, Reg, Reg),
+    /// `P[k] = P[k] − a·b`: the rank-one correction of one entry.
+    UpdateCovSubMul(u32, Reg, Reg),
     Call(Func, Reg, Reg),
     Select(Reg, Test, Reg, Reg),
     StoreState(u32, Reg),
@@ -90,7 +98,10 @@ pub(super) fn compile<S: Scalar>(
         constants: HashMap::new(),
         param_index,
     };
-    let ops = c.list(&f.body);
+    let mut ops = c.list(&f.body);
+    let mut uses = vec![0u32; c.registers.len()];
+    count_reads(&ops, &mut uses);
+    fuse_products(&mut ops, &uses, f.locals.len());
     let registers_valid = ops
         .iter()
         .all(|op| op_registers_below(op, c.registers.len()));
@@ -132,6 +143,10 @@ fn op_registers_below(op: &Op, len: usize) -> bool {
         }
         Op::RowScope { outputs, body, .. } => outputs.iter().all(ok) && all(body),
         Op::CallRow { .. } => true,
+        Op::MulAdd(d, a, b, c) | Op::SubMul(d, a, b, c) | Op::MulSub(d, a, b, c) => {
+            ok(d) && ok(a) && ok(b) && ok(c)
+        }
+        Op::UpdateCovSubMul(_, a, b) => ok(a) && ok(b),
         Op::Masked {
             u,
             nu_over_s,
@@ -269,5 +284,115 @@ impl<S: Scalar> Compiler<'_, S> {
             Cond::RowDisabled(r) => Test::RowDisabled(*r as u32),
             Cond::Inhibiting => Test::Inhibiting,
         }
+    }
+}
+
+/// Adds one to `uses[r]` for every register `r` the ops (nested ones included) read.
+fn count_reads(ops: &[Op], uses: &mut [u32]) {
+    for op in ops {
+        for r in reads(op) {
+            if let Some(u) = uses.get_mut(r as usize) {
+                *u += 1;
+            }
+        }
+        match op {
+            Op::If(_, then, otherwise) => {
+                count_reads(then, uses);
+                count_reads(otherwise, uses);
+            }
+            Op::Block(inner) | Op::RowScope { body: inner, .. } => count_reads(inner, uses),
+            _ => {}
+        }
+    }
+}
+
+/// The registers one op reads itself (not those of its nested lists).
+fn reads(op: &Op) -> Vec<Reg> {
+    let test = |t: &Test| match *t {
+        Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => vec![a],
+        Test::Greater(a, b) => vec![a, b],
+        Test::RowDisabled(_) | Test::Inhibiting => Vec::new(),
+    };
+    match op {
+        Op::Copy(_, a) | Op::Neg(_, a) | Op::Call(_, _, a) => vec![*a],
+        Op::Add(_, a, b) | Op::Sub(_, a, b) | Op::Mul(_, a, b) | Op::Div(_, a, b) => vec![*a, *b],
+        Op::MulAdd(_, a, b, c) | Op::SubMul(_, a, b, c) | Op::MulSub(_, a, b, c) => {
+            vec![*a, *b, *c]
+        }
+        Op::UpdateCovSubMul(_, a, b) => vec![*a, *b],
+        Op::Select(_, t, a, b) => {
+            let mut v = test(t);
+            v.extend([*a, *b]);
+            v
+        }
+        Op::StoreState(_, a)
+        | Op::StoreCov(_, a)
+        | Op::UpdateState(_, _, a)
+        | Op::UpdateCov(_, _, a) => {
+            vec![*a]
+        }
+        Op::If(t, ..) => test(t),
+        Op::Exit(r, values) => {
+            let mut v = values.clone();
+            if let Ok((nu, s)) = r {
+                v.extend([*nu, *s]);
+            }
+            v
+        }
+        Op::Masked {
+            u,
+            nu_over_s,
+            inv_s,
+        } => {
+            let mut v = u.clone();
+            v.extend([*nu_over_s, *inv_s]);
+            v
+        }
+        Op::Load(..) | Op::Block(_) | Op::RowScope { .. } | Op::CallRow { .. } => Vec::new(),
+    }
+}
+
+/// Fuses a product read only by the next op of its list into that op: fewer dispatches,
+/// the same operations (the product is rounded, then summed).
+fn fuse_products(ops: &mut Vec<Op>, uses: &[u32], locals: usize) {
+    for op in ops.iter_mut() {
+        match op {
+            Op::Block(inner) | Op::RowScope { body: inner, .. } => {
+                fuse_products(inner, uses, locals)
+            }
+            Op::If(_, then, otherwise) => {
+                fuse_products(then, uses, locals);
+                fuse_products(otherwise, uses, locals);
+            }
+            _ => {}
+        }
+    }
+    let mut out = Vec::with_capacity(ops.len());
+    let mut iter = std::mem::take(ops).into_iter().peekable();
+    while let Some(op) = iter.next() {
+        if let Op::Mul(t, a, b) = op {
+            let once = (t as usize) < locals && uses.get(t as usize) == Some(&1);
+            if let (true, Some(next)) = (once, iter.peek()) {
+                if let Some(fused) = fused_with(t, a, b, next) {
+                    iter.next();
+                    out.push(fused);
+                    continue;
+                }
+            }
+        }
+        out.push(op);
+    }
+    *ops = out;
+}
+
+/// `next` with the product `t = a·b` folded in, if `next` reads `t` in a fusable place.
+fn fused_with(t: Reg, a: Reg, b: Reg, next: &Op) -> Option<Op> {
+    match *next {
+        Op::Add(d, x, y) if y == t && x != t => Some(Op::MulAdd(d, a, b, x)),
+        Op::Add(d, x, y) if x == t && y != t => Some(Op::MulAdd(d, a, b, y)),
+        Op::Sub(d, x, y) if y == t && x != t => Some(Op::SubMul(d, a, b, x)),
+        Op::Sub(d, x, y) if x == t && y != t => Some(Op::MulSub(d, a, b, y)),
+        Op::UpdateCov(BinOp::Sub, k, v) if v == t => Some(Op::UpdateCovSubMul(k, a, b)),
+        _ => None,
     }
 }

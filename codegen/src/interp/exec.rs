@@ -122,6 +122,23 @@ impl<S: Scalar> Interpreter<S> {
                 Op::Sub(d, a, b) => regs.set(*d, regs.get(*a) - regs.get(*b)),
                 Op::Mul(d, a, b) => regs.set(*d, regs.get(*a) * regs.get(*b)),
                 Op::Div(d, a, b) => regs.set(*d, regs.get(*a) / regs.get(*b)),
+                Op::MulAdd(d, a, b, c) => {
+                    let product = regs.get(*a) * regs.get(*b);
+                    regs.set(*d, regs.get(*c) + product);
+                }
+                Op::SubMul(d, a, b, c) => {
+                    let product = regs.get(*a) * regs.get(*b);
+                    regs.set(*d, regs.get(*c) - product);
+                }
+                Op::MulSub(d, a, b, c) => {
+                    let product = regs.get(*a) * regs.get(*b);
+                    regs.set(*d, product - regs.get(*c));
+                }
+                Op::UpdateCovSubMul(k, a, b) => {
+                    let product = regs.get(*a) * regs.get(*b);
+                    let p = &mut self.memory.p[*k as usize];
+                    *p = *p - product;
+                }
                 Op::Call(func, d, a) => regs.set(*d, apply(*func, regs.get(*a))),
                 Op::Select(d, t, a, b) => {
                     let pick = if self.test(t, regs) { a } else { b };
