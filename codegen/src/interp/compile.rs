@@ -51,29 +51,38 @@ pub(super) enum Op {
     /// `P[k] = P[k] − a·b`: the rank-one correction of one entry.
     UpdateCovSubMul(u32, Reg, Reg),
     Call(Func, Reg, Reg),
-    Select(Reg, Test, Reg, Reg),
+    /// `d = if test { a } else { b }` (boxed: ops stay small, the hot loop cache-friendly).
+    Select(Box<(Reg, Test, Reg, Reg)>),
     StoreState(u32, Reg),
     StoreCov(u32, Reg),
     UpdateState(BinOp, u32, Reg),
     UpdateCov(BinOp, u32, Reg),
-    Block(Vec<Op>),
-    If(Test, Vec<Op>, Vec<Op>),
+    Block(Box<Vec<Op>>),
+    If(Box<(Test, Vec<Op>, Vec<Op>)>),
     /// `Ok((nu, s))` or the reason, and the values of the enclosing scope's outputs.
-    Exit(Result<(Reg, Reg), Reject>, Vec<Reg>),
-    RowScope {
-        slot: u32,
-        outputs: Vec<Reg>,
-        body: Vec<Op>,
-    },
+    Exit(Box<(Result<(Reg, Reg), Reject>, Vec<Reg>)>),
+    RowScope(Box<RowScopeOp>),
     CallRow {
         slot: u32,
         row: u32,
     },
-    Masked {
-        u: Vec<Reg>,
-        nu_over_s: Reg,
-        inv_s: Reg,
-    },
+    Masked(Box<MaskedOp>),
+}
+
+/// One row of a vector update: its result slot, the registers its exit binds, its body.
+#[derive(Clone, Debug)]
+pub(super) struct RowScopeOp {
+    pub slot: u32,
+    pub outputs: Vec<Reg>,
+    pub body: Vec<Op>,
+}
+
+/// The shared correction with `u` over every state.
+#[derive(Clone, Debug)]
+pub(super) struct MaskedOp {
+    pub u: Vec<Reg>,
+    pub nu_over_s: Reg,
+    pub inv_s: Reg,
 }
 
 /// A function ready to run: its statements and its register file's initial contents
@@ -127,31 +136,28 @@ fn op_registers_below(op: &Op, len: usize) -> bool {
         Op::Add(d, a, b) | Op::Sub(d, a, b) | Op::Mul(d, a, b) | Op::Div(d, a, b) => {
             ok(d) && ok(a) && ok(b)
         }
-        Op::Select(d, t, a, b) => ok(d) && test_ok(t) && ok(a) && ok(b),
+        Op::Select(s) => ok(&s.0) && test_ok(&s.1) && ok(&s.2) && ok(&s.3),
         Op::StoreState(_, a)
         | Op::StoreCov(_, a)
         | Op::UpdateState(_, _, a)
         | Op::UpdateCov(_, _, a) => ok(a),
         Op::Block(inner) => all(inner),
-        Op::If(t, a, b) => test_ok(t) && all(a) && all(b),
-        Op::Exit(r, values) => {
+        Op::If(b) => test_ok(&b.0) && all(&b.1) && all(&b.2),
+        Op::Exit(e) => {
+            let (r, values) = &**e;
             let result_ok = match r {
                 Ok((nu, s)) => ok(nu) && ok(s),
                 Err(_) => true,
             };
             result_ok && values.iter().all(ok)
         }
-        Op::RowScope { outputs, body, .. } => outputs.iter().all(ok) && all(body),
+        Op::RowScope(r) => r.outputs.iter().all(ok) && all(&r.body),
         Op::CallRow { .. } => true,
         Op::MulAdd(d, a, b, c) | Op::SubMul(d, a, b, c) | Op::MulSub(d, a, b, c) => {
             ok(d) && ok(a) && ok(b) && ok(c)
         }
         Op::UpdateCovSubMul(_, a, b) => ok(a) && ok(b),
-        Op::Masked {
-            u,
-            nu_over_s,
-            inv_s,
-        } => u.iter().all(ok) && ok(nu_over_s) && ok(inv_s),
+        Op::Masked(m) => m.u.iter().all(ok) && ok(&m.nu_over_s) && ok(&m.inv_s),
     }
 }
 
@@ -188,7 +194,7 @@ impl<S: Scalar> Compiler<'_, S> {
                 match *place {
                     Place::State(i) => Op::StoreState(i as u32, v),
                     Place::Cov(k) => Op::StoreCov(k as u32, v),
-                    _ => Op::Block(Vec::new()),
+                    _ => Op::Block(Box::default()),
                 }
             }
             Stmt::Update { place, op, value } => {
@@ -196,35 +202,38 @@ impl<S: Scalar> Compiler<'_, S> {
                 match *place {
                     Place::State(i) => Op::UpdateState(*op, i as u32, v),
                     Place::Cov(k) => Op::UpdateCov(*op, k as u32, v),
-                    _ => Op::Block(Vec::new()),
+                    _ => Op::Block(Box::default()),
                 }
             }
-            Stmt::Block(b) => Op::Block(self.list(b)),
+            Stmt::Block(b) => Op::Block(Box::new(self.list(b))),
             Stmt::If {
                 cond,
                 then,
                 otherwise,
             } => {
                 let t = self.test(cond);
-                Op::If(t, self.list(then), self.list(otherwise))
+                Op::If(Box::new((t, self.list(then), self.list(otherwise))))
             }
             Stmt::Exit { exit, values } => {
                 let result = match exit {
                     Exit::Accept { nu, s } => Ok((self.reg(nu), self.reg(s))),
                     Exit::Reject(r) => Err(*r),
                 };
-                Op::Exit(result, values.iter().map(|v| self.reg(v)).collect())
+                Op::Exit(Box::new((
+                    result,
+                    values.iter().map(|v| self.reg(v)).collect(),
+                )))
             }
             Stmt::RowScope {
                 slot,
                 outputs,
                 body,
                 ..
-            } => Op::RowScope {
+            } => Op::RowScope(Box::new(RowScopeOp {
                 slot: *slot as u32,
                 outputs: outputs.iter().map(|l| l.0).collect(),
                 body: self.list(body),
-            },
+            })),
             Stmt::CallRow { slot, row } => Op::CallRow {
                 slot: *slot as u32,
                 row: *row as u32,
@@ -233,11 +242,11 @@ impl<S: Scalar> Compiler<'_, S> {
                 u,
                 nu_over_s,
                 inv_s,
-            } => Op::Masked {
+            } => Op::Masked(Box::new(MaskedOp {
                 u: u.iter().map(|o| self.reg(o)).collect(),
                 nu_over_s: self.reg(nu_over_s),
                 inv_s: self.reg(inv_s),
-            },
+            })),
         }
     }
 
@@ -259,7 +268,7 @@ impl<S: Scalar> Compiler<'_, S> {
             Rhs::Select(c, a, b) => {
                 let t = self.test(c);
                 let (a, b) = (self.reg(a), self.reg(b));
-                Op::Select(dst, t, a, b)
+                Op::Select(Box::new((dst, t, a, b)))
             }
         }
     }
@@ -296,11 +305,12 @@ fn count_reads(ops: &[Op], uses: &mut [u32]) {
             }
         }
         match op {
-            Op::If(_, then, otherwise) => {
-                count_reads(then, uses);
-                count_reads(otherwise, uses);
+            Op::If(b) => {
+                count_reads(&b.1, uses);
+                count_reads(&b.2, uses);
             }
-            Op::Block(inner) | Op::RowScope { body: inner, .. } => count_reads(inner, uses),
+            Op::Block(inner) => count_reads(inner, uses),
+            Op::RowScope(r) => count_reads(&r.body, uses),
             _ => {}
         }
     }
@@ -320,9 +330,9 @@ fn reads(op: &Op) -> Vec<Reg> {
             vec![*a, *b, *c]
         }
         Op::UpdateCovSubMul(_, a, b) => vec![*a, *b],
-        Op::Select(_, t, a, b) => {
-            let mut v = test(t);
-            v.extend([*a, *b]);
+        Op::Select(s) => {
+            let mut v = test(&s.1);
+            v.extend([s.2, s.3]);
             v
         }
         Op::StoreState(_, a)
@@ -331,24 +341,21 @@ fn reads(op: &Op) -> Vec<Reg> {
         | Op::UpdateCov(_, _, a) => {
             vec![*a]
         }
-        Op::If(t, ..) => test(t),
-        Op::Exit(r, values) => {
+        Op::If(b) => test(&b.0),
+        Op::Exit(e) => {
+            let (r, values) = &**e;
             let mut v = values.clone();
             if let Ok((nu, s)) = r {
                 v.extend([*nu, *s]);
             }
             v
         }
-        Op::Masked {
-            u,
-            nu_over_s,
-            inv_s,
-        } => {
-            let mut v = u.clone();
-            v.extend([*nu_over_s, *inv_s]);
+        Op::Masked(m) => {
+            let mut v = m.u.clone();
+            v.extend([m.nu_over_s, m.inv_s]);
             v
         }
-        Op::Load(..) | Op::Block(_) | Op::RowScope { .. } | Op::CallRow { .. } => Vec::new(),
+        Op::Load(..) | Op::Block(_) | Op::RowScope(_) | Op::CallRow { .. } => Vec::new(),
     }
 }
 
@@ -357,12 +364,13 @@ fn reads(op: &Op) -> Vec<Reg> {
 fn fuse_products(ops: &mut Vec<Op>, uses: &[u32], locals: usize) {
     for op in ops.iter_mut() {
         match op {
-            Op::Block(inner) | Op::RowScope { body: inner, .. } => {
-                fuse_products(inner, uses, locals)
+            Op::Block(inner) => fuse_products(inner, uses, locals),
+            Op::RowScope(r) => {
+                fuse_products(&mut r.body, uses, locals);
             }
-            Op::If(_, then, otherwise) => {
-                fuse_products(then, uses, locals);
-                fuse_products(otherwise, uses, locals);
+            Op::If(b) => {
+                fuse_products(&mut b.1, uses, locals);
+                fuse_products(&mut b.2, uses, locals);
             }
             _ => {}
         }
@@ -394,5 +402,14 @@ fn fused_with(t: Reg, a: Reg, b: Reg, next: &Op) -> Option<Op> {
         Op::Sub(d, x, y) if x == t && y != t => Some(Op::MulSub(d, a, b, y)),
         Op::UpdateCov(BinOp::Sub, k, v) if v == t => Some(Op::UpdateCovSubMul(k, a, b)),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// An op is three registers and a tag: the executed program stays small in cache.
+    #[test]
+    fn ops_are_small() {
+        assert!(std::mem::size_of::<super::Op>() <= 24);
     }
 }

@@ -140,7 +140,8 @@ impl<S: Scalar> Interpreter<S> {
                     *p = *p - product;
                 }
                 Op::Call(func, d, a) => regs.set(*d, apply(*func, regs.get(*a))),
-                Op::Select(d, t, a, b) => {
+                Op::Select(sel) => {
+                    let (d, t, a, b) = &**sel;
                     let pick = if self.test(t, regs) { a } else { b };
                     regs.set(*d, regs.get(*pick));
                 }
@@ -159,21 +160,18 @@ impl<S: Scalar> Interpreter<S> {
                         return Flow::Exit(r, v);
                     }
                 }
-                Op::If(t, then, otherwise) => {
+                Op::If(branches) => {
+                    let (t, then, otherwise) = &**branches;
                     let branch = if self.test(t, regs) { then } else { otherwise };
                     if let Flow::Exit(r, v) = self.list(branch, regs, call, results) {
                         return Flow::Exit(r, v);
                     }
                 }
-                Op::Exit(r, values) => return Flow::Exit(*r, values),
-                Op::RowScope {
-                    slot,
-                    outputs,
-                    body,
-                } => {
-                    if let Flow::Exit(r, values) = self.list(body, regs, call, results) {
-                        results[*slot as usize] = outcome(r, regs);
-                        for (&o, &v) in outputs.iter().zip(values) {
+                Op::Exit(e) => return Flow::Exit(e.0, &e.1),
+                Op::RowScope(scope) => {
+                    if let Flow::Exit(r, values) = self.list(&scope.body, regs, call, results) {
+                        results[scope.slot as usize] = outcome(r, regs);
+                        for (&o, &v) in scope.outputs.iter().zip(values) {
                             regs.set(o, regs.get(v));
                         }
                     }
@@ -190,11 +188,10 @@ impl<S: Scalar> Interpreter<S> {
                         Err(Reject::Disabled)
                     };
                 }
-                Op::Masked {
-                    u,
-                    nu_over_s,
-                    inv_s,
-                } => self.masked(u, regs.get(*nu_over_s), regs.get(*inv_s), regs),
+                Op::Masked(m) => {
+                    let (nos, inv) = (regs.get(m.nu_over_s), regs.get(m.inv_s));
+                    self.masked(&m.u, nos, inv, regs);
+                }
             }
         }
         Flow::Next
