@@ -9,8 +9,7 @@ use codespan_reporting::term::{self, termcolor::Buffer, Config};
 
 use crate::model::Span;
 
-/// At most this many errors of a file are kept (then one saying how many more).
-pub const MAX_DIAGNOSTICS: usize = 100;
+pub use crate::limits::MAX_DIAGNOSTICS;
 
 /// One error.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -79,7 +78,7 @@ impl Diagnostics {
             let more = items.len() - MAX_DIAGNOSTICS;
             items.truncate(MAX_DIAGNOSTICS);
             items.push(Diagnostic {
-                message: format!("{more} more errors not shown"),
+                message: format!("… and {more} more errors not shown"),
                 span: None,
                 label: String::new(),
                 secondary: Vec::new(),

@@ -7,8 +7,10 @@
 pub mod ast;
 pub mod diag;
 pub mod eval;
+pub mod limits;
 pub mod model;
 pub mod parse;
+mod source;
 
 pub use diag::{Diagnostic, Diagnostics};
 mod check;
@@ -16,31 +18,80 @@ mod check;
 use std::path::Path;
 
 /// Parses and checks the spec `source` (named `file_name` in diagnostics).
+///
+/// A leading byte-order mark is skipped and CR-only line ends count as line ends; a file larger than [`limits::MAX_SOURCE_LEN`] is refused unread.
 pub fn parse_str(file_name: &str, source: &str) -> Result<model::Estimator, Diagnostics> {
+    let source = source::normalize(source);
+    if source.len() > limits::MAX_SOURCE_LEN {
+        return Err(too_large(file_name, &source));
+    }
     let mut diags = Vec::new();
-    let file = parse::parse_file(source, &mut diags);
+    let file = parse::parse_file(&source, &mut diags);
     let checked = check::check(&file, &mut diags);
     match checked {
         Some(estimator) if diags.is_empty() => Ok(estimator),
-        _ => Err(Diagnostics::new(file_name, source, diags)),
+        _ => Err(Diagnostics::new(file_name, &source, diags)),
     }
 }
 
-/// Reads, parses and checks the spec at `path`; a read error is a diagnostic too.
+fn too_large(file_name: &str, source: &str) -> Diagnostics {
+    let at = model::Span { start: 0, end: 0 };
+    let d = Diagnostic::new(at, "spec file too large")
+        .label(format!(
+            "the file has {} bytes, expected at most {}",
+            source.len(),
+            limits::MAX_SOURCE_LEN
+        ))
+        .note("see the limits in docs/spec-language.md");
+    // Only the start of the first line is kept for rendering: the rest is never read.
+    let first_line: String = source.lines().next().unwrap_or("").chars().take(80).collect();
+    Diagnostics::new(file_name, &first_line, vec![d])
+}
+
+/// Reads, parses and checks the spec at `path`; a read error is a diagnostic too (a file
+/// that is not UTF-8 is one at the first invalid byte; one larger than
+/// [`limits::MAX_SOURCE_LEN`] is refused without reading it all).
 pub fn load_file(path: &Path) -> Result<model::Estimator, Diagnostics> {
     let name = path.display().to_string();
-    match std::fs::read_to_string(path) {
+    let bytes = read_limited(path).map_err(|e| {
+        let message = format!("cannot read `{name}`: {e}");
+        Diagnostics::new(&name, "", vec![unlocated(message)])
+    })?;
+    match String::from_utf8(bytes) {
         Ok(source) => parse_str(&name, &source),
-        Err(e) => Err(Diagnostics::new(
-            &name,
-            "",
-            vec![Diagnostic {
-                message: format!("cannot read `{name}`: {e}"),
-                span: None,
-                label: String::new(),
-                secondary: Vec::new(),
-                notes: Vec::new(),
-            }],
-        )),
+        Err(e) => Err(not_utf8(&name, e)),
+    }
+}
+
+/// The file's bytes, or at most one more than the size limit (enough to refuse it).
+fn read_limited(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    let limit = limits::MAX_SOURCE_LEN as u64 + 1;
+    std::fs::File::open(path)?.take(limit).read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
+fn not_utf8(name: &str, e: std::string::FromUtf8Error) -> Diagnostics {
+    let at = e.utf8_error().valid_up_to();
+    let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+    // Lossy decoding keeps the valid prefix byte for byte.
+    let span = model::Span {
+        start: at,
+        end: at + '\u{fffd}'.len_utf8(),
+    };
+    let d = Diagnostic::new(span, "the file is not valid UTF-8")
+        .label("invalid byte here")
+        .note("expected a UTF-8 text file");
+    Diagnostics::new(name, &text, vec![d])
+}
+
+fn unlocated(message: String) -> Diagnostic {
+    Diagnostic {
+        message,
+        span: None,
+        label: String::new(),
+        secondary: Vec::new(),
+        notes: Vec::new(),
     }
 }

@@ -28,8 +28,7 @@ pub const BUILTINS: [Builtin; 13] = [
 /// Words that cannot be names (besides built-ins and `pi`).
 const RESERVED: [&str; 3] = ["let", "true", "false"];
 
-/// Largest number of elements of one declared type.
-pub const MAX_TYPE_LEN: usize = 1024;
+use crate::limits::MAX_TYPE_LEN;
 
 pub fn builtin(name: &str) -> Option<Builtin> {
     BUILTINS.into_iter().find(|b| b.name() == name)
@@ -196,7 +195,12 @@ pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Opt
         _ => 2,
     };
     let mut best: Option<(usize, &str)> = None;
+    let len = name.chars().count();
     for c in candidates {
+        // The distance is at least the difference in length.
+        if c.len().abs_diff(len) > limit && c.chars().count().abs_diff(len) > limit {
+            continue;
+        }
         let d = distance(name, c);
         if d <= limit && best.is_none_or(|(bd, bc)| (d, c) < (bd, bc)) {
             best = Some((d, c));

@@ -4,6 +4,7 @@
 
 use crate::ast::{self, ExprKind as A, Name};
 use crate::diag::Diagnostic;
+use crate::limits::MAX_DIAGNOSTICS;
 use crate::model::{BinOp, Builtin, Expr, ExprKind as M, Shape, Span};
 
 use super::names::{builtin, suggest, Global, Names, BUILTINS};
@@ -141,7 +142,10 @@ impl Typer<'_, '_> {
             d = d.note(
                 "constants may use numbers, `pi`, arithmetic, literals and built-in functions",
             );
-        } else {
+        } else if self.diags.len() < MAX_DIAGNOSTICS {
+            // Past the printed errors the search is skipped: it costs one edit distance
+            // per declared name (thousands of unknown names against thousands of
+            // declarations took minutes).
             let candidates = scope
                 .locals
                 .iter()

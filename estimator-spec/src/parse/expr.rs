@@ -14,10 +14,7 @@ use syn::{bracketed, parenthesized, Ident, Lit, Token};
 use super::{join, sp};
 use crate::ast::{BinOp, Expr, ExprKind, IndexArg, Name};
 
-/// Deepest nesting of parentheses, brackets, calls and unary operators.
-pub const MAX_NESTING: usize = 64;
-/// Highest expression tree (a long chain `a + b + ...` is a deep tree).
-pub const MAX_TREE_DEPTH: usize = 256;
+pub use crate::limits::{MAX_NESTING, MAX_TREE_DEPTH};
 
 type Result<T> = syn::Result<T>;
 

@@ -19,8 +19,7 @@ use crate::diag::Diagnostic;
 use crate::model::Span;
 use split::Chunk;
 
-/// How many unreadable characters are blanked out and re-tokenised before giving up.
-const MAX_LEX_RETRIES: usize = 32;
+use crate::limits::{MAX_LEX_RETRIES, MAX_LITERAL_LEN};
 
 const EXPECTED_ITEM: &str = "expected an item: `estimator`, `precision`, `period`, `state`, \
                              `param`, `input`, `process` or `measurement`";
@@ -61,6 +60,11 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
             file.broken.push(broken_item(&head));
             continue;
         }
+        if let Some((at, len)) = split::long_literal(&chunk.tokens, MAX_LITERAL_LEN) {
+            diags.push(too_long(at, len));
+            file.broken.push(broken_item(&head));
+            continue;
+        }
         let end = chunk.end_span();
         let parsed =
             (|input: ParseStream| item(input, index == 0, source, diags)).parse2(chunk.stream());
@@ -78,6 +82,14 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
         }
     }
     file
+}
+
+fn too_long(at: Span, len: usize) -> Diagnostic {
+    Diagnostic::new(at, "literal too long")
+        .label(format!(
+            "{len} characters, expected at most {MAX_LITERAL_LEN}"
+        ))
+        .note("an `f64` needs at most 17 significant digits")
 }
 
 fn broken_item(head: &[String]) -> (String, Option<String>) {
