@@ -7,6 +7,7 @@ use crate::ast::{self, Body, ExprKind as A, Name, Stmt};
 use crate::diag::Diagnostic;
 use crate::model::{Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
 
+use super::generated_names::check_identifier;
 use super::names::{check_free, describe_type, duplicate, Global, Names};
 use super::state::accept_key;
 use super::types::{Local, Scope};
@@ -343,6 +344,9 @@ fn row_names(value: &ast::Expr, diags: &mut Vec<Diagnostic>) -> Option<Vec<Name>
                     .label("given again here")
                     .secondary(first.span, "first given here"),
             );
+            return None;
+        }
+        if !check_identifier(n, diags) {
             return None;
         }
         names.push(n.clone());

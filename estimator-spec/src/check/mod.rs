@@ -3,6 +3,7 @@
 
 mod block;
 pub mod consts;
+pub mod generated_names;
 mod names;
 mod state;
 mod types;
@@ -188,7 +189,7 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
     }
     let (name, _) = header.name?;
     let period = header.period?;
-    Some(Estimator {
+    let estimator = Estimator {
         name,
         doc: file.doc.clone(),
         precision: header.precision.map_or(Precision::F64, |(p, _)| p),
@@ -198,7 +199,9 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         inputs,
         process,
         measurements,
-    })
+    };
+    generated_names::check_clashes(&estimator, diags);
+    Some(estimator)
 }
 
 /// Declares a typed name; an invalid type leaves the name declared but broken.

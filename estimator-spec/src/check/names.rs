@@ -8,6 +8,8 @@ use crate::diag::Diagnostic;
 use crate::model::{Builtin, Span, Type};
 use crate::parse::ITEM_KEYWORDS;
 
+use super::generated_names::check_identifier;
+
 /// Every built-in function.
 pub const BUILTINS: [Builtin; 13] = [
     Builtin::Dcm,
@@ -84,6 +86,8 @@ impl Names {
         if !check_free(name, diags) {
             return false;
         }
+        // Reported, but declared: its uses are fine.
+        check_identifier(name, diags);
         if let Some((_, first)) = self.map.get(&name.text) {
             diags.push(duplicate(name, *first));
             return false;

@@ -142,7 +142,7 @@ impl Typer<'_, '_> {
             d = d.note(
                 "constants may use numbers, `pi`, arithmetic, literals and built-in functions",
             );
-        } else if self.diags.len() < MAX_DIAGNOSTICS {
+        } else {
             // Past the printed errors the search is skipped: it costs one edit distance
             // per declared name (thousands of unknown names against thousands of
             // declarations took minutes).
@@ -152,7 +152,12 @@ impl Typer<'_, '_> {
                 .map(|l| l.name.as_str())
                 .chain(scope.names.all())
                 .chain(std::iter::once("pi"));
-            d = match suggest(&n.text, candidates) {
+            let suggestion = if self.diags.len() < MAX_DIAGNOSTICS {
+                suggest(&n.text, candidates)
+            } else {
+                None
+            };
+            d = match suggestion {
                 Some(s) => d.note(format!("did you mean `{s}`?")),
                 None => d.note("expected a state, parameter, input, the period, a `let` or `pi`"),
             };
