@@ -5,6 +5,7 @@ use std::collections::HashMap;
 
 use crate::ast::{self, Body, ExprKind as A, Name, Stmt};
 use crate::diag::Diagnostic;
+use crate::limits::MAX_LETS;
 use crate::model::{Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
 
 use super::generated_names::check_identifier;
@@ -24,6 +25,10 @@ struct Lets<'a> {
     /// Whether each let depends on a state (directly or through earlier lets).
     uses_state: Vec<bool>,
     broken: Vec<String>,
+    /// `let`s seen (including those past the limit).
+    count: usize,
+    /// More than [`MAX_LETS`] `let`s: the rest of the block is not checked.
+    over: bool,
 }
 
 impl<'a> Lets<'a> {
@@ -35,10 +40,15 @@ impl<'a> Lets<'a> {
             spans: HashMap::new(),
             uses_state: Vec::new(),
             broken: body.broken.clone(),
+            count: 0,
+            over: false,
         }
     }
 
     fn typed(&self, e: &ast::Expr, diags: &mut Vec<Diagnostic>) -> Option<Expr> {
+        if self.over {
+            return None;
+        }
         Scope {
             names: self.names,
             locals: &self.locals,
@@ -49,6 +59,18 @@ impl<'a> Lets<'a> {
     }
 
     fn define(&mut self, name: &Name, value: &ast::Expr, diags: &mut Vec<Diagnostic>) {
+        if self.count == MAX_LETS {
+            diags.push(
+                Diagnostic::new(name.span, "too many `let`s in this block")
+                    .label(format!("`let` number {}, expected at most {MAX_LETS}", MAX_LETS + 1))
+                    .note("the rest of the block is not checked; see the limits in docs/spec-language.md"),
+            );
+        }
+        self.count += 1;
+        if self.count > MAX_LETS {
+            self.over = true;
+            return;
+        }
         let typed = self.typed(value, diags);
         let free = if !check_free(name, diags) {
             false

@@ -3,6 +3,7 @@
 
 mod block;
 pub mod consts;
+mod elaborated;
 pub mod generated_names;
 mod names;
 mod state;
@@ -201,6 +202,7 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         measurements,
     };
     generated_names::check_clashes(&estimator, diags);
+    elaborated::check(&estimator, diags);
     Some(estimator)
 }
 

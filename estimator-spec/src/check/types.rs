@@ -4,7 +4,7 @@
 
 use crate::ast::{self, ExprKind as A, Name};
 use crate::diag::Diagnostic;
-use crate::limits::MAX_DIAGNOSTICS;
+use crate::limits::{MAX_DIAGNOSTICS, MAX_EXPONENT};
 use crate::model::{BinOp, Builtin, Expr, ExprKind as M, Shape, Span};
 
 use super::names::{builtin, suggest, Global, Names, BUILTINS};
@@ -225,7 +225,14 @@ impl Typer<'_, '_> {
             );
         }
         let n = match integer(exponent).or_else(|| self.constant_scalar(exponent)) {
-            Some(v) if v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX) => v as i32,
+            Some(v) if v.fract() == 0.0 && v.abs() <= MAX_EXPONENT as f64 => v as i32,
+            Some(v) if v.fract() == 0.0 => {
+                return self.error(
+                    Diagnostic::new(exponent.span, "exponent too large")
+                        .label(format!("{v}, expected at most {MAX_EXPONENT} in magnitude"))
+                        .note("see the limits in docs/spec-language.md"),
+                )
+            }
             _ => {
                 return self.error(
                     Diagnostic::new(exponent.span, "the exponent must be a constant integer")

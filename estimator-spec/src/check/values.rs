@@ -30,7 +30,7 @@ pub fn constant(e: &ast::Expr, names: &Names, diags: &mut Vec<Diagnostic>) -> Op
         diags.push(
             Diagnostic::new(e.span, "constant is not finite")
                 .label(format!("{which}evaluates to {}", value.data[i]))
-                .note("expected a finite number (check for a division by zero or a logarithm of a non-positive number)"),
+                .note("expected a finite number (check for a division by zero, a logarithm of a non-positive number or an overflow)"),
         );
         return None;
     }
