@@ -44,7 +44,13 @@ fn too_large(file_name: &str, source: &str) -> Diagnostics {
         ))
         .note("see the limits in docs/spec-language.md");
     // Only the start of the first line is kept for rendering: the rest is never read.
-    let first_line: String = source.lines().next().unwrap_or("").chars().take(80).collect();
+    let first_line: String = source
+        .lines()
+        .next()
+        .unwrap_or("")
+        .chars()
+        .take(80)
+        .collect();
     Diagnostics::new(file_name, &first_line, vec![d])
 }
 
@@ -68,7 +74,9 @@ fn read_limited(path: &Path) -> std::io::Result<Vec<u8>> {
     use std::io::Read;
     let mut bytes = Vec::new();
     let limit = limits::MAX_SOURCE_LEN as u64 + 1;
-    std::fs::File::open(path)?.take(limit).read_to_end(&mut bytes)?;
+    std::fs::File::open(path)?
+        .take(limit)
+        .read_to_end(&mut bytes)?;
     Ok(bytes)
 }
 

@@ -172,7 +172,10 @@ fn clashing_names_are_located_errors_naming_both() {
 /// Names the generated code cannot use at all, with the line of the name.
 const UNUSABLE: &[(&[&str], &str, usize)] = &[
     (
-        &["state fn: scalar;", "measurement m: scalar { model = fn; variance = 1; }"],
+        &[
+            "state fn: scalar;",
+            "measurement m: scalar { model = fn; variance = 1; }",
+        ],
         "`fn` cannot be used as a name",
         3,
     ),
@@ -192,12 +195,18 @@ const UNUSABLE: &[(&[&str], &str, usize)] = &[
         4,
     ),
     (
-        &["state é: scalar;", "measurement m: scalar { model = é; variance = 1; }"],
+        &[
+            "state é: scalar;",
+            "measurement m: scalar { model = é; variance = 1; }",
+        ],
         "`é` cannot be used as a name",
         3,
     ),
     (
-        &["state Filter: scalar;", "measurement m: scalar { model = Filter; variance = 1; }"],
+        &[
+            "state Filter: scalar;",
+            "measurement m: scalar { model = Filter; variance = 1; }",
+        ],
         "`Filter` cannot be used as a name",
         3,
     ),
@@ -207,12 +216,18 @@ const UNUSABLE: &[(&[&str], &str, usize)] = &[
         4,
     ),
     (
-        &["state gain_u0: scalar;", "measurement m: scalar { model = gain_u0; variance = 1; }"],
+        &[
+            "state gain_u0: scalar;",
+            "measurement m: scalar { model = gain_u0; variance = 1; }",
+        ],
         "`gain_u0` cannot be used as a name",
         3,
     ),
     (
-        &["state x: vec2;", "measurement m: vec2 { model = x; variance = 1; rows = [fn, b]; }"],
+        &[
+            "state x: vec2;",
+            "measurement m: vec2 { model = x; variance = 1; rows = [fn, b]; }",
+        ],
         "`fn` cannot be used as a name",
         4,
     ),

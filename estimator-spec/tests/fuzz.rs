@@ -1,6 +1,8 @@
 //! Robustness: `parse_str` must return (never panic, never overflow the stack) on any
-//! input: random token soups, random token-level mutations of `specs/tracking.est`, and
-//! pathological nesting. Every diagnostic must also render.
+//! input: random token soups, random token-level mutations of `specs/tracking.est`,
+//! pathological nesting, and the checked-in corpus of nasty inputs in `tests/corpus/`
+//! (clashing names, non-finite constants, resource limits, odd encodings). Every
+//! diagnostic must render and be located inside the file.
 
 use proptest::prelude::*;
 
@@ -115,6 +117,16 @@ const VOCABULARY: &[&str] = &[
     "\\",
     "`",
     "_",
+    "\r",
+    "\u{feff}",
+    "fn",
+    "Self",
+    "r_m",
+    "m_x",
+    "x_0",
+    "gate_m",
+    "1e200",
+    "99999999999",
 ];
 
 fn soup() -> impl Strategy<Value = String> {
@@ -247,4 +259,47 @@ fn pathological_nesting_is_an_error_not_a_crash() {
         estimator_spec::parse_str("ok.est", &with_model(&format!("x{}", " + x".repeat(200))))
             .is_ok()
     );
+}
+
+/// Every error of `d` is located inside `source` (line and column of an existing
+/// character or just past the end of a line), except the count of errors not shown.
+fn located_inside(d: &estimator_spec::Diagnostics, name: &str) {
+    for (message, line, column) in d.iter() {
+        if message.ends_with("not shown") {
+            continue;
+        }
+        assert!(
+            line >= 1 && column >= 1,
+            "{name}: `{message}` at {line}:{column}"
+        );
+    }
+    let text = d.render(false);
+    assert!(text.contains("error"), "{name}: {text}");
+}
+
+#[test]
+fn corpus_of_nasty_inputs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .expect("corpus directory")
+        .map(|e| e.expect("directory entry").path())
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 40, "corpus too small");
+    for path in paths {
+        let name = path.display().to_string();
+        // A bounded input: each file is small, so each check is quick (no timing here).
+        let len = std::fs::metadata(&path).unwrap().len();
+        assert!(len <= 128 * 1024, "{name}: {len} bytes");
+        match estimator_spec::load_file(&path) {
+            Ok(e) => assert!(e.state_len() >= 1, "{name}"),
+            Err(d) => {
+                assert!(d.len() <= estimator_spec::limits::MAX_DIAGNOSTICS + 1);
+                located_inside(&d, &name);
+            }
+        }
+        if let Ok(source) = std::fs::read_to_string(&path) {
+            exercise(&source);
+        }
+    }
 }

@@ -20,9 +20,7 @@
 use std::collections::BTreeSet;
 
 use crate::diag::Diagnostic;
-use crate::limits::{
-    MAX_ELABORATED_DEPTH, MAX_ELABORATED_SIZE, MAX_EXPONENT,
-};
+use crate::limits::{MAX_ELABORATED_DEPTH, MAX_ELABORATED_SIZE, MAX_EXPONENT};
 use crate::model::{BinOp, Builtin, Estimator, Expr, ExprKind, Let, Precision, Shape, Span};
 
 use super::consts::eval;
@@ -141,8 +139,11 @@ pub fn check(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
     }
 }
 
-/// `log10(2)`: like terms merged two at a time can double a coefficient.
-const LOG2: f64 = std::f64::consts::LOG10_2;
+/// `log10(10^a + 10^b)`: the coefficients of like terms merged in a sum add up.
+fn log_add(a: f64, b: f64) -> f64 {
+    let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
+    hi + (1.0 + 10f64.powf(lo - hi)).log10()
+}
 
 impl Walker<'_> {
     /// Measures the `let`s of a block, in order.
@@ -172,19 +173,28 @@ impl Walker<'_> {
             (
                 Limit::Depth,
                 m.depth > MAX_ELABORATED_DEPTH,
-                format!("{} levels, expected at most {MAX_ELABORATED_DEPTH}", m.depth),
+                format!(
+                    "{} levels, expected at most {MAX_ELABORATED_DEPTH}",
+                    m.depth
+                ),
                 "expression too deep once its `let`s are substituted",
             ),
             (
                 Limit::Size,
                 m.size > MAX_ELABORATED_SIZE,
-                format!("{} scalar operations, expected at most {MAX_ELABORATED_SIZE}", m.size),
+                format!(
+                    "{} scalar operations, expected at most {MAX_ELABORATED_SIZE}",
+                    m.size
+                ),
                 "expression too large once its `let`s are substituted",
             ),
             (
                 Limit::Exponent,
                 m.exponent > MAX_EXPONENT,
-                format!("powers up to {}, expected at most {MAX_EXPONENT}", m.exponent),
+                format!(
+                    "powers up to {}, expected at most {MAX_EXPONENT}",
+                    m.exponent
+                ),
                 "power too high once powers of powers are multiplied out",
             ),
             (
@@ -299,8 +309,9 @@ impl Walker<'_> {
         match op {
             BinOp::Add | BinOp::Sub => {
                 let reads = ma.reads.iter().zip(&mb.reads).map(|(x, y)| x | y).collect();
+                let magnitude = log_add(ma.magnitude, mb.magnitude);
                 let mut m = ma.join(&mb, len);
-                m.magnitude += LOG2;
+                m.magnitude = magnitude;
                 m.reads = reads;
                 m
             }

@@ -26,9 +26,9 @@ use crate::model::{Estimator, Span, Type};
 const KEYWORDS: &[&str] = &[
     "_", "abstract", "as", "async", "await", "become", "box", "break", "const", "continue",
     "crate", "do", "dyn", "else", "enum", "extern", "false", "final", "fn", "for", "gen", "if",
-    "impl", "in", "let", "loop", "macro", "match", "mod", "move", "mut", "override", "priv",
-    "pub", "ref", "return", "self", "Self", "static", "struct", "super", "trait", "true", "try",
-    "type", "typeof", "unsafe", "unsized", "use", "virtual", "where", "while", "yield",
+    "impl", "in", "let", "loop", "macro", "match", "mod", "move", "mut", "override", "priv", "pub",
+    "ref", "return", "self", "Self", "static", "struct", "super", "trait", "true", "try", "type",
+    "typeof", "unsafe", "unsized", "use", "virtual", "where", "while", "yield",
 ];
 
 /// Items the generated module declares at its top level, and crates it names: a state,
@@ -157,7 +157,11 @@ pub fn claims(spec: &Estimator) -> (Vec<Owner>, Vec<Claim>) {
     let mut decls: Vec<(Span, Decl)> = Vec::new();
     decls.extend(spec.states.iter().map(|s| (s.span, Decl::State(s))));
     decls.extend(spec.params.iter().map(|p| (p.span, Decl::Param(&p.name))));
-    decls.extend(spec.measurements.iter().map(|m| (m.span, Decl::Measurement(m))));
+    decls.extend(
+        spec.measurements
+            .iter()
+            .map(|m| (m.span, Decl::Measurement(m))),
+    );
     decls.sort_by_key(|(span, _)| span.start);
     for (span, decl) in decls {
         decl.claim(span, &mut table);
@@ -285,8 +289,8 @@ fn clash(first: &Owner, later: &Owner, c: &Claim) -> Diagnostic {
         ),
         None => format!("{} clashes with a name of the generated module", later.what),
     };
-    let mut d = Diagnostic::new(later.span.unwrap_or_default(), message)
-        .label(format!("generates {what}"));
+    let mut d =
+        Diagnostic::new(later.span.unwrap_or_default(), message).label(format!("generates {what}"));
     d = match first.span {
         Some(span) => d.secondary(span, format!("{} generates it too", first.what)),
         None => d.note(format!("the generated module always declares {what}")),

@@ -28,12 +28,21 @@ pub fn check(
 ) {
     let n = spec.state_len();
     if n > MAX_STATES {
-        diags.push(too_many(spec, "states", n, MAX_STATES, first_state_over(spec)));
+        diags.push(too_many(
+            spec,
+            "states",
+            n,
+            MAX_STATES,
+            first_state_over(spec),
+        ));
         return;
     }
     let rows = spec.row_count();
     if rows > MAX_ROWS {
-        let at = spec.measurements.first().map_or(Span::default(), |m| m.span);
+        let at = spec
+            .measurements
+            .first()
+            .map_or(Span::default(), |m| m.span);
         diags.push(too_many(spec, "measurement rows", rows, MAX_ROWS, at));
         return;
     }
@@ -73,7 +82,9 @@ pub fn estimate(
     let triangle = n * (n + 1) / 2;
     let mut f_entries = 0u64;
     for block in &spec.states {
-        let equation = transitions.iter().find(|(s, ..)| spec.states.get(*s) == Some(block));
+        let equation = transitions
+            .iter()
+            .find(|(s, ..)| spec.states.get(*s) == Some(block));
         for k in 0..block.len() {
             let d = equation.map_or(1, |(_, m, _)| count(m.reads.get(k).copied().unwrap_or(0)));
             f_entries = f_entries.saturating_add(d);
@@ -113,7 +124,9 @@ fn too_many(spec: &Estimator, what: &str, n: usize, max: usize, at: Span) -> Dia
             "estimator `{}` has {n} {what}, expected at most {max}",
             spec.name
         ))
-        .note("see the limits in docs/spec-language.md; independent parts can be separate estimators")
+        .note(
+            "see the limits in docs/spec-language.md; independent parts can be separate estimators",
+        )
 }
 
 fn too_costly(spec: &Estimator, cost: &Cost) -> Diagnostic {
