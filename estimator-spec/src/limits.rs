@@ -45,13 +45,14 @@ pub const MAX_STATES: usize = 64;
 /// Most scalar measurement rows.
 pub const MAX_ROWS: usize = 256;
 
-/// Largest estimated generation cost (see `check::cost`): products of the dense
-/// `F P Fᵀ` restricted to the state blocks each equation reads, plus per measurement row
-/// `n·s + n(n+1)/2` for `u = P Hᵀ` and the rank-one correction (`n` states, `s` states
-/// the row reads), plus each expression's size times the states it reads (its
-/// derivatives). The 40-state `full` spec costs about 60,000; a dense 24-state filter
-/// (every state driven by every other through a runtime matrix) about 190,000, which
-/// `estc gen` compiles in under 2 s.
+/// Largest estimated generation cost (see `check/elaborated/cost.rs`): the products of
+/// `F P Fᵀ` from the state elements each equation reads, plus per measurement row
+/// `n·s + n(n+1)/2` for `u = P Hᵀ` and the rank-one correction (`n` states, `s` state
+/// elements the row reads), plus each expression's size times the state elements it
+/// reads (its derivatives). The 40-state `full` spec costs about 22,000; a dense
+/// 24-state filter (every state driven by every other through a runtime matrix) about
+/// 242,000, which `estc gen` generates in about 1.2 s and 350 MB on this 2-core machine
+/// (a dense 32-state one, 705,000, took 3.6 s and 900 MB; 64 states 54 s and 5.9 GB).
 pub const MAX_GENERATION_COST: u64 = 250_000;
 
 /// At most this many errors of a file are kept (then one saying how many more).
