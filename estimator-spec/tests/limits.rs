@@ -229,3 +229,37 @@ fn a_file_that_is_not_utf8_is_located() {
     let all: Vec<(&str, usize, usize)> = d.iter().collect();
     assert_eq!(all, [("the file is not valid UTF-8", 2, 8)]);
 }
+
+#[test]
+fn values_are_as_small_as_declared_types() {
+    // A 2000-element literal, and a product whose value has 64² elements.
+    let wide = format!("x * [{}][0]", vec!["1"; 2000].join(", "));
+    assert_eq!(errors(&model(&wide)), [("value too large".to_string(), 4)]);
+    let outer = spec("input a: mat64x1;\nmeasurement m: scalar { model = (a * transpose(a))[0, 0] * x; variance = 1; }");
+    assert_eq!(errors(&outer), [("value too large".to_string(), 5)]);
+}
+
+#[test]
+fn constants_of_an_f32_spec_fit_in_f32() {
+    let f32_spec = |key: &str| {
+        format!(
+            "estimator t;\nprecision f32;\nperiod Te = 0.1;\nstate x: scalar {{ {key} }}\n\
+             measurement m: scalar {{ model = x; variance = 1; }}\n"
+        )
+    };
+    for (key, message) in [
+        ("init = 1e39;", "`init` of `x` does not fit in f32"),
+        ("init_var = 1e-50;", "`init_var` of `x` does not fit in f32"),
+        (
+            "noise density = 1e300;",
+            "the noise of `x` does not fit in f32",
+        ),
+    ] {
+        assert_eq!(errors(&f32_spec(key)), [(message.to_string(), 4)]);
+    }
+    accepted(&f32_spec("init = 3e38; init_var = 1e-44;"));
+    // The same values are fine in f64.
+    accepted(&spec(
+        "param p: scalar = 1e39;\nmeasurement m: scalar { model = x; variance = 1e-50; }",
+    ));
+}

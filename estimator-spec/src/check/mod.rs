@@ -15,7 +15,7 @@ use crate::diag::Diagnostic;
 use crate::model::{Estimator, Input, Param, Period, Precision, Span, StateBlock, Type};
 
 use names::{Global, Names};
-use values::{constant, exact, positive_scalar};
+use values::{constant, exact, fit_precision, positive_scalar};
 
 /// A declaration seen in the first pass, checked in the second.
 enum Decl<'a> {
@@ -203,6 +203,7 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
     };
     generated_names::check_clashes(&estimator, diags);
     elaborated::check(&estimator, diags);
+    fit_precision(&estimator, diags);
     Some(estimator)
 }
 

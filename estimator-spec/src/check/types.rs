@@ -4,7 +4,7 @@
 
 use crate::ast::{self, ExprKind as A, Name};
 use crate::diag::Diagnostic;
-use crate::limits::{MAX_DIAGNOSTICS, MAX_EXPONENT};
+use crate::limits::{MAX_DIAGNOSTICS, MAX_EXPONENT, MAX_TYPE_LEN};
 use crate::model::{BinOp, Builtin, Expr, ExprKind as M, Shape, Span};
 
 use super::names::{builtin, suggest, Global, Names, BUILTINS};
@@ -48,7 +48,24 @@ impl Typer<'_, '_> {
         None
     }
 
+    /// Types `e`; a value of more than [`MAX_TYPE_LEN`] elements is an error (it would
+    /// make constant evaluation and code generation arbitrarily slow).
     fn expr(&mut self, e: &ast::Expr) -> Option<Expr> {
+        let typed = self.shaped(e)?;
+        let n = typed.shape.len();
+        if n > MAX_TYPE_LEN {
+            return self.error(
+                Diagnostic::new(e.span, "value too large")
+                    .label(format!("this is {} ({n} elements)", typed.shape))
+                    .note(format!(
+                        "expected at most {MAX_TYPE_LEN} elements, like a declared type"
+                    )),
+            );
+        }
+        Some(typed)
+    }
+
+    fn shaped(&mut self, e: &ast::Expr) -> Option<Expr> {
         match &e.kind {
             A::Num(v) => node(M::Num(*v), Shape::Scalar, e.span),
             A::Name(n) => self.name(n),

@@ -3,7 +3,7 @@
 
 use crate::ast;
 use crate::diag::Diagnostic;
-use crate::model::{Shape, Span, Type};
+use crate::model::{Estimator, Precision, Shape, Span, Type};
 
 use super::consts::{eval, Value};
 use super::names::Names;
@@ -132,4 +132,47 @@ pub fn plural(n: usize, word: &str) -> String {
     } else {
         format!("{word}s")
     }
+}
+
+/// Reports the constants of an `f32` spec that `f32` cannot hold: beyond its range
+/// (the literal would not compile) or so small that they round to zero (a variance of 0).
+pub fn fit_precision(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
+    if spec.precision != Precision::F32 {
+        return;
+    }
+    let mut values: Vec<(String, Span, &[f64])> = Vec::new();
+    for s in &spec.states {
+        values.push((format!("`init` of `{}`", s.name), s.span, &s.init));
+        values.push((format!("`init_var` of `{}`", s.name), s.span, &s.init_var));
+        if let Some(n) = &s.noise {
+            values.push((format!("the noise of `{}`", s.name), s.span, &n.values));
+        }
+    }
+    for p in &spec.params {
+        values.push((format!("the default of `{}`", p.name), p.span, &p.default));
+    }
+    for m in &spec.measurements {
+        values.push((format!("the variance of `{}`", m.name), m.span, &m.variance));
+        if let Some(g) = &m.gate {
+            values.push((
+                format!("the gate of `{}`", m.name),
+                m.span,
+                std::slice::from_ref(g),
+            ));
+        }
+    }
+    for (what, span, data) in values {
+        if let Some(v) = data.iter().find(|v| !fits_f32(**v)) {
+            diags.push(
+                Diagnostic::new(span, format!("{what} does not fit in f32"))
+                    .label(format!("{v} is out of f32's range"))
+                    .note("expected a magnitude between 1.4e-45 and 3.4e38, or 0 (the spec's precision is f32)"),
+            );
+        }
+    }
+}
+
+fn fits_f32(v: f64) -> bool {
+    let f = v as f32;
+    f.is_finite() && (v == 0.0 || f != 0.0)
 }
