@@ -10,6 +10,7 @@ use codespan_reporting::term::{self, termcolor::Buffer, Config};
 use crate::model::Span;
 
 pub use crate::limits::MAX_DIAGNOSTICS;
+use crate::limits::MAX_RENDERED_LINE;
 
 /// One error.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -126,6 +127,10 @@ impl Diagnostics {
         let config = Config::default();
         let mut out = String::new();
         for d in &self.items {
+            if self.on_long_line(d) {
+                out.push_str(&self.plain_line(d));
+                continue;
+            }
             let cs = to_codespan(d);
             let rendered = if color {
                 let mut buffer = Buffer::ansi();
@@ -142,12 +147,47 @@ impl Diagnostics {
         out
     }
 
-    /// Fallback when codespan cannot render (never expected: spans are clamped).
-    fn plain_line(&self, d: &Diagnostic) -> String {
-        let (line, col) = d
+    /// Whether a span of `d` is on a line longer than [`MAX_RENDERED_LINE`] bytes
+    /// (codespan would print the whole line for each label).
+    fn on_long_line(&self, d: &Diagnostic) -> bool {
+        let spans = d
             .span
-            .map_or((0, 0), |s| line_column(&self.source, s.start));
-        format!("{}:{line}:{col}: error: {}\n", self.file_name, d.message)
+            .into_iter()
+            .chain(d.secondary.iter().map(|(s, _)| *s));
+        spans.into_iter().any(|s| {
+            let bytes = self.source.as_bytes();
+            let at = s.start.min(bytes.len());
+            let start = bytes[..at]
+                .iter()
+                .rposition(|&b| b == b'\n')
+                .map_or(0, |i| i + 1);
+            let end = bytes[at..]
+                .iter()
+                .position(|&b| b == b'\n')
+                .map_or(bytes.len(), |i| at + i);
+            end - start > MAX_RENDERED_LINE
+        })
+    }
+
+    /// One line per diagnostic, with its location, label and notes but no source: for
+    /// diagnostics on over-long lines (and if codespan cannot render, never expected).
+    fn plain_line(&self, d: &Diagnostic) -> String {
+        let at = |s: Span| {
+            let (line, col) = line_column(&self.source, s.start);
+            format!("{}:{line}:{col}", self.file_name)
+        };
+        let mut out = match d.span {
+            Some(s) => format!("error: {}\n  --> {}: {}\n", d.message, at(s), d.label),
+            None => format!("error: {}\n", d.message),
+        };
+        for (s, label) in &d.secondary {
+            out.push_str(&format!("  --> {}: {label}\n", at(*s)));
+        }
+        for note in &d.notes {
+            out.push_str(&format!("  = {note}\n"));
+        }
+        out.push('\n');
+        out
     }
 }
 

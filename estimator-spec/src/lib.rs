@@ -27,6 +27,9 @@ pub fn parse_str(file_name: &str, source: &str) -> Result<model::Estimator, Diag
     }
     let mut diags = Vec::new();
     let file = parse::parse_file(&source, &mut diags);
+    if parse::stopped_early(&diags) {
+        return Err(Diagnostics::new(file_name, &source, diags));
+    }
     let checked = check::check(&file, &mut diags);
     match checked {
         Some(estimator) if diags.is_empty() => Ok(estimator),

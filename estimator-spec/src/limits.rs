@@ -58,5 +58,24 @@ pub const MAX_GENERATION_COST: u64 = 250_000;
 /// At most this many errors of a file are kept (then one saying how many more).
 pub const MAX_DIAGNOSTICS: usize = 100;
 
+/// A diagnostic on a source line longer than this many bytes is printed without the
+/// line (its location, label and notes only): the renderer prints whole lines.
+pub const MAX_RENDERED_LINE: usize = 1000;
+
+/// After this many errors the parser stops reading the file (one error says where) and
+/// the checker does not run: a megabyte of `;` or `#` is a million errors otherwise.
+pub const MAX_COLLECTED_DIAGNOSTICS: usize = 10_000;
+
+/// Unknown names longer than this get no "did you mean" suggestion (the edit distance
+/// is quadratic in the length).
+pub const MAX_SUGGESTION_LEN: usize = 64;
+
+/// Most scalar parameter values (the sum of the parameters' element counts); each is a
+/// field of the generated `Params`.
+pub const MAX_PARAM_VALUES: usize = 1024;
+
+/// Most scalar input values.
+pub const MAX_INPUT_VALUES: usize = 1024;
+
 /// How many unreadable characters are blanked out and re-tokenised before giving up.
 pub const MAX_LEX_RETRIES: usize = 32;

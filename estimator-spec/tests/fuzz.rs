@@ -303,3 +303,41 @@ fn corpus_of_nasty_inputs() {
         }
     }
 }
+
+/// Large hostile inputs (256 KiB each, a quarter of the size limit): each is rejected,
+/// with at most the printed number of diagnostics and a located first one. The parts that
+/// used to be quadratic (bracket matching, name suggestions, rendering a very long line)
+/// are linear now, so this stays well under a second in total.
+#[test]
+fn large_hostile_inputs() {
+    const N: usize = 1 << 18;
+    let head = "estimator t; period Te = 0.1; state x: scalar;\n";
+    let long_name = "a".repeat(N / 2);
+    let small = 64 * 1024;
+    // A diagnostic about the long name quotes it (a few times): no more than that.
+    let quoted = small + 8 * long_name.len();
+    let cases = [
+        ("(".repeat(N), small),
+        (")".repeat(N), small),
+        (format!("{}{}", "(".repeat(N / 2), "]".repeat(N / 2)), small),
+        (";".repeat(N), small),
+        ("@#$%^&".repeat(N / 6), small),
+        (
+            format!("state {long_name}: scalar;\nmeasurement m: scalar {{ model = {long_name}b; variance = 1; }}\n"),
+            quoted,
+        ),
+        (
+            format!("measurement m: scalar {{ model = x{}; variance = 1; }}\n", " + u".repeat(N / 4)),
+            small,
+        ),
+    ];
+    for (body, bound) in &cases {
+        let source = format!("{head}{body}");
+        let d = estimator_spec::parse_str("large.est", &source).unwrap_err();
+        assert!(d.len() <= estimator_spec::limits::MAX_DIAGNOSTICS + 1);
+        let (_, line, column) = d.iter().next().unwrap();
+        assert!(line >= 1 && column >= 1);
+        // Rendering does not print the long line once per diagnostic.
+        assert!(d.render(false).len() < *bound, "{}", &body[..20]);
+    }
+}

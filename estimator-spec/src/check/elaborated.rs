@@ -32,7 +32,7 @@ mod cost;
 pub fn max_magnitude(precision: Precision) -> f64 {
     match precision {
         Precision::F64 => 300.0,
-        Precision::F32 => 36.0,
+        Precision::F32 => 29.0,
     }
 }
 
@@ -97,6 +97,8 @@ struct Walker<'d> {
     lets: Vec<Measure>,
     /// Offset of each state block's first element.
     offsets: Vec<usize>,
+    /// Largest magnitude of each parameter's default.
+    param_magnitudes: Vec<f64>,
     precision: Precision,
     /// Limits already reported in the current block (one report per limit and block:
     /// an expression over a limit usually makes those that use it be over it too).
@@ -118,6 +120,11 @@ pub fn check(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
         diags,
         lets: Vec::new(),
         offsets: spec.states.iter().map(|s| s.offset).collect(),
+        param_magnitudes: spec
+            .params
+            .iter()
+            .map(|p| p.default.iter().fold(0.0, |m: f64, &v| m.max(magnitude(v))))
+            .collect(),
         precision: spec.precision,
         reported: BTreeSet::new(),
     };
@@ -237,9 +244,13 @@ impl Walker<'_> {
                 let offset = self.offsets.get(*i).copied().unwrap_or(0);
                 Measure::leaf((0..e.shape.len()).map(|k| bit(offset + k)).collect())
             }
-            ExprKind::Param(_) | ExprKind::Input(_) | ExprKind::Period => {
-                Measure::leaf(vec![0; e.shape.len()])
+            ExprKind::Param(i) => {
+                // `estc gen --fix` folds the default into the code as a constant.
+                let mut m = Measure::leaf(vec![0; e.shape.len()]);
+                m.magnitude = self.param_magnitudes.get(*i).copied().unwrap_or(0.0);
+                m
             }
+            ExprKind::Input(_) | ExprKind::Period => Measure::leaf(vec![0; e.shape.len()]),
             ExprKind::Local(i) => {
                 let mut m = self.lets.get(*i).cloned().unwrap_or_default();
                 m.symbolic = true;

@@ -30,7 +30,7 @@ pub const BUILTINS: [Builtin; 13] = [
 /// Words that cannot be names (besides built-ins and `pi`).
 const RESERVED: [&str; 3] = ["let", "true", "false"];
 
-use crate::limits::MAX_TYPE_LEN;
+use crate::limits::{MAX_SUGGESTION_LEN, MAX_TYPE_LEN};
 
 pub fn builtin(name: &str) -> Option<Builtin> {
     BUILTINS.into_iter().find(|b| b.name() == name)
@@ -195,6 +195,7 @@ fn dim(s: &str) -> Option<usize> {
 pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<String> {
     let limit = match name.chars().count() {
         0 | 1 => return None,
+        n if n > MAX_SUGGESTION_LEN => return None,
         2 | 3 => 1,
         _ => 2,
     };
@@ -202,7 +203,8 @@ pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Opt
     let len = name.chars().count();
     for c in candidates {
         // The distance is at least the difference in length.
-        if c.len().abs_diff(len) > limit && c.chars().count().abs_diff(len) > limit {
+        let far = c.len().abs_diff(len) > limit && c.chars().count().abs_diff(len) > limit;
+        if far || c.len() > 4 * MAX_SUGGESTION_LEN {
             continue;
         }
         let d = distance(name, c);

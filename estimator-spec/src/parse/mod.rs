@@ -19,7 +19,7 @@ use crate::diag::Diagnostic;
 use crate::model::Span;
 use split::Chunk;
 
-use crate::limits::{MAX_LEX_RETRIES, MAX_LITERAL_LEN};
+use crate::limits::{MAX_COLLECTED_DIAGNOSTICS, MAX_LEX_RETRIES, MAX_LITERAL_LEN};
 
 const EXPECTED_ITEM: &str = "expected an item: `estimator`, `precision`, `period`, `state`, \
                              `param`, `input`, `process` or `measurement`";
@@ -48,6 +48,10 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
         return file;
     };
     for (index, chunk) in split::items(tokens).into_iter().enumerate() {
+        if diags.len() >= MAX_COLLECTED_DIAGNOSTICS {
+            diags.push(stopped(chunk.end_span()));
+            break;
+        }
         let head = chunk.head_names();
         if let Some(at) = split::too_deep(&chunk.tokens, MAX_NESTING) {
             diags.push(
@@ -82,6 +86,19 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
         }
     }
     file
+}
+
+/// Whether parsing stopped at [`MAX_COLLECTED_DIAGNOSTICS`] errors.
+pub fn stopped_early(diags: &[Diagnostic]) -> bool {
+    diags.len() > MAX_COLLECTED_DIAGNOSTICS
+}
+
+fn stopped(at: Span) -> Diagnostic {
+    Diagnostic::new(at, "too many errors: the rest of the file is not read")
+        .label(format!(
+            "reading stopped here, after {MAX_COLLECTED_DIAGNOSTICS} errors"
+        ))
+        .note("expected fewer errors; fix the first ones and check again")
 }
 
 fn too_long(at: Span, len: usize) -> Diagnostic {

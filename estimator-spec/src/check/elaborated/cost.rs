@@ -13,7 +13,9 @@
 //!   derivatives).
 
 use crate::diag::Diagnostic;
-use crate::limits::{MAX_GENERATION_COST, MAX_ROWS, MAX_STATES};
+use crate::limits::{
+    MAX_GENERATION_COST, MAX_INPUT_VALUES, MAX_PARAM_VALUES, MAX_ROWS, MAX_STATES,
+};
 use crate::model::{Estimator, Span};
 
 use super::Measure;
@@ -36,6 +38,26 @@ pub fn check(
             first_state_over(spec),
         ));
         return;
+    }
+    let values = [
+        (
+            "parameter values",
+            spec.param_len(),
+            MAX_PARAM_VALUES,
+            spec.params.first().map(|p| p.span),
+        ),
+        (
+            "input values",
+            spec.input_len(),
+            MAX_INPUT_VALUES,
+            spec.inputs.first().map(|i| i.span),
+        ),
+    ];
+    for (what, n, max, at) in values {
+        if n > max {
+            diags.push(too_many(spec, what, n, max, at.unwrap_or_default()));
+            return;
+        }
     }
     let rows = spec.row_count();
     if rows > MAX_ROWS {
