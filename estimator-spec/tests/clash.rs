@@ -2,8 +2,9 @@
 //! spec (one declaration per line, from line 3) that the checker must reject with one
 //! diagnostic at the later declaration naming the earlier one, or accept because its
 //! generated identifiers differ. The expected messages follow from the generated names
-//! (`check/generated_names.rs`); every rejected case was also checked to fail to compile
-//! when the check is off, and every accepted one to compile.
+//! (`check/generated_names.rs`); every rejected case about Rust identifiers was also
+//! checked to fail to compile when the check is off, and every accepted one to compile
+//! (the `var_x` and `t` cases would write two estimate columns of one name instead).
 
 use estimator_spec::model::Span;
 
@@ -139,6 +140,26 @@ const CASES: &[Case] = &[
         first: None,
     },
     Case {
+        // `estc run` writes the columns `t`, `x`, `var_x`, `var_x`, `var_var_x`.
+        lines: &[
+            "state x: scalar;",
+            "state var_x: scalar;",
+            "measurement m: scalar { model = x + var_x; variance = 1; }",
+        ],
+        message: "state `var_x` clashes with state `x` in the generated code",
+        at: 4,
+        first: Some(3),
+    },
+    Case {
+        lines: &[
+            "state t: scalar;",
+            "measurement m: scalar { model = t; variance = 1; }",
+        ],
+        message: "state `t` clashes with a name of the generated module",
+        at: 3,
+        first: None,
+    },
+    Case {
         lines: &[
             "state x: scalar;",
             "measurement a_l_l: scalar { model = x; variance = 1; }",
@@ -232,6 +253,24 @@ const UNUSABLE: &[(&[&str], &str, usize)] = &[
         4,
     ),
 ];
+
+#[test]
+fn estimator_names_are_module_names() {
+    for (name, label) in [
+        ("fn", "`fn` is a Rust keyword"),
+        (
+            "f64",
+            "the generated crate has modules `f32` and `f64` for the precisions",
+        ),
+    ] {
+        let src = format!("estimator {name};\nperiod Te = 0.1;\nstate x: scalar;\n{M}\n");
+        let d = estimator_spec::parse_str("name.est", &src).unwrap_err();
+        let all: Vec<(&str, usize, usize)> = d.iter().collect();
+        let message = format!("`{name}` cannot be used as a name");
+        assert_eq!(all, [(message.as_str(), 1, 11)]);
+        assert_eq!(d.diagnostics()[0].label, label);
+    }
+}
 
 #[test]
 fn names_the_generated_code_cannot_use_are_errors() {

@@ -103,6 +103,9 @@ pub enum Space {
     StateElement,
     /// A measurement row name (`ROW_NAMES`).
     RowName,
+    /// A column of the estimate files `estc run` writes: `t`, each state element and
+    /// `var_<element>`.
+    EstimateColumn,
 }
 
 impl Space {
@@ -114,6 +117,7 @@ impl Space {
             Space::IndexConst => format!("the index constant `idx::{ident}`"),
             Space::StateElement => format!("the state element name `{ident}`"),
             Space::RowName => format!("the row name `{ident}`"),
+            Space::EstimateColumn => format!("the estimate column `{ident}`"),
         }
     }
 }
@@ -139,7 +143,8 @@ pub struct Claim {
 /// (the generated module's own names first, owner 0). Mirrors the emitter:
 /// - states: `idx::<BLOCK>`, `idx::<BLOCK>_LEN`, `idx::<BLOCK>_<i>` (non-scalar), the
 ///   element names `<block>_<i>` (a scalar block: its name), and `Params::q_<block>`
-///   when the block has process noise;
+///   when the block has process noise; the estimate columns `<element>` and
+///   `var_<element>` (`t` is the time column);
 /// - parameters: `Params::<name>`;
 /// - measurements: `Params::r_<m>`, `Params::gate_<m>`, and `Filter::update_<m>` when it
 ///   has more than one row;
@@ -154,6 +159,7 @@ pub fn claims(spec: &Estimator) -> (Vec<Owner>, Vec<Claim>) {
     for item in ROW_ITEMS {
         table.claim(Space::RowVariant, item.to_string(), module);
     }
+    table.claim(Space::EstimateColumn, "t".to_string(), module);
     let mut decls: Vec<(Span, Decl)> = Vec::new();
     decls.extend(spec.states.iter().map(|s| (s.span, Decl::State(s))));
     decls.extend(spec.params.iter().map(|p| (p.span, Decl::Param(&p.name))));
@@ -187,7 +193,10 @@ impl Decl<'_> {
                     if s.ty != Type::Scalar {
                         t.claim(Space::IndexConst, format!("{upper}_{i}"), o);
                     }
-                    t.claim(Space::StateElement, s.element_name(i), o);
+                    let element = s.element_name(i);
+                    t.claim(Space::StateElement, element.clone(), o);
+                    t.claim(Space::EstimateColumn, element.clone(), o);
+                    t.claim(Space::EstimateColumn, format!("var_{element}"), o);
                 }
                 if s.noise.is_some() {
                     t.claim(Space::ParamsField, format!("q_{}", s.name), o);
@@ -296,6 +305,25 @@ fn clash(first: &Owner, later: &Owner, c: &Claim) -> Diagnostic {
         None => d.note(format!("the generated module always declares {what}")),
     };
     d.note("expected names whose generated identifiers differ: rename one of them")
+}
+
+/// Reports an estimator name that cannot name the generated modules: it must be a
+/// usable identifier, and not `f32` or `f64`, the modules of the `generated` crate that
+/// hold every filter in each precision.
+pub fn check_estimator_name(name: &Name, diags: &mut Vec<Diagnostic>) {
+    if !check_identifier(name, diags) {
+        return;
+    }
+    if ["f32", "f64"].contains(&name.text.as_str()) {
+        diags.push(
+            Diagnostic::new(
+                name.span,
+                format!("`{}` cannot be used as a name", name.text),
+            )
+            .label("the generated crate has modules `f32` and `f64` for the precisions")
+            .note("expected another estimator name"),
+        );
+    }
 }
 
 /// Reports a name that cannot become a Rust identifier of the generated code: not

@@ -55,7 +55,10 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         match &item.kind {
             ItemKind::Estimator(n) => match &header.name {
                 Some((_, first)) => diags.push(duplicated("estimator", item.keyword, *first)),
-                None => header.name = Some((n.text.clone(), item.keyword)),
+                None => {
+                    generated_names::check_estimator_name(n, diags);
+                    header.name = Some((n.text.clone(), item.keyword));
+                }
             },
             ItemKind::Precision(n) => precision(&mut header, n, item.keyword, diags),
             ItemKind::Period { name, value } => {
