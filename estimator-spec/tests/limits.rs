@@ -47,6 +47,15 @@ fn constants_folded_into_expressions_are_finite() {
             spec("measurement m: scalar { let c = 1 / 0; model = x; variance = 1; }"),
             not_finite,
         ),
+        // Constant `let`s are substituted and folded like the constants they are.
+        (
+            spec("measurement m: scalar { let c = 1 - 1; model = x / c; variance = 1; }"),
+            "division by zero",
+        ),
+        (
+            spec("measurement m: scalar { let c = 1e200; model = x * c * c; variance = 1; }"),
+            overflow,
+        ),
         (
             spec("measurement m: scalar { model = x; variance = 1e308 * 10; }"),
             "constant is not finite",
@@ -69,6 +78,9 @@ fn constants_folded_into_expressions_are_finite() {
     }
     // Large but representable constants are fine.
     accepted(&model("x * 1e200 + 1e-200"));
+    // A non-finite constant `let` is reported where it is defined, not again where used.
+    let once = spec("measurement m: scalar {\n let c = ln(0);\n model = x * c; variance = 1; }");
+    assert_eq!(errors(&once), [(not_finite.to_string(), 5)]);
 }
 
 #[test]

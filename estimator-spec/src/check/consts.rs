@@ -34,13 +34,16 @@ impl Value {
 /// Evaluates `e`; `None` if it is not constant or its shapes are inconsistent (neither
 /// happens for an expression the typer accepted in a constant scope).
 pub fn eval(e: &Expr) -> Option<Value> {
+    eval_in(e, &[])
+}
+
+/// Evaluates `e` where `let` number `i` has the value `lets[i]` (`None`: not constant).
+pub fn eval_in(e: &Expr, lets: &[Option<Value>]) -> Option<Value> {
+    let eval = |e: &Expr| eval_in(e, lets);
     match &e.kind {
         ExprKind::Num(v) => Some(Value::scalar(*v)),
-        ExprKind::State(_)
-        | ExprKind::Param(_)
-        | ExprKind::Input(_)
-        | ExprKind::Period
-        | ExprKind::Local(_) => None,
+        ExprKind::State(_) | ExprKind::Param(_) | ExprKind::Input(_) | ExprKind::Period => None,
+        ExprKind::Local(i) => lets.get(*i)?.clone(),
         ExprKind::Neg(a) => Some(eval(a)?.map(|v| -v)),
         ExprKind::Binary(op, a, b) => binary(*op, eval(a)?, eval(b)?),
         ExprKind::Pow(a, n) => Some(eval(a)?.map(|v| v.powi(*n))),

@@ -23,7 +23,7 @@ use crate::diag::Diagnostic;
 use crate::limits::{MAX_ELABORATED_DEPTH, MAX_ELABORATED_SIZE, MAX_EXPONENT};
 use crate::model::{BinOp, Builtin, Estimator, Expr, ExprKind, Let, Precision, Shape, Span};
 
-use super::consts::eval;
+use super::consts::{eval_in, Value};
 
 mod cost;
 
@@ -51,8 +51,8 @@ pub struct Measure {
     /// through `let`s: bit `i` for state element `i` (elements past 63 share bit 63;
     /// the cost is only estimated for at most [`crate::limits::MAX_STATES`] = 64 states).
     pub reads: Vec<u64>,
-    /// Whether the expression reads a state, parameter, input, the period or a `let`
-    /// (otherwise it is a constant, folded by the code generator).
+    /// Whether the expression reads a state, parameter, input or the period, directly or
+    /// through `let`s (otherwise it is a constant, folded by the code generator).
     pub symbolic: bool,
 }
 
@@ -95,6 +95,8 @@ struct Walker<'d> {
     diags: &'d mut Vec<Diagnostic>,
     /// Measures of the `let`s of the block being walked.
     lets: Vec<Measure>,
+    /// Values of its constant `let`s (the code generator substitutes and folds them).
+    values: Vec<Option<Value>>,
     /// Offset of each state block's first element.
     offsets: Vec<usize>,
     /// Largest magnitude of each parameter's default.
@@ -119,6 +121,7 @@ pub fn check(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
     let mut w = Walker {
         diags,
         lets: Vec::new(),
+        values: Vec::new(),
         offsets: spec.states.iter().map(|s| s.offset).collect(),
         param_magnitudes: spec
             .params
@@ -129,19 +132,19 @@ pub fn check(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
         reported: BTreeSet::new(),
     };
     w.block(&spec.process.lets);
-    let transitions: Vec<(usize, Measure, Span)> = spec
+    let transitions: Vec<(usize, Measure)> = spec
         .process
         .transitions
         .iter()
-        .map(|t| (t.state, w.top(&t.value), t.value.span))
+        .map(|t| (t.state, w.top(&t.value)))
         .collect();
     let mut models = Vec::new();
     for m in &spec.measurements {
         w.block(&m.lets);
-        models.push((m.ty.len(), w.top(&m.model), m.model.span));
+        models.push(w.top(&m.model));
     }
-    let over = !w.diags.is_empty();
-    if !over {
+    // The cost is only estimated for an otherwise valid spec.
+    if w.diags.is_empty() {
         cost::check(spec, &transitions, &models, w.diags);
     }
 }
@@ -156,10 +159,17 @@ impl Walker<'_> {
     /// Measures the `let`s of a block, in order.
     fn block(&mut self, lets: &[Let]) {
         self.lets.clear();
+        self.values.clear();
         self.reported.clear();
         for l in lets {
             let m = self.top(&l.value);
+            let value = if m.symbolic {
+                None
+            } else {
+                eval_in(&l.value, &self.values)
+            };
             self.lets.push(m);
+            self.values.push(value);
         }
     }
 
@@ -253,7 +263,6 @@ impl Walker<'_> {
             ExprKind::Input(_) | ExprKind::Period => Measure::leaf(vec![0; e.shape.len()]),
             ExprKind::Local(i) => {
                 let mut m = self.lets.get(*i).cloned().unwrap_or_default();
-                m.symbolic = true;
                 m.depth = m.depth.saturating_sub(1);
                 m
             }
@@ -306,7 +315,8 @@ impl Walker<'_> {
         let ms: Vec<Measure> = items.iter().map(|i| self.measure(i)).collect();
         if ms.iter().any(|m| m.symbolic) {
             for (item, m) in items.iter().zip(&ms) {
-                if !m.symbolic {
+                // A constant `let` was checked where it is defined.
+                if !m.symbolic && !matches!(item.kind, ExprKind::Local(_)) {
                     self.finite_constant(item);
                 }
             }
@@ -383,7 +393,9 @@ impl Walker<'_> {
 
     /// Reports a constant sub-expression that is not finite.
     fn finite_constant(&mut self, a: &Expr) {
-        let Some(value) = eval(a) else { return };
+        let Some(value) = eval_in(a, &self.values) else {
+            return;
+        };
         if let Some(v) = value.data.iter().find(|v| !v.is_finite()) {
             self.diags.push(
                 Diagnostic::new(a.span, "constant sub-expression is not finite")
@@ -395,7 +407,7 @@ impl Walker<'_> {
 
     /// Reports a divisor that is a constant zero.
     fn nonzero_divisor(&mut self, b: &Expr) {
-        if eval(b).is_some_and(|v| v.data.contains(&0.0)) {
+        if eval_in(b, &self.values).is_some_and(|v| v.data.contains(&0.0)) {
             self.diags.push(
                 Diagnostic::new(b.span, "division by zero")
                     .label("this divisor is the constant 0")

@@ -21,11 +21,12 @@ use crate::model::{Estimator, Span};
 use super::Measure;
 
 /// Reports a spec whose state, rows or estimated cost is beyond the limits.
-/// `transitions` are `(state block, measure, span)`, `models` `(rows, measure, span)`.
+/// `transitions` are `(state block, measure of its equation)`, `models` the measures of
+/// the measurement models.
 pub fn check(
     spec: &Estimator,
-    transitions: &[(usize, Measure, Span)],
-    models: &[(usize, Measure, Span)],
+    transitions: &[(usize, Measure)],
+    models: &[Measure],
     diags: &mut Vec<Diagnostic>,
 ) {
     let n = spec.state_len();
@@ -95,20 +96,14 @@ fn count(reads: u64) -> u64 {
     u64::from(reads.count_ones())
 }
 
-pub fn estimate(
-    spec: &Estimator,
-    transitions: &[(usize, Measure, Span)],
-    models: &[(usize, Measure, Span)],
-) -> Cost {
+pub fn estimate(spec: &Estimator, transitions: &[(usize, Measure)], models: &[Measure]) -> Cost {
     let n = spec.state_len() as u64;
     let triangle = n * (n + 1) / 2;
     let mut f_entries = 0u64;
-    for block in &spec.states {
-        let equation = transitions
-            .iter()
-            .find(|(s, ..)| spec.states.get(*s) == Some(block));
+    for (b, block) in spec.states.iter().enumerate() {
+        let equation = transitions.iter().find(|(s, _)| *s == b).map(|(_, m)| m);
         for k in 0..block.len() {
-            let d = equation.map_or(1, |(_, m, _)| count(m.reads.get(k).copied().unwrap_or(0)));
+            let d = equation.map_or(1, |m| count(m.reads.get(k).copied().unwrap_or(0)));
             f_entries = f_entries.saturating_add(d);
         }
     }
@@ -116,13 +111,13 @@ pub fn estimate(
         predict: f_entries.saturating_mul(f_entries) / 2,
         ..Cost::default()
     };
-    for (_, m, _) in models {
+    for m in models {
         for &reads in &m.reads {
             let per_row = n.saturating_mul(count(reads)).saturating_add(triangle);
             cost.rows = cost.rows.saturating_add(per_row);
         }
     }
-    for (_, m, _) in transitions.iter().chain(models) {
+    for m in transitions.iter().map(|(_, m)| m).chain(models) {
         let d = m.size.saturating_mul(count(m.all_reads()));
         cost.derivatives = cost.derivatives.saturating_add(d);
     }
