@@ -275,3 +275,22 @@ fn constants_of_an_f32_spec_fit_in_f32() {
         "param p: scalar = 1e39;\nmeasurement m: scalar { model = x; variance = 1e-50; }",
     ));
 }
+
+#[test]
+fn line_endings_and_bom_do_not_change_the_model() {
+    let tracking = include_str!("../specs/tracking.est");
+    let reference = accepted(tracking);
+    for text in [
+        tracking.replace('\n', "\r\n"),
+        tracking.replace('\n', "\r"),
+        format!("\u{feff}{tracking}"),
+    ] {
+        let e = accepted(&text);
+        // Spans differ by the BOM only; the model is the same.
+        assert_eq!(e.states.len(), reference.states.len());
+        assert_eq!(e.doc, reference.doc);
+        assert_eq!(e.state_element_names(), reference.state_element_names());
+        assert_eq!(e.measurements.len(), reference.measurements.len());
+        assert_eq!(e.states[3].doc, reference.states[3].doc);
+    }
+}
