@@ -1,8 +1,10 @@
 //! Robustness: `parse_str` must return (never panic, never overflow the stack) on any
 //! input: random token soups, random token-level mutations of `specs/tracking.est`,
 //! pathological nesting, and the checked-in corpus of nasty inputs in `tests/corpus/`
-//! (clashing names, non-finite constants, resource limits, odd encodings). Every
-//! diagnostic must render and be located inside the file.
+//! (clashing names, non-finite constants, resource limits, odd encodings; the `valid_*`
+//! ones are at the edges of the rules and must be accepted, and codegen's
+//! `accepted_specs_compile` test compiles every accepted one). Every diagnostic must
+//! render and be located inside the file.
 
 use proptest::prelude::*;
 
@@ -291,8 +293,12 @@ fn corpus_of_nasty_inputs() {
         // A bounded input: each file is small, so each check is quick (no timing here).
         let len = std::fs::metadata(&path).unwrap().len();
         assert!(len <= 128 * 1024, "{name}: {len} bytes");
+        let valid = path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("valid_"));
         match estimator_spec::load_file(&path) {
             Ok(e) => assert!(e.state_len() >= 1, "{name}"),
+            Err(d) if valid => panic!("{name} must be accepted:\n{d}"),
             Err(d) => {
                 assert!(d.len() <= estimator_spec::limits::MAX_DIAGNOSTICS + 1);
                 located_inside(&d, &name);

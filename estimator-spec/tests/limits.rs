@@ -39,6 +39,8 @@ fn constants_folded_into_expressions_are_finite() {
         (model("x * sqrt(-1)"), not_finite),
         (model("x * 1e200 * 1e200"), overflow),
         (model("(1e100 * x)^4"), overflow),
+        (model("x / 1e-200 / 1e-200"), overflow),
+        (model("(1e-100 * x)^-4"), overflow),
         (
             spec("process { x = x + Te / 0; }\nmeasurement m: scalar { model = x; variance = 1; }"),
             "division by zero",
@@ -76,8 +78,9 @@ fn constants_folded_into_expressions_are_finite() {
             "{source}: {errs:?}"
         );
     }
-    // Large but representable constants are fine.
+    // Large but representable constants are fine, and tiny ones too.
     accepted(&model("x * 1e200 + 1e-200"));
+    accepted(&model("x * 1e-200 * 1e-200"));
     // A non-finite constant `let` is reported where it is defined, not again where used.
     let once = spec("measurement m: scalar {\n let c = ln(0);\n model = x * c; variance = 1; }");
     assert_eq!(errors(&once), [(not_finite.to_string(), 5)]);

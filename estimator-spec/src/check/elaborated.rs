@@ -8,7 +8,7 @@
 //!   is at most [`MAX_EXPONENT`];
 //! - no constant the simplifier may fold together (products of constants, powers of
 //!   constants, merged like terms) can leave the scalar type's range: the bound on the
-//!   decimal magnitude of every coefficient stays within [`max_magnitude`];
+//!   decimal exponent of every coefficient stays within [`max_magnitude`];
 //! - each expression's height and size with its `let`s substituted stay within
 //!   [`MAX_ELABORATED_DEPTH`] and [`MAX_ELABORATED_SIZE`];
 //! - the estimated generation cost of the whole filter stays within
@@ -27,7 +27,7 @@ use super::consts::{eval_in, Value};
 
 mod cost;
 
-/// The largest decimal magnitude `|log10 |c||` of a constant coefficient that code of
+/// The largest decimal exponent `log10 |c|` of a constant coefficient that code of
 /// `precision` may hold, with a margin for the factors differentiation brings out.
 pub fn max_magnitude(precision: Precision) -> f64 {
     match precision {
@@ -45,8 +45,11 @@ pub struct Measure {
     pub size: u64,
     /// Largest `|n|` of a symbol's power `sⁿ` once powers are merged (saturating).
     pub exponent: i64,
-    /// Largest `|log10 |c||` of a constant coefficient once constants are folded.
-    pub magnitude: f64,
+    /// Bounds on `log10 |c|` of the constant coefficients once constants are folded:
+    /// at most `big`, at least `-small` (both ≥ 0). Dividing by a tiny coefficient makes
+    /// a big one, so both are tracked; only `big` is limited.
+    pub big: f64,
+    pub small: f64,
     /// Per element of the value (row-major), the state elements it reads, directly or
     /// through `let`s: bit `i` for state element `i` (elements past 63 share bit 63;
     /// the cost is only estimated for at most [`crate::limits::MAX_STATES`] = 64 states).
@@ -75,7 +78,8 @@ impl Measure {
         self.size = self.size.saturating_add(other.size);
         self.grow(size);
         self.exponent = self.exponent.max(other.exponent);
-        self.magnitude = self.magnitude.max(other.magnitude);
+        self.big = self.big.max(other.big);
+        self.small = self.small.max(other.small);
         self.symbolic |= other.symbolic;
         self
     }
@@ -99,8 +103,8 @@ struct Walker<'d> {
     values: Vec<Option<Value>>,
     /// Offset of each state block's first element.
     offsets: Vec<usize>,
-    /// Largest magnitude of each parameter's default.
-    param_magnitudes: Vec<f64>,
+    /// `(big, small)` of each parameter's default.
+    param_magnitudes: Vec<(f64, f64)>,
     precision: Precision,
     /// Limits already reported in the current block (one report per limit and block:
     /// an expression over a limit usually makes those that use it be over it too).
@@ -126,7 +130,12 @@ pub fn check(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
         param_magnitudes: spec
             .params
             .iter()
-            .map(|p| p.default.iter().fold(0.0, |m: f64, &v| m.max(magnitude(v))))
+            .map(|p| {
+                p.default.iter().fold((0.0, 0.0), |(b, s): (f64, f64), &v| {
+                    let (vb, vs) = magnitude(v);
+                    (b.max(vb), s.max(vs))
+                })
+            })
             .collect(),
         precision: spec.precision,
         reported: BTreeSet::new(),
@@ -216,10 +225,10 @@ impl Walker<'_> {
             ),
             (
                 Limit::Magnitude,
-                m.magnitude > magnitude,
+                m.big > magnitude,
                 format!(
-                    "coefficients up to 1e±{:.0}, expected at most 1e±{magnitude:.0} in {}",
-                    m.magnitude,
+                    "coefficients up to 1e{:.0}, expected at most 1e{magnitude:.0} in {}",
+                    m.big,
                     self.precision.as_str()
                 ),
                 "constants may overflow once folded together",
@@ -246,7 +255,8 @@ impl Walker<'_> {
         let len = e.shape.len() as u64;
         match &e.kind {
             ExprKind::Num(v) => Measure {
-                magnitude: magnitude(*v),
+                big: magnitude(*v).0,
+                small: magnitude(*v).1,
                 reads: vec![0],
                 ..Measure::default()
             },
@@ -257,7 +267,7 @@ impl Walker<'_> {
             ExprKind::Param(i) => {
                 // `estc gen --fix` folds the default into the code as a constant.
                 let mut m = Measure::leaf(vec![0; e.shape.len()]);
-                m.magnitude = self.param_magnitudes.get(*i).copied().unwrap_or(0.0);
+                (m.big, m.small) = self.param_magnitudes.get(*i).copied().unwrap_or_default();
                 m
             }
             ExprKind::Input(_) | ExprKind::Period => Measure::leaf(vec![0; e.shape.len()]),
@@ -292,9 +302,15 @@ impl Walker<'_> {
             ExprKind::Binary(op, a, b) => self.binary(*op, a, b, len),
             ExprKind::Pow(a, n) => {
                 let mut m = self.measure(a);
-                let n = i64::from(*n).abs();
-                m.exponent = m.exponent.saturating_mul(n);
-                m.magnitude *= n as f64;
+                let abs = i64::from(*n).abs();
+                m.exponent = m.exponent.saturating_mul(abs);
+                let k = abs as f64;
+                // A negative power turns tiny coefficients into big ones.
+                (m.big, m.small) = if *n >= 0 {
+                    (m.big * k, m.small * k)
+                } else {
+                    (m.small * k, m.big * k)
+                };
                 m.grow(1);
                 m
             }
@@ -330,9 +346,9 @@ impl Walker<'_> {
         match op {
             BinOp::Add | BinOp::Sub => {
                 let reads = ma.reads.iter().zip(&mb.reads).map(|(x, y)| x | y).collect();
-                let magnitude = log_add(ma.magnitude, mb.magnitude);
+                let big = log_add(ma.big, mb.big);
                 let mut m = ma.join(&mb, len);
-                m.magnitude = magnitude;
+                m.big = big;
                 m.reads = reads;
                 m
             }
@@ -345,11 +361,17 @@ impl Walker<'_> {
                     _ => 1,
                 };
                 let exponent = ma.exponent.saturating_add(mb.exponent);
-                let magnitude = ma.magnitude + mb.magnitude + (inner as f64).log10();
+                let sums = (inner as f64).log10();
+                let (big, small) = if op == BinOp::Mul {
+                    (ma.big + mb.big + sums, ma.small + mb.small)
+                } else {
+                    (ma.big + mb.small, ma.small + mb.big)
+                };
                 let reads = product_reads(a.shape, &ma.reads, b.shape, &mb.reads);
                 let mut m = ma.join(&mb, len.saturating_mul(2 * inner));
                 m.exponent = exponent;
-                m.magnitude = magnitude;
+                m.big = big;
+                m.small = small;
                 m.reads = reads;
                 m
             }
@@ -384,7 +406,8 @@ impl Walker<'_> {
             Some(ops) => {
                 m.grow(ops);
                 m.exponent = m.exponent.saturating_mul(2);
-                m.magnitude = 2.0 * m.magnitude + (n as f64).log10() + 1.0;
+                m.big = 2.0 * m.big + (n as f64).log10() + 1.0;
+                m.small *= 2.0;
             }
             None => m.grow(e.shape.len() as u64),
         }
@@ -465,11 +488,12 @@ fn transpose_reads(shape: Option<Shape>, reads: &[u64]) -> Vec<u64> {
     }
 }
 
-/// `|log10 |v||`, 0 for 0.
-fn magnitude(v: f64) -> f64 {
+/// `(big, small)` of one constant: `log10 |v|` when it is positive, `-log10 |v|` when
+/// negative (0 for 0).
+fn magnitude(v: f64) -> (f64, f64) {
     if v == 0.0 || !v.is_finite() {
-        0.0
-    } else {
-        v.abs().log10().abs()
+        return (0.0, 0.0);
     }
+    let e = v.abs().log10();
+    (e.max(0.0), (-e).max(0.0))
 }
