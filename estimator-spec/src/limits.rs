@@ -32,8 +32,10 @@ pub const MAX_ELABORATED_DEPTH: usize = 1024;
 /// `matN` counts `2·N³`).
 pub const MAX_ELABORATED_SIZE: u64 = 100_000;
 
-/// Largest absolute integer exponent of `x ^ n`, including the exponents of powers of
-/// powers multiplied together (`(x^a)^b` is `x^(a·b)`).
+/// Largest absolute integer exponent of `x ^ n`, including the powers the simplifier
+/// forms: `(x^a)^b` is `x^(a·b)`, and the factors of a product add up (the bound counts
+/// `x^a · y^b` as `a + b`, as it does not know which bases are equal). The generator's
+/// powers are `i32`; merging larger ones would saturate (an odd power could come out even).
 pub const MAX_EXPONENT: i64 = 1024;
 
 /// Largest number of elements of one declared type.
