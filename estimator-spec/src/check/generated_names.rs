@@ -184,49 +184,53 @@ enum Decl<'a> {
 impl Decl<'_> {
     fn claim(&self, span: Span, t: &mut Table) {
         match self {
-            Decl::State(s) => {
-                let o = t.owner(format!("state `{}`", s.name), Some(span));
-                let upper = s.name.to_uppercase();
-                t.claim(Space::IndexConst, upper.clone(), o);
-                t.claim(Space::IndexConst, format!("{upper}_LEN"), o);
-                for i in 0..s.len() {
-                    if s.ty != Type::Scalar {
-                        t.claim(Space::IndexConst, format!("{upper}_{i}"), o);
-                    }
-                    let element = s.element_name(i);
-                    t.claim(Space::StateElement, element.clone(), o);
-                    t.claim(Space::EstimateColumn, element.clone(), o);
-                    t.claim(Space::EstimateColumn, format!("var_{element}"), o);
-                }
-                if s.noise.is_some() {
-                    t.claim(Space::ParamsField, format!("q_{}", s.name), o);
-                }
-            }
+            Decl::State(s) => state_claims(s, span, t),
             Decl::Param(name) => {
                 let o = t.owner(format!("parameter `{name}`"), Some(span));
                 t.claim(Space::ParamsField, name.to_string(), o);
             }
-            Decl::Measurement(m) => {
-                let o = t.owner(format!("measurement `{}`", m.name), Some(span));
-                t.claim(Space::ParamsField, format!("r_{}", m.name), o);
-                t.claim(Space::ParamsField, format!("gate_{}", m.name), o);
-                if m.rows.len() > 1 {
-                    t.claim(Space::FilterMethod, format!("update_{}", m.name), o);
-                }
-                for row in &m.rows {
-                    let (name, what) = if row.is_empty() {
-                        (m.name.clone(), format!("measurement `{}`", m.name))
-                    } else {
-                        let what = format!("row `{row}` of measurement `{}`", m.name);
-                        (format!("{}_{row}", m.name), what)
-                    };
-                    let o = t.owner(what, Some(span));
-                    t.claim(Space::FilterMethod, format!("update_{name}"), o);
-                    t.claim(Space::RowVariant, camel(&name), o);
-                    t.claim(Space::RowName, name, o);
-                }
-            }
+            Decl::Measurement(m) => measurement_claims(m, span, t),
         }
+    }
+}
+
+fn state_claims(s: &crate::model::StateBlock, span: Span, t: &mut Table) {
+    let o = t.owner(format!("state `{}`", s.name), Some(span));
+    let upper = s.name.to_uppercase();
+    t.claim(Space::IndexConst, upper.clone(), o);
+    t.claim(Space::IndexConst, format!("{upper}_LEN"), o);
+    for i in 0..s.len() {
+        if s.ty != Type::Scalar {
+            t.claim(Space::IndexConst, format!("{upper}_{i}"), o);
+        }
+        let element = s.element_name(i);
+        t.claim(Space::StateElement, element.clone(), o);
+        t.claim(Space::EstimateColumn, element.clone(), o);
+        t.claim(Space::EstimateColumn, format!("var_{element}"), o);
+    }
+    if s.noise.is_some() {
+        t.claim(Space::ParamsField, format!("q_{}", s.name), o);
+    }
+}
+
+fn measurement_claims(m: &crate::model::Measurement, span: Span, t: &mut Table) {
+    let o = t.owner(format!("measurement `{}`", m.name), Some(span));
+    t.claim(Space::ParamsField, format!("r_{}", m.name), o);
+    t.claim(Space::ParamsField, format!("gate_{}", m.name), o);
+    if m.rows.len() > 1 {
+        t.claim(Space::FilterMethod, format!("update_{}", m.name), o);
+    }
+    for row in &m.rows {
+        let (name, what) = if row.is_empty() {
+            (m.name.clone(), format!("measurement `{}`", m.name))
+        } else {
+            let what = format!("row `{row}` of measurement `{}`", m.name);
+            (format!("{}_{row}", m.name), what)
+        };
+        let o = t.owner(what, Some(span));
+        t.claim(Space::FilterMethod, format!("update_{name}"), o);
+        t.claim(Space::RowVariant, camel(&name), o);
+        t.claim(Space::RowName, name, o);
     }
 }
 

@@ -195,14 +195,10 @@ pub fn too_deep(tokens: &[TokenTree], limit: usize) -> Option<Span> {
 /// (checked without recursion, before `syn` converts any literal: it does so in
 /// quadratic time). String literals (doc comments) are not numbers and not limited.
 pub fn long_literal(tokens: &[TokenTree], limit: usize) -> Option<(Span, usize)> {
-    let mut stack: Vec<proc_macro2::token_stream::IntoIter> = Vec::new();
-    let mut top: Box<dyn Iterator<Item = TokenTree>> = Box::new(tokens.iter().cloned());
-    loop {
-        let next = match stack.last_mut() {
-            Some(inner) => inner.next(),
-            None => top.next(),
-        };
-        match next {
+    let all: TokenStream = tokens.iter().cloned().collect();
+    let mut stack = vec![all.into_iter()];
+    while let Some(top) = stack.last_mut() {
+        match top.next() {
             Some(TokenTree::Literal(l)) => {
                 let text = l.to_string();
                 let len = text.chars().count();
@@ -212,8 +208,10 @@ pub fn long_literal(tokens: &[TokenTree], limit: usize) -> Option<(Span, usize)>
             }
             Some(TokenTree::Group(g)) => stack.push(g.stream().into_iter()),
             Some(_) => {}
-            None if stack.pop().is_some() => {}
-            None => return None,
+            None => {
+                stack.pop();
+            }
         }
     }
+    None
 }
