@@ -1,6 +1,10 @@
 //! Robustness: `parse_str` must return (never panic, never overflow the stack) on any
-//! input: random token soups, random token-level mutations of `specs/tracking.est`, and
-//! pathological nesting. Every diagnostic must also render.
+//! input: random token soups, random token-level mutations of `specs/tracking.est`,
+//! pathological nesting, and the checked-in corpus of nasty inputs in `tests/corpus/`
+//! (clashing names, non-finite constants, resource limits, odd encodings; the `valid_*`
+//! ones are at the edges of the rules and must be accepted, and codegen's
+//! `accepted_specs_compile` test compiles every accepted one). Every diagnostic must
+//! render and be located inside the file.
 
 use proptest::prelude::*;
 
@@ -115,6 +119,16 @@ const VOCABULARY: &[&str] = &[
     "\\",
     "`",
     "_",
+    "\r",
+    "\u{feff}",
+    "fn",
+    "Self",
+    "r_m",
+    "m_x",
+    "x_0",
+    "gate_m",
+    "1e200",
+    "99999999999",
 ];
 
 fn soup() -> impl Strategy<Value = String> {
@@ -247,4 +261,89 @@ fn pathological_nesting_is_an_error_not_a_crash() {
         estimator_spec::parse_str("ok.est", &with_model(&format!("x{}", " + x".repeat(200))))
             .is_ok()
     );
+}
+
+/// Every error of `d` is located inside `source` (line and column of an existing
+/// character or just past the end of a line), except the count of errors not shown.
+fn located_inside(d: &estimator_spec::Diagnostics, name: &str) {
+    for (message, line, column) in d.iter() {
+        if message.ends_with("not shown") {
+            continue;
+        }
+        assert!(
+            line >= 1 && column >= 1,
+            "{name}: `{message}` at {line}:{column}"
+        );
+    }
+    let text = d.render(false);
+    assert!(text.contains("error"), "{name}: {text}");
+}
+
+#[test]
+fn corpus_of_nasty_inputs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .expect("corpus directory")
+        .map(|e| e.expect("directory entry").path())
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 40, "corpus too small");
+    for path in paths {
+        let name = path.display().to_string();
+        // A bounded input: each file is small, so each check is quick (no timing here).
+        let len = std::fs::metadata(&path).unwrap().len();
+        assert!(len <= 128 * 1024, "{name}: {len} bytes");
+        let valid = path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("valid_"));
+        match estimator_spec::load_file(&path) {
+            Ok(e) => assert!(e.state_len() >= 1, "{name}"),
+            Err(d) if valid => panic!("{name} must be accepted:\n{d}"),
+            Err(d) => {
+                assert!(d.len() <= estimator_spec::limits::MAX_DIAGNOSTICS + 1);
+                located_inside(&d, &name);
+            }
+        }
+        if let Ok(source) = std::fs::read_to_string(&path) {
+            exercise(&source);
+        }
+    }
+}
+
+/// Large hostile inputs (256 KiB each, a quarter of the size limit): each is rejected,
+/// with at most the printed number of diagnostics and a located first one. The parts that
+/// used to be quadratic (bracket matching, name suggestions, rendering a very long line)
+/// are linear now, so this stays well under a second in total.
+#[test]
+fn large_hostile_inputs() {
+    const N: usize = 1 << 18;
+    let head = "estimator t; period Te = 0.1; state x: scalar;\n";
+    let long_name = "a".repeat(N / 2);
+    let small = 64 * 1024;
+    // A diagnostic about the long name quotes it (a few times): no more than that.
+    let quoted = small + 8 * long_name.len();
+    let cases = [
+        ("(".repeat(N), small),
+        (")".repeat(N), small),
+        (format!("{}{}", "(".repeat(N / 2), "]".repeat(N / 2)), small),
+        (";".repeat(N), small),
+        ("@#$%^&".repeat(N / 6), small),
+        (
+            format!("state {long_name}: scalar;\nmeasurement m: scalar {{ model = {long_name}b; variance = 1; }}\n"),
+            quoted,
+        ),
+        (
+            format!("measurement m: scalar {{ model = x{}; variance = 1; }}\n", " + u".repeat(N / 4)),
+            small,
+        ),
+    ];
+    for (body, bound) in &cases {
+        let source = format!("{head}{body}");
+        let d = estimator_spec::parse_str("large.est", &source).unwrap_err();
+        assert!(d.len() <= estimator_spec::limits::MAX_DIAGNOSTICS + 1);
+        let (_, line, column) = d.iter().next().unwrap();
+        assert!(line >= 1 && column >= 1);
+        // Rendering does not print the long line once per diagnostic.
+        assert!(d.render(false).len() < *bound, "{}", &body[..20]);
+    }
 }

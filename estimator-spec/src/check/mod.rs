@@ -3,6 +3,8 @@
 
 mod block;
 pub mod consts;
+mod elaborated;
+pub mod generated_names;
 mod names;
 mod state;
 mod types;
@@ -13,7 +15,7 @@ use crate::diag::Diagnostic;
 use crate::model::{Estimator, Input, Param, Period, Precision, Span, StateBlock, Type};
 
 use names::{Global, Names};
-use values::{constant, exact, positive_scalar};
+use values::{constant, exact, fit_precision, positive_scalar};
 
 /// A declaration seen in the first pass, checked in the second.
 enum Decl<'a> {
@@ -53,7 +55,10 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         match &item.kind {
             ItemKind::Estimator(n) => match &header.name {
                 Some((_, first)) => diags.push(duplicated("estimator", item.keyword, *first)),
-                None => header.name = Some((n.text.clone(), item.keyword)),
+                None => {
+                    generated_names::check_estimator_name(n, diags);
+                    header.name = Some((n.text.clone(), item.keyword));
+                }
             },
             ItemKind::Precision(n) => precision(&mut header, n, item.keyword, diags),
             ItemKind::Period { name, value } => {
@@ -188,7 +193,7 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
     }
     let (name, _) = header.name?;
     let period = header.period?;
-    Some(Estimator {
+    let estimator = Estimator {
         name,
         doc: file.doc.clone(),
         precision: header.precision.map_or(Precision::F64, |(p, _)| p),
@@ -198,7 +203,11 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         inputs,
         process,
         measurements,
-    })
+    };
+    generated_names::check_clashes(&estimator, diags);
+    elaborated::check(&estimator, diags);
+    fit_precision(&estimator, diags);
+    Some(estimator)
 }
 
 /// Declares a typed name; an invalid type leaves the name declared but broken.

@@ -8,6 +8,8 @@ use crate::diag::Diagnostic;
 use crate::model::{Builtin, Span, Type};
 use crate::parse::ITEM_KEYWORDS;
 
+use super::generated_names::check_identifier;
+
 /// Every built-in function.
 pub const BUILTINS: [Builtin; 13] = [
     Builtin::Dcm,
@@ -28,8 +30,7 @@ pub const BUILTINS: [Builtin; 13] = [
 /// Words that cannot be names (besides built-ins and `pi`).
 const RESERVED: [&str; 3] = ["let", "true", "false"];
 
-/// Largest number of elements of one declared type.
-pub const MAX_TYPE_LEN: usize = 1024;
+use crate::limits::{MAX_SUGGESTION_LEN, MAX_TYPE_LEN};
 
 pub fn builtin(name: &str) -> Option<Builtin> {
     BUILTINS.into_iter().find(|b| b.name() == name)
@@ -85,6 +86,8 @@ impl Names {
         if !check_free(name, diags) {
             return false;
         }
+        // Reported, but declared: its uses are fine.
+        check_identifier(name, diags);
         if let Some((_, first)) = self.map.get(&name.text) {
             diags.push(duplicate(name, *first));
             return false;
@@ -192,11 +195,18 @@ fn dim(s: &str) -> Option<usize> {
 pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<String> {
     let limit = match name.chars().count() {
         0 | 1 => return None,
+        n if n > MAX_SUGGESTION_LEN => return None,
         2 | 3 => 1,
         _ => 2,
     };
     let mut best: Option<(usize, &str)> = None;
+    let len = name.chars().count();
     for c in candidates {
+        // The distance is at least the difference in length.
+        let far = c.len().abs_diff(len) > limit && c.chars().count().abs_diff(len) > limit;
+        if far || c.len() > 4 * MAX_SUGGESTION_LEN {
+            continue;
+        }
         let d = distance(name, c);
         if d <= limit && best.is_none_or(|(bd, bc)| (d, c) < (bd, bc)) {
             best = Some((d, c));

@@ -4,6 +4,7 @@
 
 use crate::ast::{self, ExprKind as A, Name};
 use crate::diag::Diagnostic;
+use crate::limits::{MAX_DIAGNOSTICS, MAX_EXPONENT, MAX_TYPE_LEN};
 use crate::model::{BinOp, Builtin, Expr, ExprKind as M, Shape, Span};
 
 use super::names::{builtin, suggest, Global, Names, BUILTINS};
@@ -47,7 +48,24 @@ impl Typer<'_, '_> {
         None
     }
 
+    /// Types `e`; a value of more than [`MAX_TYPE_LEN`] elements is an error (it would
+    /// make constant evaluation and code generation arbitrarily slow).
     fn expr(&mut self, e: &ast::Expr) -> Option<Expr> {
+        let typed = self.shaped(e)?;
+        let n = typed.shape.len();
+        if n > MAX_TYPE_LEN {
+            return self.error(
+                Diagnostic::new(e.span, "value too large")
+                    .label(format!("this is {} ({n} elements)", typed.shape))
+                    .note(format!(
+                        "expected at most {MAX_TYPE_LEN} elements, like a declared type"
+                    )),
+            );
+        }
+        Some(typed)
+    }
+
+    fn shaped(&mut self, e: &ast::Expr) -> Option<Expr> {
         match &e.kind {
             A::Num(v) => node(M::Num(*v), Shape::Scalar, e.span),
             A::Name(n) => self.name(n),
@@ -142,13 +160,21 @@ impl Typer<'_, '_> {
                 "constants may use numbers, `pi`, arithmetic, literals and built-in functions",
             );
         } else {
+            // Past the printed errors the search is skipped: it costs one edit distance
+            // per declared name (thousands of unknown names against thousands of
+            // declarations took minutes).
             let candidates = scope
                 .locals
                 .iter()
                 .map(|l| l.name.as_str())
                 .chain(scope.names.all())
                 .chain(std::iter::once("pi"));
-            d = match suggest(&n.text, candidates) {
+            let suggestion = if self.diags.len() < MAX_DIAGNOSTICS {
+                suggest(&n.text, candidates)
+            } else {
+                None
+            };
+            d = match suggestion {
                 Some(s) => d.note(format!("did you mean `{s}`?")),
                 None => d.note("expected a state, parameter, input, the period, a `let` or `pi`"),
             };
@@ -216,7 +242,14 @@ impl Typer<'_, '_> {
             );
         }
         let n = match integer(exponent).or_else(|| self.constant_scalar(exponent)) {
-            Some(v) if v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX) => v as i32,
+            Some(v) if v.fract() == 0.0 && v.abs() <= MAX_EXPONENT as f64 => v as i32,
+            Some(v) if v.fract() == 0.0 => {
+                return self.error(
+                    Diagnostic::new(exponent.span, "exponent too large")
+                        .label(format!("{v}, expected at most {MAX_EXPONENT} in magnitude"))
+                        .note("see the limits in docs/spec-language.md"),
+                )
+            }
             _ => {
                 return self.error(
                     Diagnostic::new(exponent.span, "the exponent must be a constant integer")

@@ -19,8 +19,7 @@ use crate::diag::Diagnostic;
 use crate::model::Span;
 use split::Chunk;
 
-/// How many unreadable characters are blanked out and re-tokenised before giving up.
-const MAX_LEX_RETRIES: usize = 32;
+use crate::limits::{MAX_COLLECTED_DIAGNOSTICS, MAX_LEX_RETRIES, MAX_LITERAL_LEN};
 
 const EXPECTED_ITEM: &str = "expected an item: `estimator`, `precision`, `period`, `state`, \
                              `param`, `input`, `process` or `measurement`";
@@ -49,6 +48,10 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
         return file;
     };
     for (index, chunk) in split::items(tokens).into_iter().enumerate() {
+        if diags.len() >= MAX_COLLECTED_DIAGNOSTICS {
+            diags.push(stopped(chunk.end_span()));
+            break;
+        }
         let head = chunk.head_names();
         if let Some(at) = split::too_deep(&chunk.tokens, MAX_NESTING) {
             diags.push(
@@ -58,6 +61,11 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
                 )
                 .label("this group is too deep"),
             );
+            file.broken.push(broken_item(&head));
+            continue;
+        }
+        if let Some((at, len)) = split::long_literal(&chunk.tokens, MAX_LITERAL_LEN) {
+            diags.push(too_long(at, len));
             file.broken.push(broken_item(&head));
             continue;
         }
@@ -78,6 +86,27 @@ pub fn parse_file(source: &str, diags: &mut Vec<Diagnostic>) -> ast::File {
         }
     }
     file
+}
+
+/// Whether parsing stopped at [`MAX_COLLECTED_DIAGNOSTICS`] errors.
+pub fn stopped_early(diags: &[Diagnostic]) -> bool {
+    diags.len() > MAX_COLLECTED_DIAGNOSTICS
+}
+
+fn stopped(at: Span) -> Diagnostic {
+    Diagnostic::new(at, "too many errors: the rest of the file is not read")
+        .label(format!(
+            "reading stopped here, after {MAX_COLLECTED_DIAGNOSTICS} errors"
+        ))
+        .note("expected fewer errors; fix the first ones and check again")
+}
+
+fn too_long(at: Span, len: usize) -> Diagnostic {
+    Diagnostic::new(at, "literal too long")
+        .label(format!(
+            "{len} characters, expected at most {MAX_LITERAL_LEN}"
+        ))
+        .note("an `f64` needs at most 17 significant digits")
 }
 
 fn broken_item(head: &[String]) -> (String, Option<String>) {

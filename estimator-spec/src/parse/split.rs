@@ -190,3 +190,28 @@ pub fn too_deep(tokens: &[TokenTree], limit: usize) -> Option<Span> {
     }
     None
 }
+
+/// The first numeric literal longer than `limit` characters and its length, if any
+/// (checked without recursion, before `syn` converts any literal: it does so in
+/// quadratic time). String literals (doc comments) are not numbers and not limited.
+pub fn long_literal(tokens: &[TokenTree], limit: usize) -> Option<(Span, usize)> {
+    let all: TokenStream = tokens.iter().cloned().collect();
+    let mut stack = vec![all.into_iter()];
+    while let Some(top) = stack.last_mut() {
+        match top.next() {
+            Some(TokenTree::Literal(l)) => {
+                let text = l.to_string();
+                let len = text.chars().count();
+                if len > limit && text.starts_with(|c: char| c.is_ascii_digit()) {
+                    return Some((sp(l.span()), len));
+                }
+            }
+            Some(TokenTree::Group(g)) => stack.push(g.stream().into_iter()),
+            Some(_) => {}
+            None => {
+                stack.pop();
+            }
+        }
+    }
+    None
+}
