@@ -2,35 +2,34 @@
 //! of the front end's corpus of nasty inputs (`estimator-spec/tests/corpus/`, among them
 //! the `valid_*` specs at the edges of the checker's rules: names that look generated but
 //! are not, powers and constants just inside the limits, CR line ends) are generated in
-//! their precision and type-checked by `rustc --emit=metadata`, with `libm` stubbed out
-//! (its signatures are all the check needs).
+//! their precision and type-checked by `rustc --emit=metadata` against the
+//! `estimator-core` this test was built with (the one crate a generated module uses).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use codegen::emit::{emit_rust, RankOneStyle, RustOptions};
-use codegen::lower::{LowerOptions, LoweredFilter};
-
-/// The `libm` functions the generated code calls, stubbed.
-const LIBM_STUB: &str = "mod libm {
-    pub fn sqrt(x: f64) -> f64 { x } pub fn sin(x: f64) -> f64 { x }
-    pub fn cos(x: f64) -> f64 { x } pub fn tan(x: f64) -> f64 { x }
-    pub fn exp(x: f64) -> f64 { x } pub fn log(x: f64) -> f64 { x }
-    pub fn sqrtf(x: f32) -> f32 { x } pub fn sinf(x: f32) -> f32 { x }
-    pub fn cosf(x: f32) -> f32 { x } pub fn tanf(x: f32) -> f32 { x }
-    pub fn expf(x: f32) -> f32 { x } pub fn logf(x: f32) -> f32 { x }
-}
-";
+use codegen::emit::rust_module;
+use codegen::lower::program::RankOneStyle;
 
 fn generate(name: &str, source: &str) -> Result<String, String> {
     let spec = estimator_spec::parse_str(name, source).map_err(|d| d.render(false))?;
-    let lowered = LoweredFilter::with_options(&spec, &LowerOptions::default())?;
-    let options = RustOptions {
-        precision: spec.precision,
-        source_name: name.to_string(),
-        rank_one: RankOneStyle::DEFAULT,
-    };
-    Ok(emit_rust(&lowered, &options))
+    rust_module(&spec, spec.precision, name, RankOneStyle::DEFAULT).map_err(|e| e.to_string())
+}
+
+/// The directory of this test's dependencies, and the newest `estimator-core` rlib in it.
+fn core_crate() -> Result<(PathBuf, PathBuf), String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let deps = exe.parent().ok_or("no deps directory")?.to_path_buf();
+    let newest = std::fs::read_dir(&deps)
+        .map_err(|e| e.to_string())?
+        .filter_map(Result::ok)
+        .filter(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n.starts_with("libestimator_core-") && n.ends_with(".rlib")
+        })
+        .max_by_key(|e| e.metadata().and_then(|m| m.modified()).ok())
+        .ok_or("no estimator-core rlib next to the test")?;
+    Ok((deps, newest.path()))
 }
 
 /// Type-checks `module` as the generated crate includes it; `Err` has rustc's output.
@@ -39,9 +38,9 @@ fn type_check(name: &str, module: &str) -> Result<(), String> {
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let file = dir.join(format!("{name}.rs"));
     let text = format!(
-        "#![no_std]\n#![allow(non_snake_case, dead_code)]\n{LIBM_STUB}\
-         pub mod filter {{\nuse super::libm;\n{module}\n}}\n"
+        "#![no_std]\n#![allow(non_snake_case, dead_code)]\npub mod filter {{\n{module}\n}}\n"
     );
+    let (deps, core) = core_crate()?;
     std::fs::write(&file, text).map_err(|e| e.to_string())?;
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".to_string());
     let out = Command::new(rustc)
@@ -56,6 +55,10 @@ fn type_check(name: &str, module: &str) -> Result<(), String> {
         .arg(name)
         .arg("--out-dir")
         .arg(&dir)
+        .arg("-L")
+        .arg(format!("dependency={}", deps.display()))
+        .arg("--extern")
+        .arg(format!("estimator_core={}", core.display()))
         .arg(&file)
         .output()
         .map_err(|e| format!("cannot run rustc: {e}"))?;

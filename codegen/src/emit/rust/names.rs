@@ -116,9 +116,10 @@ impl Namer {
             let global = k < lf.global_symbols;
             let mut name = base.clone();
             let mut n = 1;
+            // `_s<n>` ends every reserved pattern (`t1_s2` is no temporary's name).
             while is_reserved(&name) || taken.contains(&name) {
                 n += 1;
-                name = format!("{base}_{n}");
+                name = format!("{base}_s{n}");
             }
             if global {
                 taken.insert(name.clone());
