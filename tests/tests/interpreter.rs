@@ -1,5 +1,7 @@
 //! The IR interpreter against the compiled module of the same spec and precision, for
-//! every shipped spec in f64 and f32: 0 ULP. Both run one random sequence side by side —
+//! every shipped spec in f64 and f32: 0 ULP, on the equivalence tests' configurations
+//! (every function from each) and over a random sequence. The sequence runs both side by
+//! side —
 //! predictions with random inputs, scalar rows and vector updates with realistic
 //! measurements (the row's prediction plus noise of its innovation's size), some rows
 //! switched off, some states inhibited, non-finite measurements, tight gates — and after
@@ -10,6 +12,8 @@ use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 use estimator_core::filter::RowResult;
 use estimator_core::{Filter, Scalar};
+use estimator_tests::harness::cases::{measurement, spec_for};
+use estimator_tests::harness::{view, EquivCase};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -175,6 +179,78 @@ fn lockstep<S: Scalar, F: Filter<Scalar = S> + Clone>(mut compiled: F, name: &st
     }
 }
 
+/// Configurations of the equivalence tests per spec and precision.
+const CASES: u64 = 40;
+
+/// The equivalence tests' random configurations (`EquivCase`: unit quaternions, SPD
+/// covariances on the pattern, parameters, noises, gates, period, inputs), loaded into
+/// both: predict, every row (a measurement near the reference's `h(x)`), every vector
+/// update, and every row again with a random set of states inhibited — the same bits.
+fn equivalence_cases<S: Scalar, F: Filter<Scalar = S> + Clone>(compiled: &F, name: &str) {
+    let interp = interpreter::<S>(name);
+    let (model, pattern, rows) = spec_for(name, compiled).unwrap_or_else(|e| panic!("{e}"));
+    let mut compared = 0;
+    for seed in 0..CASES {
+        let case = EquivCase::new(&model, &pattern, seed).rounded::<S>();
+        let load_c = case.load(compiled, &model, &pattern).expect("loads");
+        let load_i = case.load(&interp, &model, &pattern).expect("loads");
+        let what = format!("{name} {} case {seed}", S::NAME);
+        same(&load_c, &load_i, &what);
+        let reference = case.reference(&model);
+        let mut rng = StdRng::seed_from_u64(seed);
+        let inputs: Vec<S> = case.inputs.iter().map(|&v| S::from_f64(v)).collect();
+        let (mut c, mut i) = (load_c.clone(), load_i.clone());
+        c.predict(S::from_f64(case.dt), &inputs);
+        i.predict(S::from_f64(case.dt), &inputs);
+        same(&c, &i, &format!("{what}: predict"));
+        let ys: Vec<S> = rows
+            .iter()
+            .map(|row| {
+                let r = case.r[row.meas][row.row];
+                S::from_f64(measurement(&reference, *row, r, &mut rng).expect("h(x)"))
+            })
+            .collect();
+        let frozen: Vec<usize> = (0..load_c.state().len())
+            .filter(|_| rng.random_bool(0.2))
+            .collect();
+        for inhibited in [false, true] {
+            for (k, &y) in ys.iter().enumerate() {
+                let (mut c, mut i) = (load_c.clone(), load_i.clone());
+                if inhibited {
+                    view::set_inhibited_states(&mut c, &frozen);
+                    view::set_inhibited_states(&mut i, &frozen);
+                }
+                let (rc, ri) = (c.update_row(k, y, &inputs), i.update_row(k, y, &inputs));
+                let what = format!("{what}: row {k}, inhibited {inhibited}");
+                assert_eq!(result_bits(&rc), result_bits(&ri), "{what}");
+                same(&c, &i, &what);
+            }
+        }
+        for m in 0..load_c.measurement_count() {
+            let span = load_c.measurement(m).expect("measurement");
+            let y = &ys[span.offset..span.offset + span.len];
+            let (mut c, mut i) = (load_c.clone(), load_i.clone());
+            let mut out_c = vec![Err(estimator_core::Reject::Disabled); span.len];
+            let mut out_i = out_c.clone();
+            assert!(c.update_measurement(m, y, &inputs, &mut out_c));
+            assert!(i.update_measurement(m, y, &inputs, &mut out_i));
+            let rc: Vec<_> = out_c.iter().map(result_bits).collect();
+            let ri: Vec<_> = out_i.iter().map(result_bits).collect();
+            let what = format!("{what}: measurement {m}");
+            assert_eq!(rc, ri, "{what}");
+            same(&c, &i, &what);
+            compared += 1;
+        }
+        compared += 1 + 2 * ys.len();
+    }
+    // predict, every row twice and every measurement, for every configuration.
+    assert!(
+        compared >= CASES as usize * 3,
+        "{name}: {compared} functions compared"
+    );
+    eprintln!("{name} {}: {compared} functions compared", S::NAME);
+}
+
 macro_rules! lockstep_test {
     ($name:ident) => {
         #[test]
@@ -182,6 +258,8 @@ macro_rules! lockstep_test {
             let name = stringify!($name);
             lockstep::<f64, _>(generated::f64::$name::Filter::new(), name, 1);
             lockstep::<f32, _>(generated::f32::$name::Filter::new(), name, 2);
+            equivalence_cases::<f64, _>(&generated::f64::$name::Filter::new(), name);
+            equivalence_cases::<f32, _>(&generated::f32::$name::Filter::new(), name);
         }
     };
 }

@@ -193,6 +193,59 @@ pub enum Stmt {
     },
 }
 
+impl Stmt {
+    /// The operands this statement reads itself (not those of its nested lists).
+    pub fn operands(&self) -> Vec<Operand> {
+        let cond = |c: &Cond| match *c {
+            Cond::NotFinite(a) | Cond::NotPositiveFinite(a) | Cond::PositiveFinite(a) => vec![a],
+            Cond::Greater(a, b) => vec![a, b],
+            Cond::RowDisabled(_) | Cond::Inhibiting => Vec::new(),
+        };
+        match self {
+            Stmt::Let { rhs, .. } => match *rhs {
+                Rhs::Copy(a) | Rhs::Neg(a) | Rhs::Call(_, a) => vec![a],
+                Rhs::Load(_) => Vec::new(),
+                Rhs::Binary(_, a, b) => vec![a, b],
+                Rhs::Select(c, a, b) => {
+                    let mut v = cond(&c);
+                    v.extend([a, b]);
+                    v
+                }
+            },
+            Stmt::Store { value, .. } | Stmt::Update { value, .. } => vec![*value],
+            Stmt::If { cond: c, .. } => cond(c),
+            Stmt::Exit { exit, values } => {
+                let mut v = values.clone();
+                if let Exit::Accept { nu, s } = exit {
+                    v.extend([*nu, *s]);
+                }
+                v
+            }
+            Stmt::MaskedCorrection {
+                u,
+                nu_over_s,
+                inv_s,
+            } => {
+                let mut v = u.clone();
+                v.extend([*nu_over_s, *inv_s]);
+                v
+            }
+            Stmt::Block(_) | Stmt::RowScope { .. } | Stmt::CallRow { .. } => Vec::new(),
+        }
+    }
+
+    /// The statement lists nested in this statement.
+    pub fn nested(&self) -> Vec<&[Stmt]> {
+        match self {
+            Stmt::Block(b) | Stmt::RowScope { body: b, .. } => vec![b.as_slice()],
+            Stmt::If {
+                then, otherwise, ..
+            } => vec![then.as_slice(), otherwise.as_slice()],
+            _ => Vec::new(),
+        }
+    }
+}
+
 /// What a function is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FunctionKind {
@@ -249,6 +302,27 @@ pub struct FilterIr {
 }
 
 impl FilterIr {
+    /// Every constant operand of every function, with the function's name.
+    pub fn constants(&self) -> Vec<(&str, f64)> {
+        fn walk<'a>(name: &'a str, list: &[Stmt], out: &mut Vec<(&'a str, f64)>) {
+            for stmt in list {
+                for o in stmt.operands() {
+                    if let Operand::Const(v) = o {
+                        out.push((name, v));
+                    }
+                }
+                for inner in stmt.nested() {
+                    walk(name, inner, out);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for f in self.functions() {
+            walk(&f.name, &f.body, &mut out);
+        }
+        out
+    }
+
     /// Every function, predict first, then the rows, then the vector updates.
     pub fn functions(&self) -> impl Iterator<Item = &Function> {
         std::iter::once(&self.predict)

@@ -580,58 +580,12 @@ pub(super) fn reject_ident(r: Reject) -> Ident {
     format_ident!("{}", name)
 }
 
-/// The operands a statement reads itself (not those of its nested lists).
 fn stmt_operands(stmt: &Stmt) -> Vec<Operand> {
-    match stmt {
-        Stmt::Let { rhs, .. } => match *rhs {
-            Rhs::Copy(a) | Rhs::Neg(a) | Rhs::Call(_, a) => vec![a],
-            Rhs::Load(_) => Vec::new(),
-            Rhs::Binary(_, a, b) => vec![a, b],
-            Rhs::Select(c, a, b) => {
-                let mut v = cond_operands(&c);
-                v.extend([a, b]);
-                v
-            }
-        },
-        Stmt::Store { value, .. } | Stmt::Update { value, .. } => vec![*value],
-        Stmt::If { cond, .. } => cond_operands(cond),
-        Stmt::Exit { exit, values } => {
-            let mut v = values.clone();
-            if let Exit::Accept { nu, s } = exit {
-                v.extend([*nu, *s]);
-            }
-            v
-        }
-        Stmt::MaskedCorrection {
-            u,
-            nu_over_s,
-            inv_s,
-        } => {
-            let mut v = u.clone();
-            v.extend([*nu_over_s, *inv_s]);
-            v
-        }
-        Stmt::Block(_) | Stmt::RowScope { .. } | Stmt::CallRow { .. } => Vec::new(),
-    }
+    stmt.operands()
 }
 
-fn cond_operands(c: &Cond) -> Vec<Operand> {
-    match *c {
-        Cond::NotFinite(a) | Cond::NotPositiveFinite(a) | Cond::PositiveFinite(a) => vec![a],
-        Cond::Greater(a, b) => vec![a, b],
-        Cond::RowDisabled(_) | Cond::Inhibiting => Vec::new(),
-    }
-}
-
-/// The statement lists nested in a statement.
 fn nested(stmt: &Stmt) -> Vec<&[Stmt]> {
-    match stmt {
-        Stmt::Block(b) | Stmt::RowScope { body: b, .. } => vec![b.as_slice()],
-        Stmt::If {
-            then, otherwise, ..
-        } => vec![then.as_slice(), otherwise.as_slice()],
-        _ => Vec::new(),
-    }
+    stmt.nested()
 }
 
 /// The locals a list binds for the statements after it.

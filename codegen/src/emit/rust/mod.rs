@@ -26,8 +26,8 @@ pub struct RustOptions {
     pub source_name: String,
 }
 
-/// The printer produced tokens that do not parse as Rust: a bug of the printer, reported
-/// rather than written into the output.
+/// Why no module was printed: a constant that does not fit the precision, or (a bug of
+/// the printer, reported rather than written into the output) tokens that do not parse.
 #[derive(Debug)]
 pub struct EmitError(String);
 
@@ -43,10 +43,56 @@ impl fmt::Display for EmitError {
 
 impl std::error::Error for EmitError {}
 
+/// Every constant the module would hold must be finite and, in f32, within its range: a
+/// constant folded from a fixed parameter (`--fix` a zero divisor) or an f64 spec's value
+/// printed in f32 would otherwise compile to a silently broken filter.
+fn check_constants(
+    lf: &LoweredFilter,
+    ir: &FilterIr,
+    precision: Precision,
+) -> Result<(), EmitError> {
+    let fits = |v: f64| match precision {
+        Precision::F64 => v.is_finite(),
+        Precision::F32 => v.is_finite() && (v as f32).is_finite(),
+    };
+    let spec = &lf.spec;
+    let values = ir.constants().into_iter().chain(
+        spec.params
+            .iter()
+            .flat_map(|p| p.default.iter().map(move |&v| (p.name.as_str(), v)))
+            .chain(spec.states.iter().flat_map(|s| {
+                s.init
+                    .iter()
+                    .chain(&s.init_var)
+                    .map(move |&v| (s.name.as_str(), v))
+            }))
+            .chain(
+                spec.measurements
+                    .iter()
+                    .flat_map(|m| m.variance.iter().map(move |&v| (m.name.as_str(), v))),
+            ),
+    );
+    for (name, v) in values {
+        if !fits(v) {
+            return Err(EmitError(format!(
+                "`{name}`: the constant {v:e} is not a finite {} value; fix the spec (or do not \
+                 fold a parameter whose default makes it so)",
+                precision.as_str()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The module's source text (formatted, with its header).
 pub fn emit(lf: &LoweredFilter, ir: &FilterIr, opts: &RustOptions) -> Result<String, EmitError> {
+    check_constants(lf, ir, opts.precision)?;
     let tokens = module::Module::new(lf, ir, opts.precision).tokens();
-    let file: syn::File = syn::parse2(tokens).map_err(|e| EmitError(e.to_string()))?;
+    let file: syn::File = syn::parse2(tokens).map_err(|e| {
+        EmitError(format!(
+            "internal error: the generated tokens do not parse: {e}"
+        ))
+    })?;
     let body = prettyplease::unparse(&file);
     let mut out = String::new();
     out.push_str(&format!(
@@ -68,4 +114,35 @@ pub fn emit(lf: &LoweredFilter, ir: &FilterIr, opts: &RustOptions) -> Result<Str
     );
     out.push_str(&body);
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lower::program::RankOneStyle;
+
+    const SPEC: &str = "estimator e;\nprecision f64;\nperiod dt = 0.1;\n\
+        state x: scalar { init_var = 1.0; }\nparam big: scalar = 1e300;\nparam k: scalar = 0;\n\
+        process { x = x + dt * big * x; }\nmeasurement m: scalar { model = x / (1 + k); variance = 1; }\n";
+
+    /// A constant that does not fit the precision is an error naming it, not a module.
+    #[test]
+    fn constants_out_of_the_precision_are_refused() {
+        let spec = estimator_spec::parse_str("e.est", SPEC).expect("valid");
+        let lf = LoweredFilter::new(&spec);
+        let ir = crate::lower::program::build(&lf, RankOneStyle::DEFAULT);
+        let emit_in = |precision| {
+            let opts = RustOptions {
+                precision,
+                source_name: "e.est".into(),
+            };
+            emit(&lf, &ir, &opts)
+        };
+        assert!(emit_in(Precision::F64).is_ok());
+        let e = emit_in(Precision::F32).expect_err("1e300 is no f32");
+        assert!(
+            e.to_string().contains("`big`") && e.to_string().contains("f32"),
+            "{e}"
+        );
+    }
 }
