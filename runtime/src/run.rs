@@ -443,15 +443,13 @@ impl Loop<'_> {
             && ys.iter().all(|&y| !y.is_nan() && plausible(y, bound))
             && (first..first + len).all(|r| self.due(r));
         let mut out = [Err(Reject::Disabled); 3];
-        if all_due {
-            if self.f.update_measurement(k, ys, &self.u, &mut out[..len]) {
-                for (j, r) in out[..len].iter().enumerate() {
-                    if let Some(st) = self.result.rows.get_mut(first + j) {
-                        st.count(*r);
-                    }
+        if all_due && self.f.update_measurement(k, ys, &self.u, &mut out[..len]) {
+            for (j, r) in out[..len].iter().enumerate() {
+                if let Some(st) = self.result.rows.get_mut(first + j) {
+                    st.count(*r);
                 }
-                return;
             }
+            return;
         }
         for (j, &y) in ys.iter().enumerate() {
             let row = first + j;

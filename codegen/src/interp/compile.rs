@@ -57,16 +57,23 @@ pub(super) enum Op {
     StoreCov(u32, Reg),
     UpdateState(BinOp, u32, Reg),
     UpdateCov(BinOp, u32, Reg),
-    Block(Box<Vec<Op>>),
+    Block(Box<[Op]>),
     If(Box<(Test, Vec<Op>, Vec<Op>)>),
     /// `Ok((nu, s))` or the reason, and the values of the enclosing scope's outputs.
-    Exit(Box<(Result<(Reg, Reg), Reject>, Vec<Reg>)>),
+    Exit(Box<ExitOp>),
     RowScope(Box<RowScopeOp>),
     CallRow {
         slot: u32,
         row: u32,
     },
     Masked(Box<MaskedOp>),
+}
+
+/// How a row ends: `Ok((nu, s))` or the reason, and the values of its scope's outputs.
+#[derive(Clone, Debug)]
+pub(super) struct ExitOp {
+    pub result: Result<(Reg, Reg), Reject>,
+    pub values: Vec<Reg>,
 }
 
 /// One row of a vector update: its result slot, the registers its exit binds, its body.
@@ -144,7 +151,7 @@ fn op_registers_below(op: &Op, len: usize) -> bool {
         Op::Block(inner) => all(inner),
         Op::If(b) => test_ok(&b.0) && all(&b.1) && all(&b.2),
         Op::Exit(e) => {
-            let (r, values) = &**e;
+            let (r, values) = (&e.result, &e.values);
             let result_ok = match r {
                 Ok((nu, s)) => ok(nu) && ok(s),
                 Err(_) => true,
@@ -194,7 +201,7 @@ impl<S: Scalar> Compiler<'_, S> {
                 match *place {
                     Place::State(i) => Op::StoreState(i as u32, v),
                     Place::Cov(k) => Op::StoreCov(k as u32, v),
-                    _ => Op::Block(Box::default()),
+                    _ => Op::Block(Box::new([])),
                 }
             }
             Stmt::Update { place, op, value } => {
@@ -202,10 +209,10 @@ impl<S: Scalar> Compiler<'_, S> {
                 match *place {
                     Place::State(i) => Op::UpdateState(*op, i as u32, v),
                     Place::Cov(k) => Op::UpdateCov(*op, k as u32, v),
-                    _ => Op::Block(Box::default()),
+                    _ => Op::Block(Box::new([])),
                 }
             }
-            Stmt::Block(b) => Op::Block(Box::new(self.list(b))),
+            Stmt::Block(b) => Op::Block(self.list(b).into_boxed_slice()),
             Stmt::If {
                 cond,
                 then,
@@ -219,10 +226,10 @@ impl<S: Scalar> Compiler<'_, S> {
                     Exit::Accept { nu, s } => Ok((self.reg(nu), self.reg(s))),
                     Exit::Reject(r) => Err(*r),
                 };
-                Op::Exit(Box::new((
+                Op::Exit(Box::new(ExitOp {
                     result,
-                    values.iter().map(|v| self.reg(v)).collect(),
-                )))
+                    values: values.iter().map(|v| self.reg(v)).collect(),
+                }))
             }
             Stmt::RowScope {
                 slot,
@@ -343,7 +350,7 @@ fn reads(op: &Op) -> Vec<Reg> {
         }
         Op::If(b) => test(&b.0),
         Op::Exit(e) => {
-            let (r, values) = &**e;
+            let (r, values) = (&e.result, &e.values);
             let mut v = values.clone();
             if let Ok((nu, s)) = r {
                 v.extend([*nu, *s]);
@@ -364,7 +371,11 @@ fn reads(op: &Op) -> Vec<Reg> {
 fn fuse_products(ops: &mut Vec<Op>, uses: &[u32], locals: usize) {
     for op in ops.iter_mut() {
         match op {
-            Op::Block(inner) => fuse_products(inner, uses, locals),
+            Op::Block(inner) => {
+                let mut list = std::mem::take(inner).into_vec();
+                fuse_products(&mut list, uses, locals);
+                *inner = list.into_boxed_slice();
+            }
             Op::RowScope(r) => {
                 fuse_products(&mut r.body, uses, locals);
             }

@@ -167,7 +167,7 @@ impl<S: Scalar> Interpreter<S> {
                         return Flow::Exit(r, v);
                     }
                 }
-                Op::Exit(e) => return Flow::Exit(e.0, &e.1),
+                Op::Exit(e) => return Flow::Exit(e.result, &e.values),
                 Op::RowScope(scope) => {
                     if let Flow::Exit(r, values) = self.list(&scope.body, regs, call, results) {
                         results[scope.slot as usize] = outcome(r, regs);
