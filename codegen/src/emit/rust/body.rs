@@ -1,4 +1,6 @@
-//! Function bodies: IR statements printed as Rust, one statement each, in IR order.
+//! Function bodies: IR statements printed as Rust text, one statement each, in IR order,
+//! formatted as they are written (4 spaces a level; the module around them goes through
+//! prettyplease, the bodies — nearly all of the text — need not be parsed again).
 //!
 //! A local read once, by the next statement of its list, is written into that statement
 //! (`self.cov.p[4] -= u1 * k3;`) — a pure operation moved to where it is read computes the
@@ -8,8 +10,8 @@
 
 use std::collections::HashMap;
 
-use proc_macro2::{Ident, Literal, Span, TokenStream};
-use quote::{format_ident, quote};
+use proc_macro2::{Literal, TokenStream};
+use quote::quote;
 
 use super::names::Namer;
 use super::Precision;
@@ -47,15 +49,17 @@ pub(super) struct BodyPrinter<'a> {
     pub(super) lf: &'a LoweredFilter,
     pub(super) precision: Precision,
     f: &'a Function,
-    names: Vec<Ident>,
+    names: Vec<String>,
     /// Locals printed as an expression instead of a name (`y`, `y[1]`, `dt`, inlined
     /// operations), with the expression's precedence.
-    inline: HashMap<Local, (TokenStream, u8)>,
+    inline: HashMap<Local, (String, u8)>,
     uses: Vec<usize>,
     /// Pre-order position of the last statement reading each local.
     last_use: Vec<usize>,
     position: usize,
     exit_to: Vec<ExitTo>,
+    out: String,
+    depth: usize,
 }
 
 impl<'a> BodyPrinter<'a> {
@@ -76,27 +80,46 @@ impl<'a> BodyPrinter<'a> {
             last_use: vec![0; f.locals.len()],
             position: 0,
             exit_to: vec![ExitTo::Return],
+            out: String::new(),
+            depth: 0,
         };
         let mut pos = 0;
         p.scan(&f.body, &mut pos);
         p
     }
 
-    /// The function's statements.
-    pub(super) fn body(mut self) -> TokenStream {
+    /// The function's statements, one per line, indented from column 0.
+    pub(super) fn body(mut self) -> String {
         let f = self.f;
-        let stmts = self.list(&f.body, true);
         match f.kind {
             FunctionKind::Vector { measurement, .. } => {
-                let n = Literal::usize_unsuffixed(self.lf.measurement_rows(measurement));
-                quote! {
-                    let mut results: [Result<Innovation, Reject>; #n] = [Err(Reject::Disabled); #n];
-                    #stmts
-                    results
-                }
+                let n = self.lf.measurement_rows(measurement);
+                self.line(&format!(
+                    "let mut results: [Result<Innovation, Reject>; {n}] = [Err(Reject::Disabled); {n}];"
+                ));
+                self.list(&f.body, false);
+                self.line("results");
             }
-            _ => stmts,
+            _ => self.list(&f.body, true),
         }
+        self.out
+    }
+
+    fn line(&mut self, text: &str) {
+        for _ in 0..self.depth {
+            self.out.push_str("    ");
+        }
+        self.out.push_str(text);
+        self.out.push('\n');
+    }
+
+    /// `head {`, then the lines of `inner` one level deeper, then `close`.
+    fn nest(&mut self, head: &str, close: &str, inner: impl FnOnce(&mut Self)) {
+        self.line(&format!("{head}{{"));
+        self.depth += 1;
+        inner(self);
+        self.depth -= 1;
+        self.line(close);
     }
 
     /// Counts every local's reads and the pre-order position of its last one.
@@ -116,83 +139,86 @@ impl<'a> BodyPrinter<'a> {
     }
 
     /// A statement list; `tail` when its last [`Stmt::Exit`] is the value of the list.
-    fn list(&mut self, list: &[Stmt], tail: bool) -> TokenStream {
+    fn list(&mut self, list: &[Stmt], tail: bool) {
         if list.len() <= CHUNK {
             return self.run(list, tail);
         }
-        let mut out = TokenStream::new();
         let chunks: Vec<&[Stmt]> = list.chunks(CHUNK).collect();
         let last = chunks.len() - 1;
         for (c, chunk) in chunks.into_iter().enumerate() {
             if c == last {
-                out.extend(self.run(chunk, tail));
+                self.run(chunk, tail);
                 continue;
             }
-            let body = self.run(chunk, false);
+            // The chunk is printed first (into a buffer) to know what it leaves live.
+            let outer = std::mem::take(&mut self.out);
+            self.depth += 1;
+            self.run(chunk, false);
+            self.depth -= 1;
+            let body = std::mem::replace(&mut self.out, outer);
             let end = self.position;
-            let live: Vec<&Ident> = defined(chunk)
+            let live: Vec<String> = defined(chunk)
                 .into_iter()
                 .filter(|l| !self.inline.contains_key(l) && self.last_use[l.index()] > end)
-                .map(|l| &self.names[l.index()])
+                .map(|l| format!("{},", self.names[l.index()]))
                 .collect();
             if live.is_empty() {
-                out.extend(quote!({ #body }));
+                self.line("{");
+                self.out.push_str(&body);
+                self.line("}");
             } else {
-                out.extend(quote! {
-                    let (#(#live,)*) = {
-                        #body
-                        (#(#live,)*)
-                    };
-                });
+                let tuple = format!("({})", live.join(" "));
+                self.line(&format!("let {tuple} = {{"));
+                self.out.push_str(&body);
+                self.depth += 1;
+                self.line(&tuple);
+                self.depth -= 1;
+                self.line("};");
             }
         }
-        out
     }
 
-    fn run(&mut self, list: &[Stmt], tail: bool) -> TokenStream {
-        let mut out = TokenStream::new();
+    fn run(&mut self, list: &[Stmt], tail: bool) {
         for (k, stmt) in list.iter().enumerate() {
             let next = list.get(k + 1);
             let is_tail = tail && k + 1 == list.len();
-            out.extend(self.stmt(stmt, next, is_tail));
+            self.stmt(stmt, next, is_tail);
         }
-        out
     }
 
-    fn stmt(&mut self, stmt: &Stmt, next: Option<&Stmt>, tail: bool) -> TokenStream {
+    fn stmt(&mut self, stmt: &Stmt, next: Option<&Stmt>, tail: bool) {
         self.position += 1;
         match stmt {
             Stmt::Let { dst, rhs, .. } => self.let_(*dst, rhs, next),
             Stmt::Store { place, value } => {
                 let (place, value) = (self.place(place), self.operand(value));
-                quote!(#place = #value;)
+                self.line(&format!("{place} = {value};"));
             }
             Stmt::Update { place, op, value } => {
-                let place = self.place(place);
-                let value = self.operand(value);
-                match op {
-                    BinOp::Add => quote!(#place += #value;),
-                    BinOp::Sub => quote!(#place -= #value;),
-                    BinOp::Mul => quote!(#place *= #value;),
-                    BinOp::Div => quote!(#place /= #value;),
-                }
+                let (place, value) = (self.place(place), self.operand(value));
+                let op = match op {
+                    BinOp::Add => "+=",
+                    BinOp::Sub => "-=",
+                    BinOp::Mul => "*=",
+                    BinOp::Div => "/=",
+                };
+                self.line(&format!("{place} {op} {value};"));
             }
-            Stmt::Block(inner) => {
-                let inner = self.list(inner, false);
-                quote!({ #inner })
-            }
+            Stmt::Block(inner) => self.nest("", "}", |p| p.list(inner, false)),
             Stmt::If {
                 cond,
                 then,
                 otherwise,
             } => {
                 let cond = self.cond(cond);
-                let then = self.list(then, false);
                 if otherwise.is_empty() {
-                    quote!(if #cond { #then })
+                    self.nest(&format!("if {cond} "), "}", |p| p.list(then, false));
                 } else {
-                    let otherwise = self.list(otherwise, false);
-                    quote!(if #cond { #then } else { #otherwise })
+                    self.nest(&format!("if {cond} "), "} else {", |p| p.list(then, false));
+                    self.depth += 1;
+                    self.list(otherwise, false);
+                    self.depth -= 1;
+                    self.line("}");
                 }
             }
             Stmt::Exit { exit, values } => self.exit(exit, values, tail),
@@ -209,27 +235,38 @@ impl<'a> BodyPrinter<'a> {
                 nu_over_s,
                 inv_s,
             } => {
-                let u: Vec<TokenStream> = u.iter().map(|o| self.operand(o)).collect();
-                let (nos, inv) = (self.operand(nu_over_s), self.operand(inv_s));
-                quote! {
-                    estimator_core::correct::correct_masked(
-                        &mut self.state.x, &mut self.cov.p, LAYOUT, &[#(#u),*],
-                        &mut [0.0; N_STATES], #nos, #inv, &self.inhibit.bits, &RENORMALIZE,
-                    );
+                let u: Vec<String> = u.iter().map(|o| self.operand(o)).collect();
+                let args = [
+                    "&mut self.state.x".to_owned(),
+                    "&mut self.cov.p".to_owned(),
+                    "LAYOUT".to_owned(),
+                    format!("&[{}]", u.join(", ")),
+                    "&mut [0.0; N_STATES]".to_owned(),
+                    self.operand(nu_over_s),
+                    self.operand(inv_s),
+                    "&self.inhibit.bits".to_owned(),
+                    "&RENORMALIZE".to_owned(),
+                ];
+                self.line("estimator_core::correct::correct_masked(");
+                self.depth += 1;
+                for a in args {
+                    self.line(&format!("{a},"));
                 }
+                self.depth -= 1;
+                self.line(");");
             }
         }
     }
 
-    fn let_(&mut self, dst: Local, rhs: &Rhs, next: Option<&Stmt>) -> TokenStream {
+    fn let_(&mut self, dst: Local, rhs: &Rhs, next: Option<&Stmt>) {
         let alias = match rhs {
             Rhs::Load(Place::Measured(k)) => Some(self.measured(*k)),
-            Rhs::Load(Place::Dt) => Some(quote!(dt)),
+            Rhs::Load(Place::Dt) => Some("dt".to_owned()),
             _ => None,
         };
         if let Some(alias) = alias {
             self.inline.insert(dst, (alias, ATOM));
-            return TokenStream::new();
+            return;
         }
         let value = self.rhs(rhs);
         let read_next = next.is_some_and(|n| {
@@ -237,53 +274,49 @@ impl<'a> BodyPrinter<'a> {
         });
         if let (Rhs::Binary(op, ..), 1, true) = (rhs, self.uses[dst.index()], read_next) {
             self.inline.insert(dst, (value, precedence(*op)));
-            return TokenStream::new();
+            return;
         }
         let name = &self.names[dst.index()];
-        quote!(let #name: Scalar = #value;)
+        let text = format!("let {name}: Scalar = {value};");
+        self.line(&text);
     }
 
-    fn measured(&self, k: usize) -> TokenStream {
+    fn measured(&self, k: usize) -> String {
         match self.f.kind {
-            FunctionKind::Vector { .. } => {
-                let k = Literal::usize_unsuffixed(k);
-                quote!(y[#k])
-            }
-            _ => quote!(y),
+            FunctionKind::Vector { .. } => format!("y[{k}]"),
+            _ => "y".to_owned(),
         }
     }
 
-    fn rhs(&mut self, rhs: &Rhs) -> TokenStream {
+    fn rhs(&mut self, rhs: &Rhs) -> String {
         match rhs {
             Rhs::Copy(o) => self.operand(o),
             Rhs::Load(p) => self.place(p),
-            Rhs::Neg(a) => {
-                let a = self.operand_in(a, ATOM);
-                quote!(-#a)
-            }
+            Rhs::Neg(a) => format!("-{}", self.operand_in(a, ATOM)),
             Rhs::Binary(op, a, b) => {
                 let p = precedence(*op);
                 let (a, b) = (self.operand_in(a, p), self.operand_in(b, p + 1));
-                match op {
-                    BinOp::Add => quote!(#a + #b),
-                    BinOp::Sub => quote!(#a - #b),
-                    BinOp::Mul => quote!(#a * #b),
-                    BinOp::Div => quote!(#a / #b),
-                }
+                let op = match op {
+                    BinOp::Add => "+",
+                    BinOp::Sub => "-",
+                    BinOp::Mul => "*",
+                    BinOp::Div => "/",
+                };
+                format!("{a} {op} {b}")
             }
-            Rhs::Call(f, a) => {
-                let a = self.operand(a);
-                let f = self.func(*f);
-                quote!(estimator_core::math::#f(#a))
-            }
+            Rhs::Call(f, a) => format!(
+                "estimator_core::math::{}({})",
+                self.func(*f),
+                self.operand(a)
+            ),
             Rhs::Select(c, a, b) => {
                 let (c, a, b) = (self.cond(c), self.operand(a), self.operand(b));
-                quote!(if #c { #a } else { #b })
+                format!("if {c} {{ {a} }} else {{ {b} }}")
             }
         }
     }
 
-    fn func(&self, f: Func) -> Ident {
+    fn func(&self, f: Func) -> String {
         let f64_name = match f {
             Func::Sqrt => "sqrt",
             Func::Sin => "sin",
@@ -293,65 +326,57 @@ impl<'a> BodyPrinter<'a> {
             Func::Ln => "log",
         };
         match self.precision {
-            Precision::F64 => format_ident!("{}", f64_name),
-            Precision::F32 => format_ident!("{}f", f64_name),
+            Precision::F64 => f64_name.to_owned(),
+            Precision::F32 => format!("{f64_name}f"),
         }
     }
 
-    fn cond(&mut self, c: &Cond) -> TokenStream {
+    fn cond(&mut self, c: &Cond) -> String {
         match c {
-            Cond::NotFinite(o) => {
-                let o = self.operand_in(o, ATOM);
-                quote!(!#o.is_finite())
-            }
+            Cond::NotFinite(o) => format!("!{}.is_finite()", self.operand_in(o, ATOM)),
             Cond::NotPositiveFinite(o) => {
                 let o = self.operand_in(o, ATOM);
-                quote!(!(#o > 0.0 && #o.is_finite()))
+                format!("!({o} > 0.0 && {o}.is_finite())")
             }
             Cond::PositiveFinite(o) => {
                 let o = self.operand_in(o, ATOM);
-                quote!(#o > 0.0 && #o.is_finite())
+                format!("{o} > 0.0 && {o}.is_finite()")
             }
             Cond::Greater(a, b) => {
-                let (a, b) = (self.operand_in(a, SUM), self.operand_in(b, SUM));
-                quote!(#a > #b)
+                format!("{} > {}", self.operand_in(a, SUM), self.operand_in(b, SUM))
             }
             Cond::RowDisabled(row) => {
                 let v = super::module::row_variant(&self.lf.rows[*row].name);
-                quote!(!self.rows.contains(Row::#v))
+                format!("!self.rows.contains(Row::{v})")
             }
-            Cond::Inhibiting => quote!(!self.inhibit.is_empty()),
+            Cond::Inhibiting => "!self.inhibit.is_empty()".to_owned(),
         }
     }
 
-    fn exit(&mut self, exit: &Exit, values: &[Operand], tail: bool) -> TokenStream {
+    fn exit(&mut self, exit: &Exit, values: &[Operand], tail: bool) {
         let result = match exit {
             Exit::Accept { nu, s } => {
                 let (nu, s) = (self.operand(nu), self.operand(s));
-                quote!(Ok(Innovation { nu: #nu, s: #s }))
+                format!("Ok(Innovation {{ nu: {nu}, s: {s} }})")
             }
-            Exit::Reject(r) => {
-                let r = reject_ident(*r);
-                quote!(Err(Reject::#r))
-            }
+            Exit::Reject(r) => format!("Err(Reject::{})", reject_name(*r)),
         };
         match *self.exit_to.last().unwrap_or(&ExitTo::Return) {
-            ExitTo::Return if tail => result,
-            ExitTo::Return => quote!(return #result;),
+            ExitTo::Return if tail => self.line(&result),
+            ExitTo::Return => self.line(&format!("return {result};")),
             ExitTo::RowScope(slot) => {
                 let value = self.scope_value(result, values, slot);
                 if tail {
-                    value
+                    self.line(&value);
                 } else {
-                    let label = row_label(slot);
-                    quote!(break #label #value;)
+                    self.line(&format!("break 'row{slot} {value};"));
                 }
             }
         }
     }
 
     /// `(result, [u…], [k…])` for the row scope `slot` (its output groups).
-    fn scope_value(&mut self, result: TokenStream, values: &[Operand], slot: usize) -> TokenStream {
+    fn scope_value(&mut self, result: String, values: &[Operand], slot: usize) -> String {
         let groups = self.scope_groups(slot);
         let mut parts = vec![result];
         let mut rest = values;
@@ -359,14 +384,13 @@ impl<'a> BodyPrinter<'a> {
             let (group, tail) = rest.split_at(len.min(rest.len()));
             rest = tail;
             if group.iter().all(|o| *o == Operand::Const(0.0)) {
-                let n = Literal::usize_unsuffixed(len);
-                parts.push(quote!([0.0; #n]));
+                parts.push(format!("[0.0; {len}]"));
             } else {
-                let items: Vec<TokenStream> = group.iter().map(|o| self.operand(o)).collect();
-                parts.push(quote!([#(#items),*]));
+                let items: Vec<String> = group.iter().map(|o| self.operand(o)).collect();
+                parts.push(format!("[{}]", items.join(", ")));
             }
         }
-        quote!((#(#parts),*))
+        format!("({})", parts.join(", "))
     }
 
     fn scope_groups(&self, slot: usize) -> Vec<usize> {
@@ -381,72 +405,64 @@ impl<'a> BodyPrinter<'a> {
         find(&self.f.body, slot).unwrap_or_default()
     }
 
-    fn row_scope(
-        &mut self,
-        slot: usize,
-        outputs: &[Local],
-        groups: &[usize],
-        body: &[Stmt],
-    ) -> TokenStream {
-        self.exit_to.push(ExitTo::RowScope(slot));
-        let inner = self.list(body, true);
-        self.exit_to.pop();
-        let result = format_ident!("result{}", slot);
-        let mut patterns = vec![quote!(#result)];
-        let mut types = vec![quote!(Result<Innovation, Reject>)];
+    fn row_scope(&mut self, slot: usize, outputs: &[Local], groups: &[usize], body: &[Stmt]) {
+        let mut patterns = vec![format!("result{slot}")];
+        let mut types = vec!["Result<Innovation, Reject>".to_owned()];
         let mut rest = outputs;
         for &len in groups {
             let (group, tail) = rest.split_at(len.min(rest.len()));
             rest = tail;
-            let names = group.iter().map(|l| &self.names[l.index()]);
-            patterns.push(quote!([#(#names),*]));
-            let n = Literal::usize_unsuffixed(len);
-            types.push(quote!([Scalar; #n]));
+            let names: Vec<&str> = group
+                .iter()
+                .map(|l| self.names[l.index()].as_str())
+                .collect();
+            patterns.push(format!("[{}]", names.join(", ")));
+            types.push(format!("[Scalar; {len}]"));
         }
-        let label = row_label(slot);
-        let index = Literal::usize_unsuffixed(slot);
-        quote! {
-            let (#(#patterns),*): (#(#types),*) = #label: { #inner };
-            results[#index] = #result;
+        self.line("let (");
+        self.depth += 1;
+        for p in &patterns {
+            self.line(&format!("{p},"));
         }
+        self.depth -= 1;
+        let head = format!("): ({}) = 'row{slot}: ", types.join(", "));
+        self.exit_to.push(ExitTo::RowScope(slot));
+        self.nest(&head, "};", |p| p.list(body, true));
+        self.exit_to.pop();
+        self.line(&format!("results[{slot}] = result{slot};"));
     }
 
-    fn call_row(&mut self, slot: usize, row: usize) -> TokenStream {
+    fn call_row(&mut self, slot: usize, row: usize) {
         let r = &self.lf.rows[row];
-        let f = format_ident!("update_{}", r.name);
         let v = super::module::row_variant(&r.name);
-        let index = Literal::usize_unsuffixed(slot);
         let y = self.measured(slot);
         let call = if self.lf.row_reads_inputs(r) {
-            quote!(self.#f(#y, inputs))
+            format!("self.update_{}({y}, inputs)", r.name)
         } else {
-            quote!(self.#f(#y))
+            format!("self.update_{}({y})", r.name)
         };
-        quote! {
-            results[#index] = if self.rows.contains(Row::#v) { #call } else { Err(Reject::Disabled) };
-        }
+        self.nest(
+            &format!("results[{slot}] = if self.rows.contains(Row::{v}) "),
+            "} else {",
+            |p| p.line(&call),
+        );
+        self.depth += 1;
+        self.line("Err(Reject::Disabled)");
+        self.depth -= 1;
+        self.line("};");
     }
 
-    fn place(&self, p: &Place) -> TokenStream {
+    fn place(&self, p: &Place) -> String {
         let spec = &self.lf.spec;
-        let lit = |k: usize| Literal::usize_unsuffixed(k);
         match *p {
-            Place::State(i) => {
-                let i = lit(i);
-                quote!(self.state.x[#i])
-            }
-            Place::Cov(k) => {
-                let k = lit(k);
-                quote!(self.cov.p[#k])
-            }
+            Place::State(i) => format!("self.state.x[{i}]"),
+            Place::Cov(k) => format!("self.cov.p[{k}]"),
             Place::Param(ParamRef::Model { param, element }) => {
                 let p = &spec.params[param];
-                let field = format_ident!("{}", p.name);
                 if p.ty == estimator_spec::model::Type::Scalar {
-                    quote!(self.params.#field)
+                    format!("self.params.{}", p.name)
                 } else {
-                    let e = lit(element);
-                    quote!(self.params.#field[#e])
+                    format!("self.params.{}[{element}]", p.name)
                 }
             }
             Place::Param(ParamRef::Noise { state }) => {
@@ -455,61 +471,54 @@ impl<'a> BodyPrinter<'a> {
                     .iter()
                     .find(|b| state >= b.offset && state < b.offset + b.len());
                 let (name, k) = block.map_or(("", 0), |b| (b.name.as_str(), state - b.offset));
-                let field = format_ident!("q_{}", name);
-                let k = lit(k);
-                quote!(self.params.#field[#k])
+                format!("self.params.q_{name}[{k}]")
             }
             Place::Param(ParamRef::Variance { measurement, row }) => {
-                let field = format_ident!("r_{}", spec.measurements[measurement].name);
-                let row = lit(row);
-                quote!(self.params.#field[#row])
+                format!(
+                    "self.params.r_{}[{row}]",
+                    spec.measurements[measurement].name
+                )
             }
             Place::Param(ParamRef::Gate { measurement }) => {
-                let field = format_ident!("gate_{}", spec.measurements[measurement].name);
-                quote!(self.params.#field)
+                format!("self.params.gate_{}", spec.measurements[measurement].name)
             }
             Place::Input(k) => self.input(k),
             Place::Measured(k) => self.measured(k),
-            Place::Dt => quote!(dt),
+            Place::Dt => "dt".to_owned(),
         }
     }
 
-    fn input(&self, k: usize) -> TokenStream {
+    fn input(&self, k: usize) -> String {
         let spec = &self.lf.spec;
         let offsets = spec.input_offsets();
         for (u, &off) in spec.inputs.iter().zip(&offsets) {
             if k >= off && k < off + u.ty.len() {
-                let field = format_ident!("{}", u.name);
                 if u.ty == estimator_spec::model::Type::Scalar {
-                    return quote!(inputs.#field);
+                    return format!("inputs.{}", u.name);
                 }
-                let e = Literal::usize_unsuffixed(k - off);
-                return quote!(inputs.#field[#e]);
+                return format!("inputs.{}[{}]", u.name, k - off);
             }
         }
-        quote!(0.0)
+        "0.0".to_owned()
     }
 
     /// An operand where any expression fits (a statement's right-hand side, an argument).
-    fn operand(&self, o: &Operand) -> TokenStream {
+    fn operand(&self, o: &Operand) -> String {
         self.operand_in(o, 0)
     }
 
     /// An operand where only expressions of precedence `min` or more fit unparenthesised.
-    fn operand_in(&self, o: &Operand, min: u8) -> TokenStream {
+    fn operand_in(&self, o: &Operand, min: u8) -> String {
         match o {
             Operand::Local(l) => match self.inline.get(l) {
                 Some((expr, p)) if *p >= min => expr.clone(),
-                Some((expr, _)) => quote!((#expr)),
-                None => {
-                    let name = &self.names[l.index()];
-                    quote!(#name)
-                }
+                Some((expr, _)) => format!("({expr})"),
+                None => self.names[l.index()].clone(),
             },
             Operand::Const(v) => {
-                let lit = scalar_literal(*v, self.precision);
+                let lit = scalar_text(*v, self.precision);
                 if *v < 0.0 && min > 0 {
-                    quote!((#lit))
+                    format!("({lit})")
                 } else {
                     lit
                 }
@@ -520,7 +529,7 @@ impl<'a> BodyPrinter<'a> {
 
 /// One identifier per local, unique in the function: no `let` shadows another, so a name
 /// always means the one local it was given to (`P3_7` reloaded after a store is `P3_7_2`).
-fn unique_names(bases: Vec<String>) -> Vec<Ident> {
+fn unique_names(bases: Vec<String>) -> Vec<String> {
     let all: std::collections::HashSet<&str> = bases.iter().map(String::as_str).collect();
     let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut out = Vec::with_capacity(bases.len());
@@ -532,52 +541,45 @@ fn unique_names(bases: Vec<String>) -> Vec<Ident> {
             name = format!("{base}_{n}");
         }
         taken.insert(name.clone());
-        out.push(Ident::new(&name, Span::call_site()));
+        out.push(name);
     }
     out
 }
 
 /// A constant of the target precision: its value rounded to it, written in the shortest
 /// form that parses back to that value (so the interpreter's `Scalar::from_f64` agrees).
-pub(super) fn scalar_literal(v: f64, precision: Precision) -> TokenStream {
-    if v.is_nan() {
-        quote!(Scalar::NAN)
-    } else if v == f64::INFINITY {
-        quote!(Scalar::INFINITY)
-    } else if v == f64::NEG_INFINITY {
-        quote!(Scalar::NEG_INFINITY)
+pub(super) fn scalar_text(v: f64, precision: Precision) -> String {
+    let rounded = match precision {
+        Precision::F64 => v,
+        Precision::F32 => f64::from(v as f32),
+    };
+    if rounded.is_nan() {
+        "Scalar::NAN".to_owned()
+    } else if rounded == f64::INFINITY {
+        "Scalar::INFINITY".to_owned()
+    } else if rounded == f64::NEG_INFINITY {
+        "Scalar::NEG_INFINITY".to_owned()
     } else {
-        let lit = match precision {
-            Precision::F64 => Literal::f64_unsuffixed(v),
-            Precision::F32 => {
-                let r = v as f32;
-                if r.is_infinite() {
-                    return if r > 0.0 {
-                        quote!(Scalar::INFINITY)
-                    } else {
-                        quote!(Scalar::NEG_INFINITY)
-                    };
-                }
-                Literal::f32_unsuffixed(r)
-            }
-        };
-        quote!(#lit)
+        match precision {
+            Precision::F64 => Literal::f64_unsuffixed(v).to_string(),
+            Precision::F32 => Literal::f32_unsuffixed(v as f32).to_string(),
+        }
     }
 }
 
-fn row_label(slot: usize) -> TokenStream {
-    let label = syn::Lifetime::new(&format!("'row{slot}"), Span::call_site());
-    quote!(#label)
+/// [`scalar_text`] as tokens, for the module's tables.
+pub(super) fn scalar_literal(v: f64, precision: Precision) -> TokenStream {
+    let text = scalar_text(v, precision);
+    text.parse().unwrap_or_else(|_| quote!(Scalar::NAN))
 }
 
-pub(super) fn reject_ident(r: Reject) -> Ident {
-    let name = match r {
+fn reject_name(r: Reject) -> &'static str {
+    match r {
         Reject::NonFiniteMeasurement => "NonFiniteMeasurement",
         Reject::NonPositiveVariance => "NonPositiveVariance",
         Reject::Gate => "Gate",
         Reject::Disabled => "Disabled",
-    };
-    format_ident!("{}", name)
+    }
 }
 
 fn stmt_operands(stmt: &Stmt) -> Vec<Operand> {

@@ -63,7 +63,12 @@ impl<'a> Module<'a> {
         let row_enum = self.row_enum();
         let masks = self.mask_types();
         let init = self.init_fn();
-        let functions: Vec<TokenStream> = self.ir.functions().map(|f| self.function(f)).collect();
+        let functions: Vec<TokenStream> = self
+            .ir
+            .functions()
+            .enumerate()
+            .map(|(k, f)| self.function(f, k))
+            .collect();
         let dispatch = self.dispatch_fn();
         let measurement_dispatch = self.measurement_dispatch_fn();
         let renormalize = self.renormalize_fn();
@@ -631,9 +636,19 @@ impl<'a> Module<'a> {
         }
     }
 
-    /// One IR function as a method, with its doc and op-count comment.
-    fn function(&self, f: &Function) -> TokenStream {
-        let body = BodyPrinter::new(self.lf, &self.namer, self.precision, f).body();
+    /// The statements of every function, in [`FilterIr::functions`] order.
+    pub(super) fn bodies(&self) -> Vec<String> {
+        self.ir
+            .functions()
+            .map(|f| BodyPrinter::new(self.lf, &self.namer, self.precision, f).body())
+            .collect()
+    }
+
+    /// One IR function as a method, with its doc and op-count comment; its body is the
+    /// placeholder `__estc_body!(k);` for [`Self::bodies`]`[k]`.
+    fn function(&self, f: &Function, k: usize) -> TokenStream {
+        let k = Literal::usize_unsuffixed(k);
+        let body = quote!(__estc_body!(#k););
         let name = format_ident!("{}", f.name);
         let doc = format!(" {}", f.doc);
         let counted = !matches!(f.kind, FunctionKind::Vector { fused: false, .. });
