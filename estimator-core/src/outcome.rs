@@ -5,6 +5,8 @@
 pub enum Reject {
     /// The measurement is NaN or infinite.
     NonFiniteMeasurement,
+    /// The measurement's magnitude is above its plausibility bound (`bound_<m>`).
+    OutOfRange,
     /// The innovation variance `s = H P Hᵀ + r` is not finite or not positive.
     NonPositiveVariance,
     /// The innovation failed the gate `ν² > γ·s`.
@@ -15,8 +17,9 @@ pub enum Reject {
 
 impl Reject {
     /// Every reason, in declaration order (statistics tables iterate over it).
-    pub const ALL: [Reject; 4] = [
+    pub const ALL: [Reject; 5] = [
         Reject::NonFiniteMeasurement,
+        Reject::OutOfRange,
         Reject::NonPositiveVariance,
         Reject::Gate,
         Reject::Disabled,
@@ -26,6 +29,7 @@ impl Reject {
     pub const fn label(self) -> &'static str {
         match self {
             Reject::NonFiniteMeasurement => "non-finite",
+            Reject::OutOfRange => "out of range",
             Reject::NonPositiveVariance => "non-positive variance",
             Reject::Gate => "gated",
             Reject::Disabled => "disabled",

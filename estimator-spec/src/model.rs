@@ -322,6 +322,9 @@ pub struct Measurement {
     pub variance: Vec<f64>,
     /// Default innovation gate γ (reject when ν² > γ·s); `None`: no gate by default.
     pub gate: Option<f64>,
+    /// Default absolute plausibility bound: a row whose measured value has `|y|` above it
+    /// is rejected as out of range (`None`: no bound by default).
+    pub bound: Option<f64>,
     pub span: Span,
 }
 

@@ -106,13 +106,14 @@ fn main() -> ! {
     hprintln!("mag_steps {}", report.mag_steps);
     hprintln!("gps_steps {}", report.gps_steps);
     hprintln!("accepted {}", report.accepted);
-    let [nonfinite, nonpositive, gate, disabled] = report.rejected;
+    let [nonfinite, nonpositive, gate, disabled, out_of_range] = report.rejected;
     hprintln!(
-        "rejected {} {} {} {}",
+        "rejected {} {} {} {} {}",
         nonfinite,
         nonpositive,
         gate,
-        disabled
+        disabled,
+        out_of_range
     );
     for (i, x) in filter.state.x.iter().enumerate() {
         hprintln!("x {} {:08x}", i, x.to_bits());

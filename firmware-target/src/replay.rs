@@ -113,8 +113,9 @@ pub struct Report {
     pub gps_steps: u32,
     /// Rows fused.
     pub accepted: u32,
-    /// Rows rejected: non-finite measurement, non-positive variance, gate, disabled.
-    pub rejected: [u32; 4],
+    /// Rows rejected: non-finite measurement, non-positive variance, gate, disabled, out
+    /// of range.
+    pub rejected: [u32; 5],
     /// Per function, in [`FUNCTIONS`] order.
     pub cost: [FnCost; 6],
     /// Ticks of the IMU part of every step (predict + 3 gyro + 3 accelerometer rows).
@@ -141,6 +142,7 @@ impl Report {
                     Reject::NonPositiveVariance => 1,
                     Reject::Gate => 2,
                     Reject::Disabled => 3,
+                    Reject::OutOfRange => 4,
                 };
                 if let Some(n) = self.rejected.get_mut(i) {
                     *n += 1;

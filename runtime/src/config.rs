@@ -172,10 +172,16 @@ impl Plan {
     pub fn defaults(f: &dyn DynFilter) -> Self {
         Plan {
             schedule: vec![Every { every: 1, phase: 0 }; f.row_names().len()],
+            // The spec's own bound where it has one, else the default for the name.
             bounds: f
                 .measurements()
                 .iter()
-                .map(|m| default_bound(&m.name))
+                .map(|m| {
+                    f.param(&format!("bound_{}", m.name))
+                        .and_then(|b| b.first().copied())
+                        .filter(|b| b.is_finite())
+                        .unwrap_or_else(|| default_bound(&m.name))
+                })
                 .collect(),
             max_gap: DEFAULT_MAX_GAP,
             tick: None,

@@ -1,9 +1,9 @@
-//! Absolute plausibility bounds of measurements: a row whose value `y` has `|y|` above its
-//! measurement's bound is not offered to the filter and is counted "out of range" (a
-//! finite but absurd value such as `1e308` would otherwise pass every check, since the
-//! shipped specs' gates are infinite, and turn the state into NaN). The run config's
-//! `[bound]` table overrides the defaults (see [`crate::run`]). Kept as one small
-//! function so it can move into the generated filter.
+//! Default absolute plausibility bounds of measurements, for specs that declare none
+//! (`bound = …;` in a measurement block): the run gives each measurement its bound through
+//! the filter's `bound_<m>` parameter, and the filter rejects a row whose `|y|` is above it
+//! (`Reject::OutOfRange`, counted "out of range"; a finite but absurd value such as
+//! `1e308` would otherwise pass every check of a filter without gates and turn the state
+//! into NaN). The run config's `[bound]` table overrides both (see [`crate::run`]).
 
 /// The default bound of a measurement, by its name, in the shipped specs' SI units:
 /// - `gyro` 35 rad/s (2000 °/s, the usual MEMS full scale);
@@ -27,24 +27,24 @@ pub fn default_bound(measurement: &str) -> f64 {
 /// sensor reads, and far enough below `f64::MAX` that `y²` stays finite.
 pub const OTHER_BOUND: f64 = 1e9;
 
-/// Whether a present (not `NaN`) value is within `bound`.
-pub fn plausible(y: f64, bound: f64) -> bool {
-    y.abs() <= bound
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn absurd_values_are_out_of_range_and_real_ones_are_not() {
-        assert!(plausible(-34.9, default_bound("gyro")));
-        assert!(!plausible(1e308, default_bound("gyro")));
-        assert!(!plausible(-1e154, default_bound("accel")));
-        assert!(!plausible(f64::INFINITY, default_bound("mag")));
-        assert!(plausible(6.4e6, default_bound("gps_pos_delayed")));
-        assert!(plausible(1e8, default_bound("sonar")));
-        assert!(!plausible(1e10, default_bound("sonar")));
-        assert!(plausible(1e300, f64::INFINITY));
+    fn every_default_lets_real_values_through_and_refuses_absurd_ones() {
+        for (name, real) in [
+            ("gyro", -34.9),
+            ("accel", 150.0),
+            ("mag", 1.2),
+            ("gps_pos_delayed", 6.4e6),
+            ("gps_vel", 300.0),
+            ("sonar", 1e8),
+        ] {
+            let b = default_bound(name);
+            assert!(real <= b && -real <= b, "{name}: {real} against {b}");
+            assert!(1e154 > b, "{name}: {b}");
+            assert!((b * b).is_finite(), "{name}: {b}² overflows");
+        }
     }
 }

@@ -57,7 +57,6 @@ use serde::Deserialize;
 pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
 use crate::filter::{DynFilter, Innovation, Reject};
 use crate::log::{estimate_columns, FileError, Sample, SensorLog, Table};
-use crate::plausible::plausible;
 use crate::text::num;
 
 /// What happened to one measurement row over a run.
@@ -99,6 +98,7 @@ impl RowStats {
             Err(Reject::Gate) => self.gated += 1,
             Err(Reject::Disabled) => self.disabled += 1,
             Err(Reject::NonFiniteMeasurement) => self.non_finite += 1,
+            Err(Reject::OutOfRange) => self.out_of_range += 1,
             Err(Reject::NonPositiveVariance) => self.non_positive_variance += 1,
         }
     }
@@ -433,14 +433,14 @@ impl Loop<'_> {
         })
     }
 
-    /// Fuses the rows of measurement `k` from sample `s`: every row due, present and in
-    /// range through the vector update (P corrected once), otherwise row by row.
+    /// Fuses the rows of measurement `k` from sample `s`: every row due and present
+    /// through the vector update (P corrected once), otherwise row by row. The filter
+    /// itself rejects a value out of its plausibility bound (`bound_<m>`, set from the plan).
     fn fuse(&mut self, s: &Sample, k: usize, first: usize, len: usize) {
-        let bound = self.plan.bounds.get(k).copied().unwrap_or(f64::INFINITY);
         let ys = &s.v[..len.min(s.v.len())];
         let all_due = ys.len() == len
             && len > 1
-            && ys.iter().all(|&y| !y.is_nan() && plausible(y, bound))
+            && ys.iter().all(|&y| !y.is_nan())
             && (first..first + len).all(|r| self.due(r));
         let mut out = [Err(Reject::Disabled); 3];
         if all_due && self.f.update_measurement(k, ys, &self.u, &mut out[..len]) {
@@ -461,8 +461,6 @@ impl Loop<'_> {
                 st.not_due += 1;
             } else if y.is_nan() {
                 st.missing += 1;
-            } else if !plausible(y, bound) {
-                st.out_of_range += 1;
             } else {
                 st.count(self.f.update_row(row, y, &self.u));
             }
@@ -533,6 +531,15 @@ pub fn run(
     Ok(result)
 }
 
+/// Gives every measurement of `f` the plan's plausibility bound (`bound_<m>`).
+fn install_bounds(f: &mut dyn DynFilter, plan: &Plan) {
+    for (m, &bound) in f.measurements().iter().zip(&plan.bounds) {
+        if let Some(slot) = f.param_mut(&format!("bound_{}", m.name)) {
+            slot.iter_mut().for_each(|b| *b = bound);
+        }
+    }
+}
+
 /// [`run`], handing each tick's estimate to `sink` as it is computed instead of keeping
 /// it (`RunResult::estimates` has the columns and no rows): memory does not grow with
 /// the number of ticks.
@@ -545,6 +552,7 @@ pub fn run_into(
 ) -> Result<RunResult, RunError> {
     let tick_id = tick_sensor(log, plan.tick.as_deref())?;
     let routes = routes(&*f, log)?;
+    install_bounds(f, plan);
     let mut order: Vec<usize> = (0..log.samples.len()).collect();
     order.sort_by(|&a, &b| log.samples[a].t.total_cmp(&log.samples[b].t));
     let names: Vec<String> = f.state_names().into_iter().map(str::to_owned).collect();

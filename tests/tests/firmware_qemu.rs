@@ -120,7 +120,10 @@ fn firmware_replays_the_whole_log_with_every_row_accepted() {
         fw.accepted,
         6 * fw.steps + 3 * fw.mag_steps + 6 * fw.gps_steps
     );
-    assert_eq!(fw.rejected, [0; 4], "no gate is set and the log is finite");
+    assert_eq!(
+        fw.rejected, [0; 5],
+        "no gate is set and the log is finite and plausible"
+    );
     assert_eq!(fw.filter_bytes, std::mem::size_of::<Filter>() as u64);
 }
 

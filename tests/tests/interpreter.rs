@@ -131,6 +131,9 @@ fn lockstep<S: Scalar, F: Filter<Scalar = S> + Clone>(mut compiled: F, name: &st
                     .collect();
                 if rng.random_bool(0.05) {
                     ys[0] = S::from_f64(f64::NAN);
+                } else if rng.random_bool(0.05) {
+                    // Finite and absurd: out of every shipped spec's plausibility bound.
+                    ys[0] = S::from_f64(1e30);
                 }
                 let mut out_c = vec![Err(estimator_core::Reject::Disabled); span.len];
                 let mut out_i = out_c.clone();
@@ -174,7 +177,7 @@ fn lockstep<S: Scalar, F: Filter<Scalar = S> + Clone>(mut compiled: F, name: &st
         tally.rejected
     );
     assert!(tally.accepted > 200, "{what}");
-    for reason in ["Disabled", "Gate", "NonFiniteMeasurement"] {
+    for reason in ["Disabled", "Gate", "NonFiniteMeasurement", "OutOfRange"] {
         assert!(tally.rejected.get(reason).is_some_and(|&c| c > 0), "{what}");
     }
 }

@@ -28,6 +28,7 @@ pub(super) enum Test {
     NotPositiveFinite(Reg),
     PositiveFinite(Reg),
     Greater(Reg, Reg),
+    Outside(Reg, Reg),
     RowDisabled(u32),
     Inhibiting,
 }
@@ -133,7 +134,7 @@ fn op_registers_below(op: &Op, len: usize) -> bool {
     let ok = |r: &Reg| (*r as usize) < len;
     let test_ok = |t: &Test| match t {
         Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => ok(a),
-        Test::Greater(a, b) => ok(a) && ok(b),
+        Test::Greater(a, b) | Test::Outside(a, b) => ok(a) && ok(b),
         Test::RowDisabled(_) | Test::Inhibiting => true,
     };
     let all = |ops: &[Op]| ops.iter().all(|o| op_registers_below(o, len));
@@ -297,6 +298,7 @@ impl<S: Scalar> Compiler<'_, S> {
             Cond::NotPositiveFinite(a) => Test::NotPositiveFinite(self.reg(a)),
             Cond::PositiveFinite(a) => Test::PositiveFinite(self.reg(a)),
             Cond::Greater(a, b) => Test::Greater(self.reg(a), self.reg(b)),
+            Cond::Outside(y, b) => Test::Outside(self.reg(y), self.reg(b)),
             Cond::RowDisabled(r) => Test::RowDisabled(*r as u32),
             Cond::Inhibiting => Test::Inhibiting,
         }
@@ -327,7 +329,7 @@ fn count_reads(ops: &[Op], uses: &mut [u32]) {
 fn reads(op: &Op) -> Vec<Reg> {
     let test = |t: &Test| match *t {
         Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => vec![a],
-        Test::Greater(a, b) => vec![a, b],
+        Test::Greater(a, b) | Test::Outside(a, b) => vec![a, b],
         Test::RowDisabled(_) | Test::Inhibiting => Vec::new(),
     };
     match op {

@@ -216,6 +216,7 @@ impl<S: Scalar> Interpreter<S> {
             Test::NotPositiveFinite(a) => !(r(a) > S::ZERO && r(a).is_finite()),
             Test::PositiveFinite(a) => r(a) > S::ZERO && r(a).is_finite(),
             Test::Greater(a, b) => r(a) > r(b),
+            Test::Outside(y, b) => !(r(y) <= r(b) && r(y) >= -r(b)),
             Test::RowDisabled(row) => !bit(&self.memory.rows, *row as usize),
             Test::Inhibiting => !is_empty(&self.memory.inhibit),
         }

@@ -145,7 +145,8 @@ impl<S: Scalar> Model<S> {
 }
 
 /// The parameter fields in the generated `Params::FIELDS` order — spec parameters (not
-/// fixed), `q_<block>`, then `r_<measurement>` and `gate_<measurement>` — their default
+/// fixed), `q_<block>`, then `r_<measurement>`, `gate_<measurement>` and
+/// `bound_<measurement>` — their default
 /// values, and where each IR parameter element lives.
 fn param_table<S: Scalar>(
     lf: &LoweredFilter,
@@ -194,6 +195,12 @@ fn param_table<S: Scalar>(
             format!("gate_{}", m.name),
             &gate,
             vec![ParamRef::Gate { measurement }],
+        );
+        let bound = [m.bound.unwrap_or(f64::INFINITY)];
+        field(
+            format!("bound_{}", m.name),
+            &bound,
+            vec![ParamRef::Bound { measurement }],
         );
     }
     (fields, values, index)

@@ -67,6 +67,8 @@ pub enum ParamRef {
     Variance { measurement: usize, row: usize },
     /// The innovation gate of measurement `measurement`.
     Gate { measurement: usize },
+    /// The plausibility bound of measurement `measurement`.
+    Bound { measurement: usize },
 }
 
 /// A memory place or a read-only argument.
@@ -106,6 +108,8 @@ pub enum Cond {
     PositiveFinite(Operand),
     /// `a > b`.
     Greater(Operand, Operand),
+    /// `y` is not within `[-b, b]` (`!(y <= b && y >= -b)`).
+    Outside(Operand, Operand),
     /// Row `row` is switched off in the filter's row mask.
     RowDisabled(usize),
     /// Some state is inhibited.
@@ -198,7 +202,7 @@ impl Stmt {
     pub fn operands(&self) -> Vec<Operand> {
         let cond = |c: &Cond| match *c {
             Cond::NotFinite(a) | Cond::NotPositiveFinite(a) | Cond::PositiveFinite(a) => vec![a],
-            Cond::Greater(a, b) => vec![a, b],
+            Cond::Greater(a, b) | Cond::Outside(a, b) => vec![a, b],
             Cond::RowDisabled(_) | Cond::Inhibiting => Vec::new(),
         };
         match self {

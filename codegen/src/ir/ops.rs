@@ -78,8 +78,14 @@ impl FilterIr {
                     ..
                 } => self.count(otherwise, total),
                 Stmt::If {
-                    then, otherwise, ..
+                    cond,
+                    then,
+                    otherwise,
                 } => {
+                    // The plausibility test negates its bound (`y >= -b`).
+                    if let Cond::Outside(..) = cond {
+                        total.checks.neg += 1;
+                    }
                     self.count(then, total);
                     self.count(otherwise, total);
                 }

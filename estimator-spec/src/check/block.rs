@@ -1,5 +1,5 @@
 //! Bodies with expressions over the state: the `process` block (lets and next-value
-//! equations) and `measurement` blocks (lets, model, variance, gate, rows).
+//! equations) and `measurement` blocks (lets, model, variance, gate, bound, rows).
 
 use std::collections::HashMap;
 
@@ -14,7 +14,7 @@ use super::state::accept_key;
 use super::types::{Local, Scope};
 use super::values::{constant, per_element, positive, positive_scalar};
 
-const MEASUREMENT_KEYS: [&str; 4] = ["model", "variance", "gate", "rows"];
+const MEASUREMENT_KEYS: [&str; 5] = ["model", "variance", "gate", "bound", "rows"];
 
 /// The `let`s of one block, as they are defined.
 struct Lets<'a> {
@@ -227,6 +227,7 @@ pub fn measurement(
     let mut lets = Lets::new(names, body);
     let mut seen: HashMap<String, Span> = HashMap::new();
     let (mut model, mut variance, mut gate, mut rows) = (None, None, None, None);
+    let mut bound = None;
     let mut ok = ty.is_some();
     for stmt in &body.stmts {
         let (key, sub, value) = match stmt {
@@ -256,6 +257,7 @@ pub fn measurement(
             "model" => lets.typed(value, diags).map(|m| model = Some(m)),
             "variance" => constant(value, names, diags).map(|v| variance = Some((v, value.span))),
             "gate" => positive_scalar(value, "the gate", names, diags).map(|g| gate = Some(g)),
+            "bound" => positive_scalar(value, "the bound", names, diags).map(|b| bound = Some(b)),
             _ => row_names(value, diags).map(|r| rows = Some((r, value.span))),
         };
         ok &= result.is_some();
@@ -308,6 +310,7 @@ pub fn measurement(
         model: model?,
         variance: variance?,
         gate,
+        bound,
         span: name.span,
     })
 }

@@ -146,7 +146,7 @@ pub struct Claim {
 ///   when the block has process noise; the estimate columns `<element>` and
 ///   `var_<element>` (`t` is the time column);
 /// - parameters: `Params::<name>`;
-/// - measurements: `Params::r_<m>`, `Params::gate_<m>`, and `Filter::update_<m>` when it
+/// - measurements: `Params::r_<m>`, `Params::gate_<m>`, `Params::bound_<m>`, and `Filter::update_<m>` when it
 ///   has more than one row;
 /// - rows (`<m>_<row>`, a scalar measurement's row is `<m>`): `Filter::update_<row>`,
 ///   `Row::<CamelRow>` and the row name itself.
@@ -217,6 +217,7 @@ fn measurement_claims(m: &crate::model::Measurement, span: Span, t: &mut Table) 
     let o = t.owner(format!("measurement `{}`", m.name), Some(span));
     t.claim(Space::ParamsField, format!("r_{}", m.name), o);
     t.claim(Space::ParamsField, format!("gate_{}", m.name), o);
+    t.claim(Space::ParamsField, format!("bound_{}", m.name), o);
     if m.rows.len() > 1 {
         t.claim(Space::FilterMethod, format!("update_{}", m.name), o);
     }

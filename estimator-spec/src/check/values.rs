@@ -160,6 +160,13 @@ pub fn fit_precision(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
                 std::slice::from_ref(g),
             ));
         }
+        if let Some(b) = &m.bound {
+            values.push((
+                format!("the bound of `{}`", m.name),
+                m.span,
+                std::slice::from_ref(b),
+            ));
+        }
     }
     for (what, span, data) in values {
         if let Some(v) = data.iter().find(|v| !fits_f32(**v)) {

@@ -409,6 +409,7 @@ fn measurement_value_and_errors() {
         model,
         variance: vec![1.0; ty.len()],
         gate: None,
+        bound: None,
         span: Span::default(),
     };
     m.measurements = vec![

@@ -330,6 +330,10 @@ impl EquivCase {
             view::set_param(&mut f, &format!("r_{}", meas.name), r)?;
             let gate = [gate.unwrap_or(f64::INFINITY)];
             view::set_param(&mut f, &format!("gate_{}", meas.name), &gate)?;
+            // The reference has no plausibility bound: the outliers these cases inject
+            // must reach the gate (the bound's own tests are `tests/interpreter.rs` and
+            // the runtime's).
+            view::set_param(&mut f, &format!("bound_{}", meas.name), &[f64::INFINITY])?;
         }
         Ok(f)
     }

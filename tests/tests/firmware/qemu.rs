@@ -84,8 +84,8 @@ pub struct Output {
     pub mag_steps: u64,
     pub gps_steps: u64,
     pub accepted: u64,
-    /// Non-finite, non-positive variance, gate, disabled.
-    pub rejected: [u64; 4],
+    /// Non-finite, non-positive variance, gate, disabled, out of range.
+    pub rejected: [u64; 5],
     pub x: Vec<f32>,
     pub pdiag: Vec<f32>,
     pub cost: BTreeMap<String, Cost>,
@@ -123,7 +123,7 @@ impl Output {
                 Some("mag_steps") => o.mag_steps = num(1),
                 Some("gps_steps") => o.gps_steps = num(1),
                 Some("accepted") => o.accepted = num(1),
-                Some("rejected") => o.rejected = [num(1), num(2), num(3), num(4)],
+                Some("rejected") => o.rejected = [num(1), num(2), num(3), num(4), num(5)],
                 Some("x") => {
                     x.insert(num(1), bits(2));
                 }

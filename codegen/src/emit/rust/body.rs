@@ -345,6 +345,10 @@ impl<'a> BodyPrinter<'a> {
             Cond::Greater(a, b) => {
                 format!("{} > {}", self.operand_in(a, SUM), self.operand_in(b, SUM))
             }
+            Cond::Outside(y, b) => {
+                let (y, b) = (self.operand_in(y, SUM), self.operand_in(b, ATOM));
+                format!("!({y} <= {b} && {y} >= -{b})")
+            }
             Cond::RowDisabled(row) => {
                 let v = super::module::row_variant(&self.lf.rows[*row].name);
                 format!("!self.rows.contains(Row::{v})")
@@ -482,6 +486,9 @@ impl<'a> BodyPrinter<'a> {
             Place::Param(ParamRef::Gate { measurement }) => {
                 format!("self.params.gate_{}", spec.measurements[measurement].name)
             }
+            Place::Param(ParamRef::Bound { measurement }) => {
+                format!("self.params.bound_{}", spec.measurements[measurement].name)
+            }
             Place::Input(k) => self.input(k),
             Place::Measured(k) => self.measured(k),
             Place::Dt => "dt".to_owned(),
@@ -576,6 +583,7 @@ pub(super) fn scalar_literal(v: f64, precision: Precision) -> TokenStream {
 fn reject_name(r: Reject) -> &'static str {
     match r {
         Reject::NonFiniteMeasurement => "NonFiniteMeasurement",
+        Reject::OutOfRange => "OutOfRange",
         Reject::NonPositiveVariance => "NonPositiveVariance",
         Reject::Gate => "Gate",
         Reject::Disabled => "Disabled",

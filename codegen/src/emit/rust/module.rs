@@ -449,6 +449,15 @@ impl<'a> Module<'a> {
             fields.extend(quote!(#[doc = #what] pub #gate: Scalar,));
             let g = self.scalar_lit(m.gate.unwrap_or(f64::INFINITY));
             defaults.extend(quote!(#gate: #g,));
+            field_names.push((format!("bound_{}", m.name), true));
+            let bound = format_ident!("bound_{}", m.name);
+            let what = format!(
+                "Plausibility bound of `{}`: a row is rejected as out of range when |y| exceeds it (infinity: no bound).",
+                m.name
+            );
+            fields.extend(quote!(#[doc = #what] pub #bound: Scalar,));
+            let b = self.scalar_lit(m.bound.unwrap_or(f64::INFINITY));
+            defaults.extend(quote!(#bound: #b,));
         }
         let n_params = k;
         let names: Vec<&str> = field_names.iter().map(|(n, _)| n.as_str()).collect();

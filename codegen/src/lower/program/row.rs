@@ -25,7 +25,7 @@ pub(super) fn build(
     style: RankOneStyle,
 ) -> Function {
     let mut fb = FnBuilder::new(lf, places);
-    let y = measured(&mut fb, 0, &[]);
+    let y = measured(&mut fb, 0, row.measurement, &[]);
     let gate = load_gate(&mut fb, row.measurement);
     let mut no_state = vec![None; lf.spec.state_len()];
     for step in &row.steps {
@@ -80,8 +80,14 @@ pub(super) fn build(
     fb.finish(name, FunctionKind::Row(row.index), doc)
 }
 
-/// The measured value `k` of the call; a non-finite one exits with `reject_values`.
-pub(super) fn measured(fb: &mut FnBuilder<'_>, k: usize, reject_values: &[Operand]) -> Operand {
+/// The measured value `k` of the call for a row of `measurement`; a non-finite one, or
+/// one outside the measurement's plausibility bound, exits with `reject_values`.
+pub(super) fn measured(
+    fb: &mut FnBuilder<'_>,
+    k: usize,
+    measurement: usize,
+    reject_values: &[Operand],
+) -> Operand {
     let y = fb.let_(
         LocalName::Indexed("y", k),
         Rhs::Load(Place::Measured(k)),
@@ -90,6 +96,16 @@ pub(super) fn measured(fb: &mut FnBuilder<'_>, k: usize, reject_values: &[Operan
     fb.guard(
         Cond::NotFinite(y),
         Exit::Reject(Reject::NonFiniteMeasurement),
+        reject_values.to_vec(),
+    );
+    let bound = fb.let_(
+        LocalName::Fixed("bound"),
+        Rhs::Load(Place::Param(ParamRef::Bound { measurement })),
+        Cost::Core,
+    );
+    fb.guard(
+        Cond::Outside(y, bound),
+        Exit::Reject(Reject::OutOfRange),
         reject_values.to_vec(),
     );
     y

@@ -116,7 +116,7 @@ fn fused_row(fb: &mut FnBuilder<'_>, r: usize, row: &RowFn, support: &[usize], e
         Exit::Reject(Reject::Disabled),
         zeros.clone(),
     );
-    let y = measured(fb, r, &zeros);
+    let y = measured(fb, r, row.measurement, &zeros);
     let gate = load_gate(fb, row.measurement);
     let mut no_state = vec![None; fb.lf.spec.state_len()];
     for step in &row.steps {
