@@ -12,6 +12,7 @@ pub mod model;
 pub mod parse;
 mod source;
 
+pub use check::generated_names::camel as row_variant_name;
 pub use diag::{Diagnostic, Diagnostics};
 mod check;
 

@@ -912,22 +912,7 @@ fn doc_attr(doc: &str) -> TokenStream {
     quote!(#(#[doc = #lines])*)
 }
 
-/// The `Row` variant of a row (`gyro_x` → `GyroX`).
+/// The `Row` variant of a row (`gyro_x` → `GyroX`), as the checker reserves it.
 pub(super) fn row_variant(name: &str) -> Ident {
-    let mut out = String::new();
-    let mut upper = true;
-    for c in name.chars() {
-        if c == '_' {
-            upper = true;
-        } else if upper {
-            out.extend(c.to_uppercase());
-            upper = false;
-        } else {
-            out.push(c);
-        }
-    }
-    if out.starts_with(|c: char| c.is_ascii_digit()) || out.is_empty() {
-        out.insert(0, 'R');
-    }
-    format_ident!("{}", out)
+    format_ident!("{}", estimator_spec::row_variant_name(name))
 }
