@@ -410,16 +410,18 @@ fn bump(c: &Cell<(usize, usize)>, checked: bool) {
 
 #[test]
 fn graph_matches_trees_duals_and_programs() {
-    // A fixed seed: CI runs the same 1,000 cases every time. (A run with a fresh random
-    // seed failed once in about 30 on 2026-12-15, message not captured: see the closing
-    // note of that session; `PROPTEST_RNG_SEED` does not apply to a runner built here.)
-    let mut runner = TestRunner::new_with_rng(
-        ProptestConfig {
-            failure_persistence: None,
-            ..ProptestConfig::with_cases(1000)
-        },
-        TestRng::deterministic_rng(RngAlgorithm::ChaCha),
-    );
+    // A fixed seed: CI runs the same 1,000 cases every time. `SYM_PROPS_RANDOM=1` draws a
+    // fresh seed instead (a run with a fresh seed failed once in about 30 on 2026-12-15:
+    // see that session's closing note).
+    let config = ProptestConfig {
+        failure_persistence: None,
+        ..ProptestConfig::with_cases(1000)
+    };
+    let mut runner = if std::env::var_os("SYM_PROPS_RANDOM").is_some() {
+        TestRunner::new(config)
+    } else {
+        TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha))
+    };
     let tally = Tally::default();
     let strategy = (
         prop::collection::vec(tree(), 1..6),
