@@ -93,3 +93,59 @@ pub fn renormalize<S: Scalar>(x: &mut [S], blocks: &[(usize, usize)]) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renormalize_scales_to_unit_norm_and_leaves_a_zero_block_alone() {
+        let mut x = [3.0f64, 4.0, 0.0, 0.0, 7.0];
+        // (0, 2): scaled by 1/5 (a product by the reciprocal, as the unrolled code does);
+        // (2, 2): zero norm, left alone; (4, 9): past the end, ignored.
+        renormalize(&mut x, &[(0, 2), (2, 2), (4, 9)]);
+        let inv = 1.0 / 5.0;
+        assert_eq!(x, [3.0 * inv, 4.0 * inv, 0.0, 0.0, 7.0]);
+    }
+
+    #[test]
+    fn masked_correction_skips_inhibited_states_and_their_block() {
+        // Two states, dense: slots (0,0), (0,1), (1,1).
+        let layout = Layout {
+            row: &[0, 0, 1],
+            col: &[0, 1, 1],
+            row_end: Some(&[2, 2]),
+        };
+        let (u, nu_over_s, inv_s) = ([2.0f64, 1.0], 0.5, 0.25);
+        let mut k = [0.0; 2];
+        let mut x = [10.0, 20.0];
+        let mut p = [4.0, 1.0, 3.0];
+        correct_masked(
+            &mut x,
+            &mut p,
+            layout,
+            &u,
+            &mut k,
+            nu_over_s,
+            inv_s,
+            &[0],
+            &[],
+        );
+        // x += u ν/s; P −= u uᵀ/s.
+        assert_eq!((x, p), ([11.0, 20.5], [3.0, 0.5, 2.75]));
+        let (mut x, mut p) = ([10.0, 20.0], [4.0, 1.0, 3.0]);
+        correct_masked(
+            &mut x,
+            &mut p,
+            layout,
+            &u,
+            &mut k,
+            nu_over_s,
+            inv_s,
+            &[0b10],
+            &[],
+        );
+        // State 1 frozen: its value and P[1][1] stay, the cross term is corrected.
+        assert_eq!((x, p), ([11.0, 20.0], [3.0, 0.5, 3.0]));
+    }
+}

@@ -124,3 +124,50 @@ impl<const N: usize, const W: usize> Schedule<N, W> {
         mask
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_n_sets_exactly_the_first_n_bits_across_words() {
+        for n in [0, 1, 63, 64, 65, 127, 128] {
+            let m = Mask::<2>::first(n);
+            for i in 0..130 {
+                assert_eq!(m.contains(i), i < n.min(128), "n = {n}, i = {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn out_of_range_indices_change_nothing() {
+        let mut m = Mask::<1>::NONE;
+        m.insert(64usize);
+        m.set(1000usize, true);
+        assert!(m.is_empty());
+        m.insert_range(62, 5);
+        assert_eq!(m.bits, [3 << 62]);
+        m.remove(63usize);
+        assert_eq!(m.bits, [1 << 62]);
+    }
+
+    #[test]
+    fn schedules_decimate_with_phases() {
+        let mut s = Schedule::<3, 1>::default();
+        s.every = [3, 3, 0];
+        s.phase = [0, 1, 0];
+        let due: [[bool; 3]; 4] =
+            [0, 1, 2, 3].map(|t| [0usize, 1, 2].map(|r| s.due(t).contains(r)));
+        // Row 0 at ticks 0 and 3, row 1 where (t + 1) % 3 == 0, row 2 never.
+        assert_eq!(
+            due,
+            [
+                [true, false, false],
+                [false, false, false],
+                [false, true, false],
+                [true, false, false]
+            ]
+        );
+        assert!(!s.is_due(7, 0));
+    }
+}
