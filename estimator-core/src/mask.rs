@@ -153,9 +153,10 @@ mod tests {
 
     #[test]
     fn schedules_decimate_with_phases() {
-        let mut s = Schedule::<3, 1>::default();
-        s.every = [3, 3, 0];
-        s.phase = [0, 1, 0];
+        let s = Schedule::<3, 1> {
+            every: [3, 3, 0],
+            phase: [0, 1, 0],
+        };
         let due: [[bool; 3]; 4] =
             [0, 1, 2, 3].map(|t| [0usize, 1, 2].map(|r| s.due(t).contains(r)));
         // Row 0 at ticks 0 and 3, row 1 where (t + 1) % 3 == 0, row 2 never.
