@@ -131,41 +131,42 @@ pub(super) fn compile<S: Scalar>(
 
 /// Whether every register `op` (and the ops nested in it) names is below `len`.
 fn op_registers_below(op: &Op, len: usize) -> bool {
-    let ok = |r: &Reg| (*r as usize) < len;
-    let test_ok = |t: &Test| match t {
-        Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => ok(a),
-        Test::Greater(a, b) | Test::Outside(a, b) => ok(a) && ok(b),
-        Test::RowDisabled(_) | Test::Inhibiting => true,
-    };
-    let all = |ops: &[Op]| ops.iter().all(|o| op_registers_below(o, len));
+    reads(op)
+        .into_iter()
+        .chain(writes(op))
+        .all(|r| (r as usize) < len)
+        && nested(op)
+            .into_iter()
+            .all(|list| list.iter().all(|o| op_registers_below(o, len)))
+}
+
+/// The registers one op writes itself (a scope's outputs included).
+fn writes(op: &Op) -> Vec<Reg> {
     match op {
-        Op::Load(d, _) => ok(d),
-        Op::Copy(d, a) | Op::Neg(d, a) | Op::Call(_, d, a) => ok(d) && ok(a),
-        Op::Add(d, a, b) | Op::Sub(d, a, b) | Op::Mul(d, a, b) | Op::Div(d, a, b) => {
-            ok(d) && ok(a) && ok(b)
-        }
-        Op::Select(s) => ok(&s.0) && test_ok(&s.1) && ok(&s.2) && ok(&s.3),
-        Op::StoreState(_, a)
-        | Op::StoreCov(_, a)
-        | Op::UpdateState(_, _, a)
-        | Op::UpdateCov(_, _, a) => ok(a),
-        Op::Block(inner) => all(inner),
-        Op::If(b) => test_ok(&b.0) && all(&b.1) && all(&b.2),
-        Op::Exit(e) => {
-            let (r, values) = (&e.result, &e.values);
-            let result_ok = match r {
-                Ok((nu, s)) => ok(nu) && ok(s),
-                Err(_) => true,
-            };
-            result_ok && values.iter().all(ok)
-        }
-        Op::RowScope(r) => r.outputs.iter().all(ok) && all(&r.body),
-        Op::CallRow { .. } => true,
-        Op::MulAdd(d, a, b, c) | Op::SubMul(d, a, b, c) | Op::MulSub(d, a, b, c) => {
-            ok(d) && ok(a) && ok(b) && ok(c)
-        }
-        Op::UpdateCovSubMul(_, a, b) => ok(a) && ok(b),
-        Op::Masked(m) => m.u.iter().all(ok) && ok(&m.nu_over_s) && ok(&m.inv_s),
+        Op::Load(d, _)
+        | Op::Copy(d, _)
+        | Op::Neg(d, _)
+        | Op::Call(_, d, _)
+        | Op::Add(d, ..)
+        | Op::Sub(d, ..)
+        | Op::Mul(d, ..)
+        | Op::Div(d, ..)
+        | Op::MulAdd(d, ..)
+        | Op::SubMul(d, ..)
+        | Op::MulSub(d, ..) => vec![*d],
+        Op::Select(s) => vec![s.0],
+        Op::RowScope(r) => r.outputs.clone(),
+        _ => Vec::new(),
+    }
+}
+
+/// The op lists nested in one op.
+fn nested(op: &Op) -> Vec<&[Op]> {
+    match op {
+        Op::Block(inner) => vec![&inner[..]],
+        Op::If(b) => vec![&b.1[..], &b.2[..]],
+        Op::RowScope(r) => vec![&r.body[..]],
+        _ => Vec::new(),
     }
 }
 
@@ -313,14 +314,8 @@ fn count_reads(ops: &[Op], uses: &mut [u32]) {
                 *u += 1;
             }
         }
-        match op {
-            Op::If(b) => {
-                count_reads(&b.1, uses);
-                count_reads(&b.2, uses);
-            }
-            Op::Block(inner) => count_reads(inner, uses),
-            Op::RowScope(r) => count_reads(&r.body, uses),
-            _ => {}
+        for list in nested(op) {
+            count_reads(list, uses);
         }
     }
 }

@@ -15,7 +15,9 @@ use quote::quote;
 
 use super::names::Namer;
 use super::Precision;
-use crate::ir::{BinOp, Cond, Exit, Function, FunctionKind, Local, Operand, Place, Rhs, Stmt};
+use crate::ir::{
+    BinOp, Cond, Exit, FilterIr, Function, FunctionKind, Local, Operand, Place, Rhs, Stmt,
+};
 use crate::ir::{ParamRef, Reject};
 use crate::lower::LoweredFilter;
 use crate::sym::Func;
@@ -36,17 +38,19 @@ fn precedence(op: BinOp) -> u8 {
 }
 
 /// Where an [`Stmt::Exit`] goes.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 enum ExitTo {
     /// `return` from a row function.
     Return,
-    /// `break 'row<slot>` out of a vector update's row scope.
-    RowScope(usize),
+    /// `break 'row<slot>` out of a vector update's row scope, whose outputs come in
+    /// groups of these lengths.
+    RowScope(usize, Vec<usize>),
 }
 
 /// Prints the statements of one function.
 pub(super) struct BodyPrinter<'a> {
     pub(super) lf: &'a LoweredFilter,
+    ir: &'a FilterIr,
     pub(super) precision: Precision,
     f: &'a Function,
     names: Vec<String>,
@@ -65,6 +69,7 @@ pub(super) struct BodyPrinter<'a> {
 impl<'a> BodyPrinter<'a> {
     pub(super) fn new(
         lf: &'a LoweredFilter,
+        ir: &'a FilterIr,
         namer: &'a Namer,
         precision: Precision,
         f: &'a Function,
@@ -72,6 +77,7 @@ impl<'a> BodyPrinter<'a> {
         let names = unique_names(f.locals.iter().map(|n| namer.local(n, lf)).collect());
         let mut p = BodyPrinter {
             lf,
+            ir,
             precision,
             f,
             names,
@@ -126,13 +132,13 @@ impl<'a> BodyPrinter<'a> {
     fn scan(&mut self, list: &[Stmt], pos: &mut usize) {
         for stmt in list {
             *pos += 1;
-            for o in stmt_operands(stmt) {
+            for o in stmt.operands() {
                 if let Operand::Local(l) = o {
                     self.uses[l.index()] += 1;
                     self.last_use[l.index()] = self.last_use[l.index()].max(*pos);
                 }
             }
-            for inner in nested(stmt) {
+            for inner in stmt.nested() {
                 self.scan(inner, pos);
             }
         }
@@ -269,9 +275,8 @@ impl<'a> BodyPrinter<'a> {
             return;
         }
         let value = self.rhs(rhs);
-        let read_next = next.is_some_and(|n| {
-            stmt_operands(n).contains(&Operand::Local(dst)) && nested(n).is_empty()
-        });
+        let read_next = next
+            .is_some_and(|n| n.operands().contains(&Operand::Local(dst)) && n.nested().is_empty());
         if let (Rhs::Binary(op, ..), 1, true) = (rhs, self.uses[dst.index()], read_next) {
             self.inline.insert(dst, (value, precedence(*op)));
             return;
@@ -365,11 +370,11 @@ impl<'a> BodyPrinter<'a> {
             }
             Exit::Reject(r) => format!("Err(Reject::{})", reject_name(*r)),
         };
-        match *self.exit_to.last().unwrap_or(&ExitTo::Return) {
+        match self.exit_to.last().cloned().unwrap_or(ExitTo::Return) {
             ExitTo::Return if tail => self.line(&result),
             ExitTo::Return => self.line(&format!("return {result};")),
-            ExitTo::RowScope(slot) => {
-                let value = self.scope_value(result, values, slot);
+            ExitTo::RowScope(slot, groups) => {
+                let value = self.scope_value(result, values, &groups);
                 if tail {
                     self.line(&value);
                 } else {
@@ -379,12 +384,11 @@ impl<'a> BodyPrinter<'a> {
         }
     }
 
-    /// `(result, [u…], [k…])` for the row scope `slot` (its output groups).
-    fn scope_value(&mut self, result: String, values: &[Operand], slot: usize) -> String {
-        let groups = self.scope_groups(slot);
+    /// `(result, [u…], [k…])`: a row scope's value, its outputs in `groups`.
+    fn scope_value(&mut self, result: String, values: &[Operand], groups: &[usize]) -> String {
         let mut parts = vec![result];
         let mut rest = values;
-        for len in groups {
+        for &len in groups {
             let (group, tail) = rest.split_at(len.min(rest.len()));
             rest = tail;
             if group.iter().all(|o| *o == Operand::Const(0.0)) {
@@ -395,18 +399,6 @@ impl<'a> BodyPrinter<'a> {
             }
         }
         format!("({})", parts.join(", "))
-    }
-
-    fn scope_groups(&self, slot: usize) -> Vec<usize> {
-        fn find(list: &[Stmt], slot: usize) -> Option<Vec<usize>> {
-            list.iter().find_map(|s| match s {
-                Stmt::RowScope {
-                    slot: k, groups, ..
-                } if *k == slot => Some(groups.clone()),
-                other => nested(other).into_iter().find_map(|l| find(l, slot)),
-            })
-        }
-        find(&self.f.body, slot).unwrap_or_default()
     }
 
     fn row_scope(&mut self, slot: usize, outputs: &[Local], groups: &[usize], body: &[Stmt]) {
@@ -430,7 +422,7 @@ impl<'a> BodyPrinter<'a> {
         }
         self.depth -= 1;
         let head = format!("): ({}) = 'row{slot}: ", types.join(", "));
-        self.exit_to.push(ExitTo::RowScope(slot));
+        self.exit_to.push(ExitTo::RowScope(slot, groups.to_vec()));
         self.nest(&head, "};", |p| p.list(body, true));
         self.exit_to.pop();
         self.line(&format!("results[{slot}] = result{slot};"));
@@ -440,7 +432,7 @@ impl<'a> BodyPrinter<'a> {
         let r = &self.lf.rows[row];
         let v = super::module::row_variant(&r.name);
         let y = self.measured(slot);
-        let call = if self.lf.row_reads_inputs(r) {
+        let call = if self.ir.rows[row].reads_inputs {
             format!("self.update_{}({y}, inputs)", r.name)
         } else {
             format!("self.update_{}({y})", r.name)
@@ -588,14 +580,6 @@ fn reject_name(r: Reject) -> &'static str {
         Reject::Gate => "Gate",
         Reject::Disabled => "Disabled",
     }
-}
-
-fn stmt_operands(stmt: &Stmt) -> Vec<Operand> {
-    stmt.operands()
-}
-
-fn nested(stmt: &Stmt) -> Vec<&[Stmt]> {
-    stmt.nested()
 }
 
 /// The locals a list binds for the statements after it.

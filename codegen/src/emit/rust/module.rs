@@ -649,7 +649,7 @@ impl<'a> Module<'a> {
     pub(super) fn bodies(&self) -> Vec<String> {
         self.ir
             .functions()
-            .map(|f| BodyPrinter::new(self.lf, &self.namer, self.precision, f).body())
+            .map(|f| BodyPrinter::new(self.lf, self.ir, &self.namer, self.precision, f).body())
             .collect()
     }
 
@@ -718,14 +718,14 @@ impl<'a> Module<'a> {
             .map(|r| {
                 let v = row_variant(&r.name);
                 let f = format_ident!("update_{}", r.name);
-                if self.lf.row_reads_inputs(r) {
+                if self.ir.rows[r.index].reads_inputs {
                     quote!(Row::#v => self.#f(y, inputs),)
                 } else {
                     quote!(Row::#v => self.#f(y),)
                 }
             })
             .collect();
-        let inputs = if self.lf.rows.iter().any(|r| self.lf.row_reads_inputs(r)) {
+        let inputs = if self.ir.rows.iter().any(|f| f.reads_inputs) {
             quote!(inputs)
         } else {
             quote!(_inputs)
@@ -748,7 +748,7 @@ impl<'a> Module<'a> {
     /// vector update (or its one row function).
     fn measurement_dispatch_fn(&self) -> TokenStream {
         let lf = self.lf;
-        let any_inputs = lf.rows.iter().any(|r| lf.row_reads_inputs(r));
+        let any_inputs = self.ir.rows.iter().any(|f| f.reads_inputs);
         let inputs_arg = if any_inputs {
             quote!(inputs)
         } else {
@@ -762,7 +762,7 @@ impl<'a> Module<'a> {
             .map(|(m, meas)| {
                 let rows = &lf.rows[meas.first_row..meas.first_row + meas.rows];
                 let index = Literal::usize_unsuffixed(m);
-                let pass = if rows.iter().any(|r| lf.row_reads_inputs(r)) {
+                let pass = if rows.iter().any(|r| self.ir.rows[r.index].reads_inputs) {
                     quote!(, inputs)
                 } else {
                     quote!()

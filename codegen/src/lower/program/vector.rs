@@ -71,6 +71,7 @@ pub(super) fn build(
         },
         doc,
     );
+    // A row that reads inputs makes its vector update take them too.
     f.reads_inputs |= rows.iter().any(|r| lf.row_reads_inputs(r));
     f
 }
