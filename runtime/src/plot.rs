@@ -1,8 +1,10 @@
 //! PNG figures of a run, like the report's: attitude quaternion, body rates, gyro drifts
 //! (biases), variances (log10 of the diagonal of P), and for calibration filters the gyro
 //! gains and misalignments (`s_g`) and the accelerometer misalignments (`l_a`); the
-//! estimate against the truth where one is given. Drawn with `plotters`' bitmap backend;
-//! text with `ab_glyph` and the DejaVu Sans font of the `dejavu` crate (no system fonts).
+//! estimate against the truth where one is given. Drawn with `plotters`' bitmap backend
+//! into an RGB buffer, written with the `png` encoder (plotters' own encoder would pull in
+//! the whole `image` crate, JPEG decoding included, for this one format); text with
+//! `ab_glyph` and the DejaVu Sans font of the `dejavu` crate (no system fonts).
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -166,8 +168,34 @@ fn clip(
 fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", file.display());
     let n = fig.columns.len();
-    let height = (180 * n + 60) as u32;
-    let root = BitMapBackend::new(file, (1000, height)).into_drawing_area();
+    let (width, height) = (1000u32, (180 * n + 60) as u32);
+    let mut rgb = vec![0u8; 3 * width as usize * height as usize];
+    render(fig, est, truth, &mut rgb, (width, height)).map_err(|e| err(&e))?;
+    write_png(file, &rgb, (width, height)).map_err(|e| err(&e))
+}
+
+/// Writes an 8-bit RGB image as a PNG file.
+fn write_png(file: &Path, rgb: &[u8], (width, height): (u32, u32)) -> Result<(), String> {
+    let out = std::io::BufWriter::new(std::fs::File::create(file).map_err(|e| e.to_string())?);
+    let mut encoder = png::Encoder::new(out, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())
+}
+
+/// Draws the figure's panels into an RGB buffer of the given size.
+fn render(
+    fig: &Figure,
+    est: &Table,
+    truth: Option<&Table>,
+    rgb: &mut [u8],
+    size: (u32, u32),
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    let n = fig.columns.len();
+    let root = BitMapBackend::with_buffer(rgb, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let root = root
         .titled(fig.title, ("sans-serif", 22))
