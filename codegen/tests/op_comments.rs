@@ -4,7 +4,9 @@
 //! renormalisation and check counts added up. The 28-, 34- and 40-state specs, whose rows
 //! use the looped correction by default (its ops live in a shared helper, not in the
 //! row's body), are emitted with the correction unrolled: the comment counts the same
-//! arithmetic either way.
+//! arithmetic either way. The comment counts the nominal path, no state inhibited: a
+//! vector update's inhibited-state branch (each row's gain, then the shared correction)
+//! is left out of the count.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -55,6 +57,30 @@ fn count(body: &str) -> BTreeMap<&'static str, usize> {
     c
 }
 
+/// `body` without the branch taken while states are inhibited (`if !self.inhibit.is_empty()
+/// { … } else {`, up to its matching brace); the rows' own branch holds no arithmetic.
+fn nominal_path(body: &str) -> String {
+    const HEAD: &str = "if !self.inhibit.is_empty() {";
+    let Some(start) = body.find(HEAD) else {
+        return body.to_owned();
+    };
+    let mut depth = 0usize;
+    for (i, ch) in body[start..].char_indices() {
+        match ch {
+            '{' => depth += 1,
+            '}' => {
+                depth -= 1;
+                if depth == 0 {
+                    let end = start + i + 1;
+                    return format!("{}{}", &body[..start], nominal_path(&body[end..]));
+                }
+            }
+            _ => {}
+        }
+    }
+    body.to_owned()
+}
+
 /// The sum of every `N kind` of an `Ops:` comment (core, renormalisation, checks).
 fn claimed(doc: &str) -> BTreeMap<&'static str, usize> {
     let mut c: BTreeMap<&'static str, usize> = ["mul", "add", "div", "neg"]
@@ -95,7 +121,7 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
                 .collect();
             let end = rest[fn_at..].find("\n    }\n").expect("the function's end") + fn_at;
             let body = &rest[fn_at..end];
-            let got = count(body);
+            let got = count(&nominal_path(body));
             let want = claimed(&doc_line["/// Ops: ".len()..]);
             assert_eq!(
                 got, want,

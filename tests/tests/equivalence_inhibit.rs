@@ -11,7 +11,7 @@
 //! inhibition path once broke exactly this).
 
 use estimator_core::{Filter, Reject};
-use estimator_tests::harness::cases::{measurement, spec_for};
+use estimator_tests::harness::cases::{frozen_states, measurement, spec_for};
 use estimator_tests::harness::compare::{cov_deviation, filter_deviation};
 use estimator_tests::harness::view::{self, precision, round, unit_roundoff};
 use estimator_tests::harness::{EquivCase, Tolerance};
@@ -23,24 +23,6 @@ const CASES: u64 = 40;
 /// Same argument as the plain equivalence bounds: evaluation order only.
 const TOL_F64: Tolerance = Tolerance(1e-9);
 const TOL_F32: Tolerance = Tolerance(1e-4);
-
-/// A frozen set: one whole state block chosen by the seed, plus each other state with
-/// probability 1/4, never everything.
-fn frozen_states(model: &estimator_spec::model::Estimator, rng: &mut StdRng) -> Vec<usize> {
-    let n = model.state_len();
-    let block = &model.states[rng.random_range(0..model.states.len())];
-    let mut frozen: Vec<usize> = (block.offset..block.offset + block.len()).collect();
-    for i in 0..n {
-        if !frozen.contains(&i) && rng.random_range(0..4) == 0 {
-            frozen.push(i);
-        }
-    }
-    frozen.sort_unstable();
-    if frozen.len() == n {
-        frozen.pop();
-    }
-    frozen
-}
 
 fn check_inhibited_rows<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
     let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));

@@ -6,10 +6,12 @@
 //! against P less the earlier rows' pending corrections, P corrected once at the end), so
 //! this is the test of that algebra: same verdicts row by row, same state, same P. The
 //! cases cover a row rejected in the middle of the vector (a non-finite value, a gate
-//! failure) and a row switched off, which the later rows must not see.
+//! failure) and a row switched off, which the later rows must not see; and every other
+//! case with states inhibited (frozen in the reference too), where the vector update
+//! corrects row by row through the shared masked correction.
 
 use estimator_core::{Filter, Reject};
-use estimator_tests::harness::cases::{measurement, spec_for};
+use estimator_tests::harness::cases::{frozen_states, measurement, spec_for};
 use estimator_tests::harness::compare::filter_deviation;
 use estimator_tests::harness::view::{self, precision, reject_of_reference, round};
 use estimator_tests::harness::{Deviation, EquivCase, RowRef, Tolerance, Verdict};
@@ -60,6 +62,16 @@ fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
             let mut gen = case
                 .load(fresh, &model, &pattern)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let mut rng = StdRng::seed_from_u64(case_seed);
+            let frozen = if seed % 2 == 1 {
+                frozen_states(&model, &mut rng)
+            } else {
+                Vec::new()
+            };
+            reference.inhibit = (0..model.state_len())
+                .map(|i| frozen.contains(&i))
+                .collect();
+            view::set_inhibited_states(&mut gen, &frozen);
             let mut gate = case.gate[m];
             if let Middle::Outlier = middle {
                 gate = Some(9.0);
@@ -70,7 +82,6 @@ fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
                 view::set_row(&mut gen, first + 1, false).unwrap_or_else(|e| panic!("{e}"));
             }
             // The vector sample: every row measured at the prior state.
-            let mut rng = StdRng::seed_from_u64(case_seed);
             let mut y: Vec<f64> = (0..len)
                 .map(|k| {
                     let row = rows[first + k];
@@ -90,7 +101,7 @@ fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
                 _ => {}
             }
             let what = format!(
-                "{name} {} {meas_name} seed {case_seed} ({middle:?})",
+                "{name} {} {meas_name} seed {case_seed} ({middle:?}, frozen {frozen:?})",
                 precision(fresh)
             );
             // The reference: the rows one after the other.

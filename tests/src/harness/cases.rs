@@ -339,8 +339,24 @@ impl EquivCase {
     }
 }
 
-/// A measurement of `row` near the reference's prediction: `h(x) + √r·u`, `u` uniform in
-/// [-1, 1] (so ν² ≤ r < s and any gate γ ≥ 1 passes).
+/// A frozen set: one whole state block chosen by the seed, plus each other state with
+/// probability 1/4, never everything.
+pub fn frozen_states(model: &Estimator, rng: &mut StdRng) -> Vec<usize> {
+    let n = model.state_len();
+    let block = &model.states[rng.random_range(0..model.states.len())];
+    let mut frozen: Vec<usize> = (block.offset..block.offset + block.len()).collect();
+    for i in 0..n {
+        if !frozen.contains(&i) && rng.random_range(0..4) == 0 {
+            frozen.push(i);
+        }
+    }
+    frozen.sort_unstable();
+    if frozen.len() == n {
+        frozen.pop();
+    }
+    frozen
+}
+
 pub fn measurement(
     ekf: &ReferenceEkf,
     row: RowRef,

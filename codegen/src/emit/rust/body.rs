@@ -4,7 +4,7 @@
 //!
 //! A local read once, by the next statement of its list, is written into that statement
 //! (`self.cov.p[4] -= u1 * k3;`) — a pure operation moved to where it is read computes the
-//! same bits. Long lists are split into blocks of [`CHUNK`] statements returning the
+//! same bits. Long lists are split into blocks of [`CHUNK`] `let`s returning the
 //! locals read after them: rustc nests one debug scope per `let`, and thousands in a row
 //! overflowed its debug-info emission for the 40-state filter.
 
@@ -146,10 +146,10 @@ impl<'a> BodyPrinter<'a> {
 
     /// A statement list; `tail` when its last [`Stmt::Exit`] is the value of the list.
     fn list(&mut self, list: &[Stmt], tail: bool) {
-        if list.len() <= CHUNK {
+        let chunks = self.chunks(list);
+        if chunks.len() == 1 {
             return self.run(list, tail);
         }
-        let chunks: Vec<&[Stmt]> = list.chunks(CHUNK).collect();
         let last = chunks.len() - 1;
         for (c, chunk) in chunks.into_iter().enumerate() {
             if c == last {
@@ -182,6 +182,42 @@ impl<'a> BodyPrinter<'a> {
                 self.line("};");
             }
         }
+    }
+
+    /// `list` cut after every [`CHUNK`]th statement that prints a `let` (statements that
+    /// bind nothing, like the covariance updates, do not open debug scopes).
+    fn chunks<'s>(&self, list: &'s [Stmt]) -> Vec<&'s [Stmt]> {
+        let mut chunks = Vec::new();
+        let (mut start, mut lets) = (0, 0);
+        for (k, stmt) in list.iter().enumerate() {
+            lets += usize::from(self.prints_let(stmt, list.get(k + 1)));
+            if lets == CHUNK {
+                chunks.push(&list[start..=k]);
+                (start, lets) = (k + 1, 0);
+            }
+        }
+        if start < list.len() || chunks.is_empty() {
+            chunks.push(&list[start..]);
+        }
+        chunks
+    }
+
+    /// Whether `stmt`, followed by `next`, is printed as a `let`.
+    fn prints_let(&self, stmt: &Stmt, next: Option<&Stmt>) -> bool {
+        match stmt {
+            Stmt::Let { dst, rhs, .. } => {
+                alias(rhs).is_none() && !self.inlined_into_next(*dst, rhs, next)
+            }
+            Stmt::RowScope { .. } => true,
+            _ => false,
+        }
+    }
+
+    /// A product or sum read once, by the next statement, is written into it.
+    fn inlined_into_next(&self, dst: Local, rhs: &Rhs, next: Option<&Stmt>) -> bool {
+        let read_next = next
+            .is_some_and(|n| n.operands().contains(&Operand::Local(dst)) && n.nested().is_empty());
+        matches!(rhs, Rhs::Binary(..)) && self.uses[dst.index()] == 1 && read_next
     }
 
     fn run(&mut self, list: &[Stmt], tail: bool) {
@@ -265,19 +301,16 @@ impl<'a> BodyPrinter<'a> {
     }
 
     fn let_(&mut self, dst: Local, rhs: &Rhs, next: Option<&Stmt>) {
-        let alias = match rhs {
-            Rhs::Load(Place::Measured(k)) => Some(self.measured(*k)),
-            Rhs::Load(Place::Dt) => Some("dt".to_owned()),
-            _ => None,
-        };
-        if let Some(alias) = alias {
+        if let Some(alias) = alias(rhs) {
+            let alias = match alias {
+                Alias::Measured(k) => self.measured(k),
+                Alias::Dt => "dt".to_owned(),
+            };
             self.inline.insert(dst, (alias, ATOM));
             return;
         }
         let value = self.rhs(rhs);
-        let read_next = next
-            .is_some_and(|n| n.operands().contains(&Operand::Local(dst)) && n.nested().is_empty());
-        if let (Rhs::Binary(op, ..), 1, true) = (rhs, self.uses[dst.index()], read_next) {
+        if let (Rhs::Binary(op, ..), true) = (rhs, self.inlined_into_next(dst, rhs, next)) {
             self.inline.insert(dst, (value, precedence(*op)));
             return;
         }
@@ -384,8 +417,12 @@ impl<'a> BodyPrinter<'a> {
         }
     }
 
-    /// `(result, [u…], [k…])`: a row scope's value, its outputs in `groups`.
+    /// `(result, [u…], [k…])`: a row scope's value, its outputs in `groups` (the bare
+    /// result when it has none).
     fn scope_value(&mut self, result: String, values: &[Operand], groups: &[usize]) -> String {
+        if groups.is_empty() {
+            return result;
+        }
         let mut parts = vec![result];
         let mut rest = values;
         for &len in groups {
@@ -402,6 +439,24 @@ impl<'a> BodyPrinter<'a> {
     }
 
     fn row_scope(&mut self, slot: usize, outputs: &[Local], groups: &[usize], body: &[Stmt]) {
+        self.exit_to.push(ExitTo::RowScope(slot, groups.to_vec()));
+        if groups.is_empty() {
+            let head = format!("results[{slot}] = 'row{slot}: ");
+            self.nest(&head, "};", |p| p.list(body, true));
+        } else {
+            self.row_scope_with_outputs(slot, outputs, groups, body);
+        }
+        self.exit_to.pop();
+    }
+
+    /// `let (result, [u…], [k…]) = 'row: { … };`, then the result into `results`.
+    fn row_scope_with_outputs(
+        &mut self,
+        slot: usize,
+        outputs: &[Local],
+        groups: &[usize],
+        body: &[Stmt],
+    ) {
         let mut patterns = vec![format!("result{slot}")];
         let mut types = vec!["Result<Innovation, Reject>".to_owned()];
         let mut rest = outputs;
@@ -422,9 +477,7 @@ impl<'a> BodyPrinter<'a> {
         }
         self.depth -= 1;
         let head = format!("): ({}) = 'row{slot}: ", types.join(", "));
-        self.exit_to.push(ExitTo::RowScope(slot, groups.to_vec()));
         self.nest(&head, "};", |p| p.list(body, true));
-        self.exit_to.pop();
         self.line(&format!("results[{slot}] = result{slot};"));
     }
 
@@ -583,6 +636,20 @@ fn reject_name(r: Reject) -> &'static str {
 }
 
 /// The locals a list binds for the statements after it.
+/// A load printed as an expression wherever it is read, never bound.
+enum Alias {
+    Measured(usize),
+    Dt,
+}
+
+fn alias(rhs: &Rhs) -> Option<Alias> {
+    match rhs {
+        Rhs::Load(Place::Measured(k)) => Some(Alias::Measured(*k)),
+        Rhs::Load(Place::Dt) => Some(Alias::Dt),
+        _ => None,
+    }
+}
+
 fn defined(list: &[Stmt]) -> Vec<Local> {
     let mut out = Vec::new();
     for stmt in list {

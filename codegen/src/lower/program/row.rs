@@ -25,24 +25,9 @@ pub(super) fn build(
     style: RankOneStyle,
 ) -> Function {
     let mut fb = FnBuilder::new(lf, places);
-    let y = measured(&mut fb, 0, row.measurement, &[]);
-    let gate = load_gate(&mut fb, row.measurement);
-    let mut no_state = vec![None; lf.spec.state_len()];
-    for step in &row.steps {
-        fb.step(step, &mut no_state);
-    }
-    let h = fb.symbol(row.h);
-    let s = fb.symbol(row.s);
-    let acc = checks(&mut fb, y, h, s, gate, &[]);
-    let u: Vec<Operand> = row.u.iter().map(|&(_, sym)| fb.symbol(sym)).collect();
+    let (acc, u) = gain(&mut fb, 0, row);
     let looped = style.looped(row.rank_one.len());
-    let accept = Stmt::Exit {
-        exit: Exit::Accept {
-            nu: acc.nu,
-            s: acc.s,
-        },
-        values: Vec::new(),
-    };
+    let accept = accept(&acc);
     if looped {
         fb.push(masked(lf, row, &u, &acc));
     } else {
@@ -78,6 +63,54 @@ pub(super) fn build(
     );
     let name = format!("update_{}", row.name);
     fb.finish(name, FunctionKind::Row(row.index), doc)
+}
+
+/// Measured value `slot` of the call, `h`, the H entries, `u = P Hᵀ` and `s`, and the
+/// checks (rejects exit with no values).
+fn gain(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) -> (Accepted, Vec<Operand>) {
+    let y = measured(fb, slot, row.measurement, &[]);
+    let gate = load_gate(fb, row.measurement);
+    let mut no_state = vec![None; fb.lf.spec.state_len()];
+    for step in &row.steps {
+        fb.step(step, &mut no_state);
+    }
+    let h = fb.symbol(row.h);
+    let s = fb.symbol(row.s);
+    let acc = checks(fb, y, h, s, gate, &[]);
+    let u: Vec<Operand> = row.u.iter().map(|&(_, sym)| fb.symbol(sym)).collect();
+    (acc, u)
+}
+
+fn accept(acc: &Accepted) -> Stmt {
+    Stmt::Exit {
+        exit: Exit::Accept {
+            nu: acc.nu,
+            s: acc.s,
+        },
+        values: Vec::new(),
+    }
+}
+
+/// Row `row` as call slot `slot` of a vector update while states are inhibited: what its
+/// own function does then (the shared correction), in a scope of the caller — the
+/// caller knows states are inhibited, so the row's unrolled correction is not there.
+pub(super) fn inhibited_scope(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) -> Stmt {
+    fb.open();
+    fb.guard(
+        Cond::RowDisabled(row.index),
+        Exit::Reject(Reject::Disabled),
+        Vec::new(),
+    );
+    let (acc, u) = gain(fb, slot, row);
+    fb.push(masked(fb.lf, row, &u, &acc));
+    fb.push(accept(&acc));
+    Stmt::RowScope {
+        slot,
+        row: row.index,
+        outputs: Vec::new(),
+        groups: Vec::new(),
+        body: fb.close(),
+    }
 }
 
 /// The measured value `k` of the call for a row of `measurement`; a non-finite one, or

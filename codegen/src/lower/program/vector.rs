@@ -2,11 +2,12 @@
 //! correction is not looped, no state inhibited): each row in a scope of its own computes
 //! its gain against P less the earlier accepted rows' pending corrections
 //! (`P⁽ʳ⁾ Hᵣᵀ = P Hᵣᵀ − Σₚ uₚ (kₚ·Hᵣ)`) and corrects the state; P is then corrected once,
-//! in one pass, in column tiles so a tile's gains stay in registers. Otherwise, and while
-//! states are inhibited, the rows' own functions run one after the other.
+//! in one pass, in column tiles so a tile's gains stay in registers. While states are
+//! inhibited, each row does what its own function does then (the shared correction), in a
+//! scope of its own. Otherwise the rows' own functions run one after the other.
 
 use super::predict::{renormalize, store_state};
-use super::row::{checks, correct_state, load_gate, measured};
+use super::row::{checks, correct_state, inhibited_scope, load_gate, measured};
 use super::scope::{FnBuilder, Places};
 use super::RankOneStyle;
 use crate::ir::{BinOp, Cond, Cost, Exit, Function, FunctionKind, Local, LocalName, Operand};
@@ -28,18 +29,19 @@ pub(super) fn build(
     let rows: Vec<&RowFn> = v.rows.iter().map(|&k| &lf.rows[k]).collect();
     let touched = rows[0].rank_one.len();
     let fused = v.fused && !style.looped(touched);
-    let sequential: Vec<Stmt> = rows
-        .iter()
-        .enumerate()
-        .map(|(slot, r)| Stmt::CallRow { slot, row: r.index })
-        .collect();
     let doc = if fused {
+        fb.open();
+        for (slot, r) in rows.iter().enumerate() {
+            let scope = inhibited_scope(&mut fb, slot, r);
+            fb.push(scope);
+        }
+        let inhibited = fb.close();
         fb.open();
         fused_body(&mut fb, &rows);
         let body = fb.close();
         fb.push(Stmt::If {
             cond: Cond::Inhibiting,
-            then: sequential,
+            then: inhibited,
             otherwise: body,
         });
         format!(
@@ -53,8 +55,8 @@ pub(super) fn build(
             meas.name
         )
     } else {
-        for stmt in sequential {
-            fb.push(stmt);
+        for (slot, r) in rows.iter().enumerate() {
+            fb.push(Stmt::CallRow { slot, row: r.index });
         }
         format!(
             "Fuses the {} rows of `{}` in order, one scalar update each (rows switched off in \
