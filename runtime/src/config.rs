@@ -14,6 +14,7 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use crate::filter::{select_rows, select_states, DynFilter, Range};
+use crate::lockout::DEFAULT_GATE_TIMEOUT;
 use crate::plausible::default_bound;
 use crate::run::{Timing, DEFAULT_MAX_GAP, MAX_GAP_LIMIT};
 use crate::text::num;
@@ -131,6 +132,10 @@ pub struct RunConfig {
     /// The longest span the filter predicts over [s] (default [`DEFAULT_MAX_GAP`]).
     #[serde(default)]
     pub max_gap: Option<f64>,
+    /// Seconds of gated samples after which a measurement's gate is reopened (default
+    /// [`DEFAULT_GATE_TIMEOUT`]; `inf`: never).
+    #[serde(default)]
+    pub gate_timeout: Option<f64>,
     #[serde(default)]
     pub params: BTreeMap<String, Values>,
     #[serde(default)]
@@ -162,6 +167,9 @@ pub struct Plan {
     pub bounds: Vec<f64>,
     /// The longest span the filter predicts over [s].
     pub max_gap: f64,
+    /// Seconds of gated samples after which a measurement's gate is reopened
+    /// ([`crate::lockout`]).
+    pub gate_timeout: f64,
     /// The sensor whose samples are the IMU ticks (default `gyro`, else `accel`).
     pub tick: Option<String>,
     pub timing: Timing,
@@ -184,6 +192,7 @@ impl Plan {
                 })
                 .collect(),
             max_gap: DEFAULT_MAX_GAP,
+            gate_timeout: DEFAULT_GATE_TIMEOUT,
             tick: None,
             timing: Timing::default(),
         }
@@ -517,6 +526,10 @@ impl RunConfig {
                 .map_err(|e| self.error("max_gap".into(), e))?;
             plan.max_gap = g;
         }
+        if let Some(t) = self.gate_timeout {
+            positive_or_inf(t).map_err(|e| self.error("gate_timeout".into(), e))?;
+            plan.gate_timeout = t;
+        }
         self.apply_bounds(f, &mut plan)?;
         self.apply_schedule(f, &mut plan)?;
         Ok(plan)
@@ -785,6 +798,8 @@ mod tests {
                 "every ≥ 1",
             ),
             ("max_gap = 0", 1, 11, "max_gap", "(0, 60]"),
+            ("gate_timeout = 0", 1, 16, "gate_timeout", "positive"),
+            ("gate_timeout = nan", 1, 16, "gate_timeout", "positive"),
             ("max_gap = 1e300", 1, 11, "max_gap", "1e300 is not"),
             ("[bound]\ngyro = nan", 2, 8, "bound.gyro", "positive"),
             ("[bound]\nsonar = 3", 2, 1, "bound.sonar", "no measurement"),

@@ -23,6 +23,10 @@ pub struct Scenario {
     /// Calibrate the accelerometer by a sphere fit of the simulated log and give the
     /// filter the result (`S_a` or `K_a`, and `beta_a`), as a user would.
     pub accel_sphere_fit: bool,
+    /// Whether the spec's default innovation gates apply. The report's experiments fused
+    /// every sample (no gate); a weakly observed run (test 5) drifts out of a 5σ gate and
+    /// only the lock-out recovery brings it back, which is not what they measure.
+    pub gates: bool,
 }
 
 /// A scenario's simulation, run and score.
@@ -47,6 +51,14 @@ pub fn run_scenario_with(
 ) -> Result<Outcome, String> {
     let sim = simulate(&s.profile, &s.sensors, s.seed)?;
     let mut config = s.config.clone();
+    if !s.gates {
+        for m in f.measurements() {
+            config
+                .gate
+                .entry(m.name.to_owned())
+                .or_insert(f64::INFINITY);
+        }
+    }
     if s.accel_sphere_fit {
         let fit = fit_accel(&readings(&sim.log, "accel"), s.sensors.g0)
             .map_err(|e| format!("accelerometer sphere fit: {e}"))?;
@@ -70,6 +82,7 @@ pub fn demo(seed: u64) -> Scenario {
         seed,
         score_from: 20.0,
         accel_sphere_fit: false,
+        gates: true,
     }
 }
 
@@ -108,6 +121,7 @@ pub fn calibration(filter: &'static str, seed: u64) -> Scenario {
         seed,
         score_from: 20.0,
         accel_sphere_fit: true,
+        gates: false,
     }
 }
 
@@ -119,6 +133,7 @@ fn tracking(name: &str, profile: &str, config: &str, score_from: f64) -> Result<
         profile: crate::sim::parse_profile(profile, 1)?,
         config: RunConfig::from_toml(config)?,
         score_from,
+        gates: false,
         ..demo(1)
     })
 }

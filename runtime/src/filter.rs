@@ -175,7 +175,7 @@ mod tests {
         let mut f = by_name("tracking").expect("tracking");
         assert_eq!(f.param("g0"), Some(&[9.81][..]));
         assert_eq!(f.param("r_mag"), Some(&[1e-3, 1e-3, 1e-3][..]));
-        assert_eq!(f.param("gate_gyro"), Some(&[f64::INFINITY][..]));
+        assert_eq!(f.param("gate_gyro"), Some(&[25.0][..]));
         if let Some(q) = f.param_mut("q_b_g") {
             q[1] = 5.0;
         }

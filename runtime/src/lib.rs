@@ -1,8 +1,8 @@
 //! Runs the generated filters on sensor data: sensor, truth and estimate files ([`log`],
 //! read through the streaming, bounded [`lines`]), the artificial data generator
 //! ([`sim`]), every generated filter behind one trait ([`filter`]), the run loop of the
-//! report's Figure 6 ([`run`]) with its checked config ([`config`]) and plausibility
-//! bounds ([`plausible`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
+//! report's Figure 6 ([`run`]) with its checked config ([`config`]), plausibility
+//! bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
 //! the report's experiments ([`experiments`]). Every output is written whole or not at all
 //! ([`atomic`]); input echoed in messages is bounded ([`text`]).
 
@@ -12,6 +12,7 @@ pub mod config;
 pub mod experiments;
 pub mod filter;
 pub mod lines;
+pub mod lockout;
 pub mod log;
 pub mod math;
 pub mod plausible;

@@ -11,6 +11,7 @@
 //! tick = "gyro"                    # the sensor whose samples are the IMU ticks
 //! timing = "at_arrival"            # or "at_last_tick": see [`Timing`]
 //! max_gap = 2.0                    # the longest span predicted over [s], ≤ 60
+//! gate_timeout = 5.0               # gated this long [s], a measurement's gate reopens
 //! disable = ["gyro_z", "accel_z"]  # rows or whole measurements not fused
 //! inhibit = ["b_g"]                # state blocks or elements frozen (gain forced to 0)
 //! [params]                         # any Params field: spec parameters, q_<block>
@@ -44,7 +45,11 @@
 //! - after every sample the state and the diagonal of P must be finite and the variances
 //!   non-negative ([`health`]): otherwise the run stops at that sample's line, naming the
 //!   element, and no estimate file is written;
-//! - a row whose `|y|` exceeds its measurement's bound is not fused and counted "range".
+//! - a row whose `|y|` exceeds its measurement's bound is not fused and counted "range";
+//! - a measurement with a row whose every sample has been gated for `gate_timeout`
+//!   seconds (default 5 s, `inf`: never) has its gate reopened until that row fits again: the filter
+//!   recovers from a lock-out instead of rejecting its aiding for ever ([`crate::lockout`];
+//!   the rows so fused are counted "reopened").
 //!
 //! Samples are taken in time order (the file order kept for equal times), so a log need
 //! not be sorted: a sample out of order is fused at its time.
@@ -56,6 +61,7 @@ use serde::Deserialize;
 
 pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
 use crate::filter::{DynFilter, Innovation, Reject};
+use crate::lockout::{GateOutcome, GateWatch};
 use crate::log::{estimate_columns, FileError, Sample, SensorLog, Table};
 use crate::text::num;
 
@@ -73,6 +79,9 @@ pub struct RowStats {
     pub non_finite: u64,
     pub non_positive_variance: u64,
     pub gated: u64,
+    /// Accepted outside the gate while it was reopened after a lock-out
+    /// ([`crate::lockout`]; also counted in `accepted`).
+    pub reopened: u64,
     pub disabled: u64,
     /// Sum of `ν²/s` over the accepted samples.
     pub nis_sum: f64,
@@ -123,10 +132,11 @@ impl fmt::Display for RunResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{:<14}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10}",
+            "{:<14}{:>9}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10}",
             "row",
             "accepted",
             "gated",
+            "reopened",
             "range",
             "other",
             "missing",
@@ -137,10 +147,11 @@ impl fmt::Display for RunResult {
         for r in &self.rows {
             writeln!(
                 f,
-                "{:<14}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10.3}",
+                "{:<14}{:>9}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10.3}",
                 r.name,
                 r.accepted,
                 r.gated,
+                r.reopened,
                 r.out_of_range,
                 r.non_finite + r.non_positive_variance,
                 r.missing,
@@ -349,6 +360,11 @@ struct Loop<'a> {
     result: RunResult,
     /// The estimate row being emitted (reused: no allocation per tick).
     row: Vec<f64>,
+    /// Per measurement, its gate's parameter (`gate_<m>`); per row, its lock-out watch.
+    gate_params: Vec<String>,
+    watch: Vec<GateWatch>,
+    /// A vector update's verdicts (reused).
+    verdicts: Vec<Result<Innovation, Reject>>,
     sink: Sink<'a>,
 }
 
@@ -433,21 +449,74 @@ impl Loop<'_> {
         })
     }
 
-    /// Fuses the rows of measurement `k` from sample `s`: every row due and present
-    /// through the vector update (P corrected once), otherwise row by row. The filter
-    /// itself rejects a value out of its plausibility bound (`bound_<m>`, set from the plan).
+    /// Fuses the rows of measurement `k` from sample `s`, with its gate reopened while
+    /// one of its rows is locked out ([`crate::lockout`]).
     fn fuse(&mut self, s: &Sample, k: usize, first: usize, len: usize) {
+        let gamma = self.gate(k);
+        let timeout = self.plan.gate_timeout;
+        let open = gamma.is_finite()
+            && self
+                .watch
+                .iter_mut()
+                .skip(first)
+                .take(len)
+                .fold(false, |open, w| w.open_at(s.t, timeout) | open);
+        if open {
+            self.set_gate(k, f64::INFINITY);
+        }
+        self.fuse_rows(s, k, first, len, gamma, open);
+        if open {
+            self.set_gate(k, gamma);
+        }
+    }
+
+    /// The gate `γ` of measurement `k` (infinite: none).
+    fn gate(&self, k: usize) -> f64 {
+        self.gate_params
+            .get(k)
+            .and_then(|p| self.f.param(p))
+            .and_then(|v| v.first().copied())
+            .unwrap_or(f64::INFINITY)
+    }
+
+    fn set_gate(&mut self, k: usize, gamma: f64) {
+        if let Some(slot) = self
+            .gate_params
+            .get(k)
+            .and_then(|p| self.f.param_mut(p))
+            .and_then(|v| v.first_mut())
+        {
+            *slot = gamma;
+        }
+    }
+
+    /// Every row due and present through the vector update (P corrected once), otherwise
+    /// row by row. The filter itself rejects a value out of its plausibility bound
+    /// (`bound_<m>`, set from the plan).
+    fn fuse_rows(
+        &mut self,
+        s: &Sample,
+        k: usize,
+        first: usize,
+        len: usize,
+        gamma: f64,
+        open: bool,
+    ) {
         let ys = &s.v[..len.min(s.v.len())];
         let all_due = ys.len() == len
             && len > 1
             && ys.iter().all(|&y| !y.is_nan())
             && (first..first + len).all(|r| self.due(r));
-        let mut out = [Err(Reject::Disabled); 3];
-        if all_due && self.f.update_measurement(k, ys, &self.u, &mut out[..len]) {
-            for (j, r) in out[..len].iter().enumerate() {
-                if let Some(st) = self.result.rows.get_mut(first + j) {
-                    st.count(*r);
-                }
+        self.verdicts.clear();
+        self.verdicts.resize(len, Err(Reject::Disabled));
+        if all_due
+            && self
+                .f
+                .update_measurement(k, ys, &self.u, &mut self.verdicts)
+        {
+            for j in 0..len {
+                let verdict = self.verdicts[j];
+                self.count(first + j, s.t, verdict, gamma, open);
             }
             return;
         }
@@ -462,8 +531,38 @@ impl Loop<'_> {
             } else if y.is_nan() {
                 st.missing += 1;
             } else {
-                st.count(self.f.update_row(row, y, &self.u));
+                let verdict = self.f.update_row(row, y, &self.u);
+                self.count(row, s.t, verdict, gamma, open);
             }
+        }
+    }
+
+    /// Counts row `row`'s verdict at `t`, against the gate `gamma` when it was `open`,
+    /// and watches the row for a lock-out.
+    fn count(
+        &mut self,
+        row: usize,
+        t: f64,
+        verdict: Result<Innovation, Reject>,
+        gamma: f64,
+        open: bool,
+    ) {
+        let Some(st) = self.result.rows.get_mut(row) else {
+            return;
+        };
+        let mut outcome = GateOutcome::default();
+        match verdict {
+            Ok(i) if i.nu * i.nu <= gamma * i.s => outcome.fitted = true,
+            Ok(_) if open => {
+                st.reopened += 1;
+                outcome.outside = true;
+            }
+            Err(Reject::Gate) => outcome.outside = true,
+            _ => {}
+        }
+        st.count(verdict);
+        if let Some(w) = self.watch.get_mut(row) {
+            w.record(t, outcome);
         }
     }
 
@@ -569,6 +668,12 @@ pub fn run_into(
             .collect(),
         ..RunResult::default()
     };
+    let gate_params: Vec<String> = f
+        .measurements()
+        .iter()
+        .map(|m| format!("gate_{}", m.name))
+        .collect();
+    let n_rows = f.row_names().len();
     let mut l = Loop {
         u: vec![0.0; f.n_inputs()],
         row: Vec::with_capacity(2 * names.len()),
@@ -584,6 +689,9 @@ pub fn run_into(
         tick: 0,
         ignored: vec![0; log.sensors.len()],
         result,
+        watch: vec![GateWatch::default(); n_rows],
+        gate_params,
+        verdicts: Vec::new(),
         sink,
     };
     let total = order.len();
@@ -761,11 +869,12 @@ mod tests {
         assert_eq!(by("gyro_x").out_of_range, 1);
         assert_eq!(by("accel_y").out_of_range, 1);
         assert_eq!((by("mag_x").missing, by("mag_y").out_of_range), (1, 1));
-        assert_eq!(by("accel_z").accepted, 1);
+        assert_eq!(by("accel_z").accepted, 1, "{:?}", by("accel_z"));
         assert!(r.estimates.rows.iter().flatten().all(|v| v.is_finite()));
-        // A config bound rejects what the default lets through.
+        // A config bound rejects what the default lets through (the gate off: a jump of
+        // 0.1 rad/s from rest is beyond 5σ of the prior rate).
         let mut f = by_name("tracking").expect("filter");
-        let plan = RunConfig::from_toml("[bound]\ngyro = 0.5")
+        let plan = RunConfig::from_toml("[bound]\ngyro = 0.5\n[gate]\ngyro = inf")
             .expect("parses")
             .apply(&mut *f)
             .expect("applies");

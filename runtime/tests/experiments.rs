@@ -14,11 +14,14 @@
 //! - "diverges" (test 6): attitude RMS > 30° [169°] (a consistent filter stays at a few °).
 
 use estimator_runtime::experiments::{demo, run_scenario, Outcome};
-use estimator_runtime::run::RunConfig;
-use estimator_runtime::sim::parse_profile;
+use estimator_runtime::filter::by_name;
+use estimator_runtime::run::{run, RunConfig, RunResult};
+use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 
 fn outcome(profile: &str, config: &str) -> Outcome {
     let mut s = demo(1);
+    // The report fused every sample (see `Scenario::gates`).
+    s.gates = false;
     s.profile = parse_profile(profile, 1).expect("profile");
     s.config = RunConfig::from_toml(config).expect("config");
     run_scenario(&s).expect("runs")
@@ -152,4 +155,68 @@ fn test5_report_timing_converged_from_35_s() {
     s.score_from = 35.0;
     let o = run_scenario(&s).expect("runs");
     assert!(o.score.attitude_rms_deg < 5.0, "{:?}", o.score);
+}
+
+/// A GPS receiver that jumps 50 m north at 30 s and stays there (a datum switch, a
+/// multipath lock) puts every later position sample outside the 5σ gate. Gated for ever,
+/// the filter dead-reckons away from its only position aiding; with the lock-out
+/// recovery (the gate reopened after 5 s of rejections) it follows the receiver again
+/// and its position samples fit the gate once more.
+#[test]
+fn a_gate_lock_out_is_recovered_after_the_timeout() {
+    let sim = simulate(
+        &parse_profile("box:1", 1).expect("profile"),
+        &Sensors::default(),
+        1,
+    )
+    .expect("simulates");
+    let mut log = sim.log.clone();
+    let gps = log
+        .sensors
+        .iter()
+        .position(|s| s == "gps_pos")
+        .expect("a GPS");
+    for s in log
+        .samples
+        .iter_mut()
+        .filter(|s| s.sensor == gps && s.t >= 30.0)
+    {
+        s.v[0] += 50.0;
+    }
+    let run_with = |timeout: &str| {
+        let mut f = by_name("tracking").expect("tracking");
+        let config = RunConfig::from_toml(&format!("gate_timeout = {timeout}")).expect("config");
+        let plan = config.apply(&mut *f).expect("plan");
+        run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs")
+    };
+    let gps_x = |r: &RunResult| {
+        r.rows
+            .iter()
+            .find(|s| s.name == "gps_pos_x")
+            .cloned()
+            .expect("row")
+    };
+    // North position at the end, against the receiver's (truth + 50 m).
+    let north_error = |r: &RunResult| {
+        let estimate = r.estimates.series("r_0").expect("r_0");
+        let truth = sim.truth.series("r_0").expect("truth r_0");
+        estimate[estimate.len() - 1] - (truth[truth.len() - 1] + 50.0)
+    };
+
+    let locked = run_with("inf");
+    let (row, error) = (gps_x(&locked), north_error(&locked));
+    eprintln!("locked: {row:?}, north error {error:.1} m");
+    assert!(row.gated >= 50, "{row:?}");
+    assert_eq!(row.reopened, 0, "{row:?}");
+    assert!(
+        error.abs() > 20.0,
+        "locked out, yet {error:.1} m from the receiver"
+    );
+
+    let recovered = run_with("5");
+    let (row, error) = (gps_x(&recovered), north_error(&recovered));
+    eprintln!("recovered: {row:?}, north error {error:.1} m");
+    assert!(row.reopened > 0, "{row:?}");
+    assert!(row.gated <= 10, "gated for more than the timeout: {row:?}");
+    assert!(error.abs() < 5.0, "{error:.1} m from the receiver");
 }
