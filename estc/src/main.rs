@@ -2,8 +2,9 @@
 //!
 //! - `estc check FILE`: validate a spec, print every diagnostic; exit 0 if valid, 1 if not.
 //! - `estc jacobian FILE`: print F and every measurement's H, block by block.
-//! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [-o OUT]`:
-//!   print or write the generated Rust module.
+//! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [--fix P,…]
+//!   [--predict …] [-o OUT [--check]]`: print or write the generated Rust module; with
+//!   `--check`, exit 1 with a short summary when OUT is not what it would write now.
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
@@ -16,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use codegen::emit::{emit_rust, RustOptions};
+use codegen::emit::{GenError, GenOptions};
 use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::{LowerOptions, LoweredFilter, PredictStrategy};
 use estimator_spec::model::{Estimator, Precision};
@@ -51,6 +52,25 @@ enum PredictArg {
     Chained,
     Staged,
     Expanded,
+}
+
+impl PrecisionArg {
+    fn precision(self) -> Precision {
+        match self {
+            PrecisionArg::F32 => Precision::F32,
+            PrecisionArg::F64 => Precision::F64,
+        }
+    }
+}
+
+impl RankOneArg {
+    fn style(self) -> RankOneStyle {
+        match self {
+            RankOneArg::Unrolled => RankOneStyle::Unrolled,
+            RankOneArg::Looped => RankOneStyle::Looped,
+            RankOneArg::Auto => RankOneStyle::DEFAULT,
+        }
+    }
 }
 
 impl PredictArg {
@@ -89,6 +109,10 @@ enum Command {
         /// How predict computes F P Fᵀ: the cheapest of the strategies, or one of them.
         #[arg(long, value_enum, default_value = "cheapest")]
         predict: PredictArg,
+        /// Write nothing: exit 1 with a short summary of the differences when OUT is not
+        /// what the spec generates now (a committed module gone stale), 0 when it is.
+        #[arg(long, requires = "output")]
+        check: bool,
     },
     /// Op counts per generated function, against the dense formulation.
     Ops {
@@ -204,6 +228,28 @@ fn lower(
     })
 }
 
+/// `gen`'s module text: an option that does not fit the spec exits 1, a module the
+/// printer refuses 2.
+fn generate(spec: &Estimator, file: &Path, options: &GenOptions) -> Result<String, ExitCode> {
+    let source_name = codegen::emit::source_name(file);
+    codegen::emit::generate(spec, &source_name, options).map_err(|e| {
+        let code = match e {
+            GenError::Options(_) => 1,
+            GenError::Emit(_) => 2,
+        };
+        eprintln!("error: {}: {e}", file.display());
+        ExitCode::from(code)
+    })
+}
+
+/// `gen --check`: exit 1 with the summary when `path` is not `text`, writing nothing.
+fn check_output(path: &Path, text: &str) -> Result<(), ExitCode> {
+    codegen::emit::check_file(path, text).map_err(|summary| {
+        eprintln!("error: {summary}");
+        ExitCode::from(1)
+    })
+}
+
 /// Writes `gen`'s output to `path` whole or not at all, never over the spec it came from.
 fn write_output(path: &Path, spec: &Path, text: &str) -> Result<(), ExitCode> {
     use estimator_runtime::atomic::{refuse_overwriting_inputs, write_bytes};
@@ -238,33 +284,20 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             rank_one,
             fix,
             predict,
+            check,
         } => {
             let spec = load(&file)?;
-            let precision = match precision {
-                Some(PrecisionArg::F32) => Precision::F32,
-                Some(PrecisionArg::F64) => Precision::F64,
-                None => spec.precision,
+            let options = GenOptions {
+                precision: precision.map(PrecisionArg::precision),
+                rank_one: rank_one.style(),
+                lower: LowerOptions {
+                    fixed_params: fix,
+                    predict: predict.strategy(),
+                },
             };
-            let lowered = lower(&spec, fix, predict)?;
-            let source_name = file.file_name().map_or_else(
-                || file.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            let style = match rank_one {
-                RankOneArg::Unrolled => RankOneStyle::Unrolled,
-                RankOneArg::Looped => RankOneStyle::Looped,
-                RankOneArg::Auto => RankOneStyle::DEFAULT,
-            };
-            let ir = program::build(&lowered, style);
-            let options = RustOptions {
-                precision,
-                source_name,
-            };
-            let text = emit_rust(&lowered, &ir, &options).map_err(|e| {
-                eprintln!("error: {}: {e}", file.display());
-                ExitCode::from(2)
-            })?;
+            let text = generate(&spec, &file, &options)?;
             match output {
+                Some(path) if check => check_output(&path, &text)?,
                 Some(path) => write_output(&path, &file, &text)?,
                 None => print!("{text}"),
             }

@@ -9,11 +9,14 @@
 //! - [`correct`]: the covariance correction that inhibited states (and the looped, smaller
 //!   flash form of a row) go through, and quaternion renormalisation;
 //! - [`Filter`]: the object-safe view of any filter — a generated module or the
-//!   interpreter — by names and indices.
+//!   interpreter — by names and indices;
+//! - [`include_filter!`]: a module a build script generated into `OUT_DIR` (`estc-build`),
+//!   included in your crate.
 #![no_std]
 
 pub mod correct;
 pub mod filter;
+mod include;
 pub mod mask;
 pub mod math;
 pub mod outcome;

@@ -1,17 +1,25 @@
 //! Printers: a filter's IR written out as source code, one printer per language. Rust
 //! today ([`rust`]); a C99 printer sits beside it, reading the same IR.
+//!
+//! [`generate`] is the whole pipeline with every option a user chooses (`estc gen`,
+//! `estc_build::Config`); [`check_file`] compares a file on disk with what it would be now
+//! (`estc gen --check`, the build API's check mode).
 
 pub mod rust;
+mod stale;
 
 pub use rust::{emit as emit_rust, EmitError, RustOptions};
+pub use stale::{check_file, diff_summary};
+
+use std::fmt;
+use std::path::Path;
 
 use crate::lower::program::{self, RankOneStyle};
-use crate::lower::LoweredFilter;
+use crate::lower::{LowerOptions, LoweredFilter};
 use estimator_spec::model::{Estimator, Precision};
 
 /// The whole pipeline with default lowering options: a checked spec's Rust module in
-/// `precision`, rows corrected as `rank_one` says (what `generated/build.rs` and
-/// `estc gen` write).
+/// `precision`, rows corrected as `rank_one` says (what `generated/build.rs` writes).
 pub fn rust_module(
     spec: &Estimator,
     precision: Precision,
@@ -25,4 +33,62 @@ pub fn rust_module(
         source_name: source_name.to_owned(),
     };
     emit_rust(&lf, &ir, &options)
+}
+
+/// Everything a user chooses when generating a module (`estc gen`'s options, the build
+/// API's `Config`); the default is `estc gen FILE` with no option.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct GenOptions {
+    /// The scalar type; `None`: the spec's own `precision`.
+    pub precision: Option<Precision>,
+    /// How each row's rank-one covariance correction is written.
+    pub rank_one: RankOneStyle,
+    /// Parameters fixed at generation time and the `predict` strategy.
+    pub lower: LowerOptions,
+}
+
+/// Why [`generate`] wrote no module.
+#[derive(Debug)]
+pub enum GenError {
+    /// The options do not fit the spec (a fixed parameter it does not have, …).
+    Options(String),
+    /// The printer refused the module (a constant that does not fit the precision, …).
+    Emit(EmitError),
+}
+
+impl fmt::Display for GenError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GenError::Options(e) => f.write_str(e),
+            GenError::Emit(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for GenError {}
+
+/// A checked spec's Rust module with `options`; `source_name` is the spec's name in the
+/// header (see [`source_name`]). `estc gen` and `estc_build` both call this, so the same
+/// options give the same bytes.
+pub fn generate(
+    spec: &Estimator,
+    source_name: &str,
+    options: &GenOptions,
+) -> Result<String, GenError> {
+    let lf = LoweredFilter::with_options(spec, &options.lower).map_err(GenError::Options)?;
+    let ir = program::build(&lf, options.rank_one);
+    let rust = RustOptions {
+        precision: options.precision.unwrap_or(spec.precision),
+        source_name: source_name.to_owned(),
+    };
+    emit_rust(&lf, &ir, &rust).map_err(GenError::Emit)
+}
+
+/// The name a spec file goes by in a generated module's header: its file name, so the
+/// module does not depend on where the spec was compiled from.
+pub fn source_name(spec_path: &Path) -> String {
+    spec_path.file_name().map_or_else(
+        || spec_path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }

@@ -1,0 +1,325 @@
+//! Compile estimator specs from a build script: each `*.est` file becomes a `no_std`,
+//! allocation-free Rust module in `OUT_DIR`, the same module `estc gen` prints.
+//!
+//! ```toml
+//! [dependencies]
+//! estimator-core = "0.1"     # the generated module's only run-time dependency
+//!
+//! [build-dependencies]
+//! estc-build = "0.1"
+//! ```
+//!
+//! ```no_run
+//! // build.rs
+//! fn main() -> Result<(), estc_build::Error> {
+//!     estc_build::Config::new()
+//!         .precision(estc_build::Precision::F32) // default: the spec's own precision
+//!         .fix(["S_g", "S_a", "beta_a"])         // parameters folded in at their defaults
+//!         .rank_one(estc_build::RankOne::Looped) // Unrolled | Looped | Auto (default)
+//!         .predict(estc_build::Predict::Cheapest)
+//!         .compile(&["filters/tracking.est"])
+//! }
+//! ```
+//!
+//! or, with every option at its default, `estc_build::compile(&["filters/tracking.est"])`.
+//! The spec declaring `estimator tracking;` is written to `OUT_DIR/tracking.rs`; include it
+//! with [`estimator_core::include_filter!`](https://docs.rs/estimator-core):
+//!
+//! ```ignore
+//! // src/main.rs
+//! estimator_core::include_filter!(mod tracking);
+//!
+//! fn main() {
+//!     let mut filter = tracking::Filter::new();
+//!     filter.predict(0.04, &tracking::Inputs::default());
+//!     let _ = filter.update_gyro([0.01, -0.02, 0.0]);
+//! }
+//! ```
+//!
+//! What [`Config::compile`] does, for each spec:
+//! - a relative path is relative to the crate (`CARGO_MANIFEST_DIR`), and it prints
+//!   `cargo:rerun-if-changed=<spec>`, so cargo reruns the build script when a spec changes
+//!   and only then;
+//! - a spec error fails the build with the diagnostics `estc check` prints (file, line,
+//!   column, the source line, what was expected), for every spec at once;
+//! - the module is written only when its text changed, so an unchanged spec recompiles
+//!   nothing;
+//! - with [`Config::check`], nothing is written: a committed module that differs from what
+//!   the spec generates now fails the build with a short summary of the differences.
+//!
+//! The options are `estc gen`'s, through the same call
+//! ([`codegen::emit::generate`]): the same spec and options give the same bytes.
+
+mod error;
+
+use std::collections::BTreeMap;
+use std::env;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use codegen::emit::GenOptions;
+use codegen::lower::{PredictStrategy, RankOneStyle};
+use estimator_spec::model::Precision as SpecPrecision;
+
+pub use error::Error;
+
+/// Compiles `specs` into `OUT_DIR` with every option at its default (the spec's precision,
+/// the automatic rank-one style, the cheapest `predict`, no parameter fixed).
+pub fn compile(specs: &[impl AsRef<Path>]) -> Result<(), Error> {
+    Config::new().compile(specs)
+}
+
+/// The scalar type of the generated code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    F32,
+    F64,
+}
+
+/// How each row's rank-one covariance correction is written (`estc gen --rank-one`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RankOne {
+    /// Straight-line code: fastest, largest.
+    Unrolled,
+    /// One shared loop over the stored triangle (`estimator_core::correct`): the smallest
+    /// flash, more instructions. The `generated` crate's `size-first` feature.
+    Looped,
+    /// Unrolled for rows touching at most 256 stored covariance entries, looped above.
+    #[default]
+    Auto,
+}
+
+/// How `predict` computes `F P Fᵀ` (`estc gen --predict`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Predict {
+    /// Every strategy built, the one with the fewest operations kept.
+    #[default]
+    Cheapest,
+    /// F factored into elementary row-group factors applied to P in place.
+    Chained,
+    /// `M = F P` where needed, then `M Fᵀ` on the stored triangle.
+    Staged,
+    /// Every new entry `Σ F_ik P_kl F_jl` expanded at once.
+    Expanded,
+}
+
+/// The build of one or more specs: options, where the modules go, write or check.
+#[derive(Clone, Debug, Default)]
+pub struct Config {
+    options: GenOptions,
+    out_dir: Option<PathBuf>,
+    check: bool,
+}
+
+impl Config {
+    /// Every option at its default; modules go to `OUT_DIR`.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The scalar type of the generated code, instead of the spec's `precision`.
+    pub fn precision(mut self, precision: Precision) -> Self {
+        self.options.precision = Some(match precision {
+            Precision::F32 => SpecPrecision::F32,
+            Precision::F64 => SpecPrecision::F64,
+        });
+        self
+    }
+
+    /// Fixes these parameters at their spec defaults: they leave the run-time `Params` and
+    /// fold into the code (an identity gain matrix then costs nothing). Adds to the
+    /// parameters fixed so far; a name the spec does not declare fails the build.
+    pub fn fix<I, S>(mut self, params: I) -> Self
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        let fixed = &mut self.options.lower.fixed_params;
+        fixed.extend(params.into_iter().map(Into::into));
+        self
+    }
+
+    /// How each row's covariance correction is written.
+    pub fn rank_one(mut self, style: RankOne) -> Self {
+        self.options.rank_one = match style {
+            RankOne::Unrolled => RankOneStyle::Unrolled,
+            RankOne::Looped => RankOneStyle::Looped,
+            RankOne::Auto => RankOneStyle::DEFAULT,
+        };
+        self
+    }
+
+    /// The smallest flash: [`RankOne::Looped`], what the `generated` crate's `size-first`
+    /// feature chooses (pair it with `opt-level = "z"` in your profile).
+    pub fn size_first(self) -> Self {
+        self.rank_one(RankOne::Looped)
+    }
+
+    /// How `predict` computes `F P Fᵀ`.
+    pub fn predict(mut self, strategy: Predict) -> Self {
+        self.options.lower.predict = match strategy {
+            Predict::Cheapest => PredictStrategy::Cheapest,
+            Predict::Chained => PredictStrategy::Chained,
+            Predict::Staged => PredictStrategy::Staged,
+            Predict::Expanded => PredictStrategy::Expanded,
+        };
+        self
+    }
+
+    /// Where the modules go instead of `OUT_DIR` (relative: to the crate), e.g. a
+    /// directory of your sources whose generated files you commit; created if missing.
+    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// With `true`, write nothing: compare each module already in the output directory
+    /// with what its spec generates now, and fail the build with a short summary of the
+    /// differences when one is stale or missing (for a generated file you commit; it
+    /// also prints `cargo:rerun-if-changed` for that file).
+    ///
+    /// A common pattern checks by default and regenerates on request:
+    /// `.check(std::env::var_os("ESTC_REGENERATE").is_none())`, with
+    /// `println!("cargo:rerun-if-env-changed=ESTC_REGENERATE")` in your build script.
+    pub fn check(mut self, check: bool) -> Self {
+        self.check = check;
+        self
+    }
+
+    /// Compiles every spec, writing (or checking) `<out dir>/<estimator name>.rs`. Every
+    /// spec is compiled even when an earlier one fails; the error holds every failure.
+    pub fn compile(&self, specs: &[impl AsRef<Path>]) -> Result<(), Error> {
+        let crate_dir = env::var_os("CARGO_MANIFEST_DIR").map(PathBuf::from);
+        let out_dir = self.resolve_out_dir(crate_dir.as_deref())?;
+        let mut failures = Vec::new();
+        // Estimator name → the spec that declared it, so two specs never share a file.
+        let mut names: BTreeMap<String, PathBuf> = BTreeMap::new();
+        for spec in specs {
+            let spec = spec.as_ref();
+            if let Err(failure) = self.compile_one(spec, crate_dir.as_deref(), &out_dir, &mut names)
+            {
+                failures.push(failure);
+            }
+        }
+        if failures.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::new(failures))
+        }
+    }
+
+    fn resolve_out_dir(&self, crate_dir: Option<&Path>) -> Result<PathBuf, Error> {
+        match &self.out_dir {
+            Some(dir) => Ok(resolve(crate_dir, dir)),
+            None => env::var_os("OUT_DIR").map(PathBuf::from).ok_or_else(|| {
+                Error::new(vec![
+                    "OUT_DIR is not set: call `compile` from a build script, or choose \
+                     the output directory with `Config::out_dir`"
+                        .to_owned(),
+                ])
+            }),
+        }
+    }
+
+    /// One spec: loaded, generated, written or checked; the failure's whole message.
+    fn compile_one(
+        &self,
+        spec: &Path,
+        crate_dir: Option<&Path>,
+        out_dir: &Path,
+        names: &mut BTreeMap<String, PathBuf>,
+    ) -> Result<(), String> {
+        let path = resolve(crate_dir, spec);
+        rerun_if_changed(&path);
+        let shown = spec.display();
+        let model = estimator_spec::load_file_as(&path, &shown.to_string())
+            .map_err(|diags| format!("could not compile `{shown}`:\n{}", diags.render(false)))?;
+        if let Some(first) = names.insert(model.name.clone(), spec.to_owned()) {
+            return Err(format!(
+                "`{}` and `{shown}` both declare `estimator {};`: both would be written to \
+                 `{}.rs` (rename one estimator, or compile them into different directories)",
+                first.display(),
+                model.name,
+                model.name
+            ));
+        }
+        let source_name = codegen::emit::source_name(spec);
+        let text = codegen::emit::generate(&model, &source_name, &self.options)
+            .map_err(|e| format!("could not compile `{shown}`: {e}"))?;
+        let file = format!("{}.rs", model.name);
+        let target = out_dir.join(&file);
+        if self.check {
+            rerun_if_changed(&target);
+            // The command names the output as the build script does (relative: to the crate).
+            let shown_target = self
+                .out_dir
+                .as_ref()
+                .map_or(target.clone(), |d| d.join(&file));
+            codegen::emit::check_file(&target, &text).map_err(|summary| {
+                format!(
+                    "{summary}\n  regenerate it: {}",
+                    self.estc_gen_command(spec, &shown_target)
+                )
+            })
+        } else {
+            write_if_changed(&target, &text)
+        }
+    }
+
+    /// The `estc gen` command line that writes what this configuration generates.
+    fn estc_gen_command(&self, spec: &Path, target: &Path) -> String {
+        let options = &self.options;
+        let mut command = format!("estc gen {}", spec.display());
+        if let Some(precision) = options.precision {
+            let _ = write!(command, " --precision {}", precision.as_str());
+        }
+        let fixed = &options.lower.fixed_params;
+        if !fixed.is_empty() {
+            let _ = write!(command, " --fix {}", fixed.join(","));
+        }
+        let rank_one = match options.rank_one {
+            RankOneStyle::Unrolled => Some("unrolled"),
+            RankOneStyle::Looped => Some("looped"),
+            RankOneStyle::Auto(_) => None,
+        };
+        if let Some(style) = rank_one {
+            let _ = write!(command, " --rank-one {style}");
+        }
+        let predict = match options.lower.predict {
+            PredictStrategy::Cheapest => None,
+            PredictStrategy::Chained => Some("chained"),
+            PredictStrategy::Staged => Some("staged"),
+            PredictStrategy::Expanded => Some("expanded"),
+        };
+        if let Some(strategy) = predict {
+            let _ = write!(command, " --predict {strategy}");
+        }
+        let _ = write!(command, " -o {}", target.display());
+        command
+    }
+}
+
+/// `path` relative to the crate directory when it is relative and the directory is known.
+fn resolve(crate_dir: Option<&Path>, path: &Path) -> PathBuf {
+    match crate_dir {
+        Some(dir) if path.is_relative() => dir.join(path),
+        _ => path.to_owned(),
+    }
+}
+
+fn rerun_if_changed(path: &Path) {
+    println!("cargo:rerun-if-changed={}", path.display());
+}
+
+/// Writes `text` to `path` unless it already holds it (an unchanged file keeps its
+/// modification time, so cargo recompiles nothing), creating its directory if missing.
+fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
+    if std::fs::read(path).is_ok_and(|old| old == text.as_bytes()) {
+        return Ok(());
+    }
+    let written = match path.parent() {
+        Some(dir) => std::fs::create_dir_all(dir).and_then(|()| std::fs::write(path, text)),
+        None => std::fs::write(path, text),
+    };
+    written.map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+}
