@@ -25,7 +25,7 @@
 //! The spec declaring `estimator tracking;` is written to `OUT_DIR/tracking.rs`; include it
 //! with [`estimator_core::include_filter!`](https://docs.rs/estimator-core):
 //!
-//! ```ignore
+//! ```text
 //! // src/main.rs
 //! estimator_core::include_filter!(mod tracking);
 //!

@@ -207,10 +207,37 @@ fn cases() -> Vec<Case> {
         ),
         c(
             "gen -o into a missing directory",
-            vec![("own.est", spec_text)],
+            vec![("own.est", spec_text.clone())],
             "gen {d}/own.est -o {d}/no/such/dir/out.rs",
             2,
             "cannot create a temporary file",
+            &[],
+        ),
+        c(
+            "gen --check of a stale module",
+            vec![
+                ("own.est", spec_text.clone()),
+                ("out.rs", text("// an old module\n")),
+            ],
+            "gen {d}/own.est -o {d}/out.rs --check",
+            1,
+            "out.rs` is stale: 1 line, the spec generates",
+            &["out.rs"],
+        ),
+        c(
+            "gen --check of a missing module",
+            vec![("own.est", spec_text.clone())],
+            "gen {d}/own.est -o {d}/out.rs --check",
+            1,
+            "out.rs` does not exist (the spec generates",
+            &["out.rs"],
+        ),
+        c(
+            "gen --check with nothing to check",
+            vec![("own.est", spec_text)],
+            "gen {d}/own.est --check",
+            2,
+            "--output <OUTPUT>",
             &[],
         ),
         c(

@@ -239,3 +239,99 @@ fn ops_prints_a_line_per_generated_function() {
         }
     }
 }
+
+/// `gen -o OUT --check`: 0 and silent when OUT is what the options generate now, also when
+/// `estc_build` wrote it (one pipeline); 1 with the summary otherwise; OUT never written.
+#[test]
+fn gen_check_passes_fresh_output_and_reports_stale_output() {
+    let dir = temp_dir("gen_check");
+    let spec = tracking();
+    let out = dir.join("tracking.rs");
+    // (estc gen options, the same options through the build API)
+    let cases: [(&[&str], estc_build::Config); 3] = [
+        (&[], estc_build::Config::new()),
+        (
+            &[
+                "--precision",
+                "f32",
+                "--rank-one",
+                "looped",
+                "--fix",
+                "S_g,beta_a",
+            ],
+            estc_build::Config::new()
+                .precision(estc_build::Precision::F32)
+                .rank_one(estc_build::RankOne::Looped)
+                .fix(["S_g", "beta_a"]),
+        ),
+        (
+            &["--predict", "staged"],
+            estc_build::Config::new().predict(estc_build::Predict::Staged),
+        ),
+    ];
+    for (options, config) in cases {
+        let check = |extra: &[&str]| {
+            let mut args = vec!["gen", path_str(&spec), "-o", path_str(&out), "--check"];
+            args.extend_from_slice(options);
+            args.extend_from_slice(extra);
+            estc(&args)
+        };
+        config
+            .out_dir(&dir)
+            .compile(&[&spec])
+            .expect("the build API compiles");
+        let fresh = std::fs::read_to_string(&out).expect("written by estc_build");
+        let passed = check(&[]);
+        assert_eq!(
+            passed.status.code(),
+            Some(0),
+            "{options:?}: {}",
+            stderr(&passed)
+        );
+        assert!(
+            passed.stdout.is_empty() && passed.stderr.is_empty(),
+            "{options:?}"
+        );
+
+        let (line, _) = location(&fresh, "pub const N_COV");
+        let stale = fresh.replacen("pub const N_COV", "pub const N_COV_OLD", 1);
+        std::fs::write(&out, &stale).expect("edit");
+        let failed = check(&[]);
+        assert_eq!(
+            failed.status.code(),
+            Some(1),
+            "{options:?}: a stale module passed"
+        );
+        let n = fresh.lines().count();
+        for part in [
+            format!(
+                "tracking.rs` is stale: {n} lines, the spec generates {n}; line {line} differs"
+            ),
+            "- pub const N_COV_OLD".to_owned(),
+        ] {
+            assert!(
+                stderr(&failed).contains(&part),
+                "{options:?}: no `{part}` in\n{}",
+                stderr(&failed)
+            );
+        }
+        assert_eq!(
+            std::fs::read_to_string(&out).expect("out"),
+            stale,
+            "--check wrote"
+        );
+        std::fs::write(&out, &fresh).expect("restore");
+    }
+    // Options other than the file's (f64, staged) make it stale too.
+    let other = estc(&[
+        "gen",
+        path_str(&spec),
+        "-o",
+        path_str(&out),
+        "--check",
+        "--precision",
+        "f32",
+    ]);
+    assert_eq!(other.status.code(), Some(1), "{}", stderr(&other));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -8,7 +8,7 @@
 /// A generated file is a list of items (constants, `State`, `Params`, `Filter`, …) meant to
 /// be the body of a module, so the usual form declares that module:
 ///
-/// ```ignore
+/// ```text
 /// // OUT_DIR/tracking.rs, from `estimator tracking;`
 /// estimator_core::include_filter!(pub mod tracking);
 ///
@@ -18,7 +18,7 @@
 ///
 /// expands to
 ///
-/// ```ignore
+/// ```text
 /// #[allow(dead_code, non_snake_case, clippy::all, clippy::pedantic)]
 /// pub mod tracking {
 ///     include!(concat!(env!("OUT_DIR"), "/tracking.rs"));

@@ -56,11 +56,11 @@ pub fn diff_summary(on_disk: &str, generated: &str) -> Option<String> {
         .count();
     let (old_end, new_end) = (old.len() - suffix, new.len() - suffix);
     let (old_span, new_span) = (span(prefix, old_end), span(prefix, new_end));
-    let mut out = format!(
-        "{} lines, the spec generates {}; ",
-        on_disk.lines().count(),
-        generated.lines().count()
-    );
+    let mut out = match on_disk.lines().count() {
+        1 => "1 line".to_owned(),
+        n => format!("{n} lines"),
+    };
+    let _ = write!(out, ", the spec generates {}; ", generated.lines().count());
     if old_end == new_end {
         let verb = if old_end - prefix == 1 {
             "differs"
