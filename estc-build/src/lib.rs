@@ -323,3 +323,51 @@ fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
     };
     written.map_err(|e| format!("cannot write `{}`: {e}", path.display()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_paths_are_relative_to_the_crate() {
+        let krate = Path::new("/home/user/crate");
+        // (path, crate directory known, resolved)
+        let cases = [
+            ("filters/t.est", true, "/home/user/crate/filters/t.est"),
+            ("/abs/t.est", true, "/abs/t.est"),
+            ("filters/t.est", false, "filters/t.est"),
+        ];
+        for (path, known, want) in cases {
+            let dir = known.then_some(krate);
+            assert_eq!(resolve(dir, Path::new(path)), Path::new(want), "{path}");
+        }
+    }
+
+    #[test]
+    fn the_regenerate_command_has_the_options_of_the_config() {
+        let out = Path::new("src/generated/t.rs");
+        let spec = Path::new("t.est");
+        // (configuration, the `estc gen` command line that writes its module)
+        let cases = [
+            (Config::new(), "estc gen t.est -o src/generated/t.rs"),
+            (
+                Config::new()
+                    .precision(Precision::F64)
+                    .fix(["a", "b"])
+                    .size_first()
+                    .predict(Predict::Expanded),
+                "estc gen t.est --precision f64 --fix a,b --rank-one looped --predict expanded \
+                 -o src/generated/t.rs",
+            ),
+            (
+                Config::new()
+                    .rank_one(RankOne::Unrolled)
+                    .predict(Predict::Chained),
+                "estc gen t.est --rank-one unrolled --predict chained -o src/generated/t.rs",
+            ),
+        ];
+        for (config, want) in cases {
+            assert_eq!(config.estc_gen_command(spec, out), want);
+        }
+    }
+}

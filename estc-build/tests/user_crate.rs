@@ -41,7 +41,7 @@ const MAIN_RS: &str = r#"#![deny(warnings)]
 
 estimator_core::include_filter!(
     /// The tracking filter, generated into OUT_DIR.
-    mod tracking
+    pub mod tracking
 );
 
 /// The committed copy (f32, fixed gains, looped correction).

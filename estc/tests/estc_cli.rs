@@ -242,6 +242,7 @@ fn ops_prints_a_line_per_generated_function() {
 
 /// `gen -o OUT --check`: 0 and silent when OUT is what the options generate now, also when
 /// `estc_build` wrote it (one pipeline); 1 with the summary otherwise; OUT never written.
+/// The build API's check mode agrees, and the command it suggests refreshes the file.
 #[test]
 fn gen_check_passes_fresh_output_and_reports_stale_output() {
     let dir = temp_dir("gen_check");
@@ -270,18 +271,15 @@ fn gen_check_passes_fresh_output_and_reports_stale_output() {
         ),
     ];
     for (options, config) in cases {
-        let check = |extra: &[&str]| {
+        let check = || {
             let mut args = vec!["gen", path_str(&spec), "-o", path_str(&out), "--check"];
             args.extend_from_slice(options);
-            args.extend_from_slice(extra);
             estc(&args)
         };
-        config
-            .out_dir(&dir)
-            .compile(&[&spec])
-            .expect("the build API compiles");
+        let config = config.out_dir(&dir);
+        config.compile(&[&spec]).expect("the build API compiles");
         let fresh = std::fs::read_to_string(&out).expect("written by estc_build");
-        let passed = check(&[]);
+        let passed = check();
         assert_eq!(
             passed.status.code(),
             Some(0),
@@ -296,7 +294,7 @@ fn gen_check_passes_fresh_output_and_reports_stale_output() {
         let (line, _) = location(&fresh, "pub const N_COV");
         let stale = fresh.replacen("pub const N_COV", "pub const N_COV_OLD", 1);
         std::fs::write(&out, &stale).expect("edit");
-        let failed = check(&[]);
+        let failed = check();
         assert_eq!(
             failed.status.code(),
             Some(1),
@@ -320,7 +318,21 @@ fn gen_check_passes_fresh_output_and_reports_stale_output() {
             stale,
             "--check wrote"
         );
-        std::fs::write(&out, &fresh).expect("restore");
+        // The build API's check fails too, naming the `estc gen` command that refreshes it.
+        let config = config.out_dir(&dir).check(true);
+        let message = config.compile(&[&spec]).expect_err("stale").to_string();
+        let command = message
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("regenerate it: estc "))
+            .unwrap_or_else(|| panic!("{options:?}: no command in\n{message}"));
+        let run = estc(&command.split(' ').collect::<Vec<_>>());
+        assert_eq!(run.status.code(), Some(0), "{command}: {}", stderr(&run));
+        assert_eq!(
+            std::fs::read_to_string(&out).expect("out"),
+            fresh,
+            "{command}"
+        );
+        config.compile(&[&spec]).expect("fresh after the command");
     }
     // Options other than the file's (f64, staged) make it stale too.
     let other = estc(&[

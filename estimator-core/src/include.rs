@@ -38,10 +38,13 @@ macro_rules! include_filter {
         $(#[$attr])*
         #[allow(dead_code, non_snake_case, clippy::all, clippy::pedantic)]
         $vis mod $name {
-            include!(concat!(env!("OUT_DIR"), "/", stringify!($name), ".rs"));
+            $crate::include_filter!(@file stringify!($name));
         }
     };
     ($name:literal) => {
+        $crate::include_filter!(@file $name);
+    };
+    (@file $name:expr) => {
         include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
     };
 }
