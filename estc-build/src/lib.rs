@@ -23,7 +23,8 @@
 //!
 //! or, with every option at its default, `estc_build::compile(&["filters/tracking.est"])`.
 //! The spec declaring `estimator tracking;` is written to `OUT_DIR/tracking.rs`; include it
-//! with [`estimator_core::include_filter!`](https://docs.rs/estimator-core):
+//! with `estimator_core::include_filter!` (the run-time crate's, as `estc-build` is only a
+//! build-dependency), which declares the module:
 //!
 //! ```text
 //! // src/main.rs
@@ -35,6 +36,9 @@
 //!     let _ = filter.update_gyro([0.01, -0.02, 0.0]);
 //! }
 //! ```
+//!
+//! (Not compiled as a doc test: it needs a build script's `OUT_DIR`. `tests/user_crate.rs`
+//! builds and runs a crate doing exactly this.)
 //!
 //! What [`Config::compile`] does, for each spec:
 //! - a relative path is relative to the crate (`CARGO_MANIFEST_DIR`), and it prints
