@@ -123,13 +123,17 @@ impl Diagnostics {
 
     /// Renders every diagnostic (with ANSI colors when `color`); deterministic without.
     pub fn render(&self, color: bool) -> String {
+        self.rendered(color).concat()
+    }
+
+    /// Each diagnostic rendered on its own, in order: what [`Diagnostics::render`] joins
+    /// (for a tool that reports them one by one, like the `estimator!` macro).
+    pub fn rendered(&self, color: bool) -> Vec<String> {
         let file = SimpleFile::new(self.file_name.as_str(), self.source.as_str());
         let config = Config::default();
-        let mut out = String::new();
-        for d in &self.items {
+        let render_one = |d: &Diagnostic| {
             if self.on_long_line(d) {
-                out.push_str(&self.plain_line(d));
-                continue;
+                return self.plain_line(d);
             }
             let cs = to_codespan(d);
             let rendered = if color {
@@ -139,12 +143,9 @@ impl Diagnostics {
             } else {
                 term::emit_into_string(&config, &file, &cs)
             };
-            match rendered {
-                Ok(text) => out.push_str(&text),
-                Err(_) => out.push_str(&self.plain_line(d)),
-            }
-        }
-        out
+            rendered.unwrap_or_else(|_| self.plain_line(d))
+        };
+        self.items.iter().map(render_one).collect()
     }
 
     /// Whether a span of `d` is on a line longer than [`MAX_RENDERED_LINE`] bytes

@@ -62,14 +62,19 @@ fn too_large(file_name: &str, source: &str) -> Diagnostics {
 /// that is not UTF-8 is one at the first invalid byte; one larger than
 /// [`limits::MAX_SOURCE_LEN`] is refused without reading it all).
 pub fn load_file(path: &Path) -> Result<model::Estimator, Diagnostics> {
-    let name = path.display().to_string();
+    load_file_as(path, &path.display().to_string())
+}
+
+/// [`load_file`], with the file called `name` in diagnostics (the path as a user wrote
+/// it, where `path` is that resolved against a base directory).
+pub fn load_file_as(path: &Path, name: &str) -> Result<model::Estimator, Diagnostics> {
     let bytes = read_limited(path).map_err(|e| {
         let message = format!("cannot read `{name}`: {e}");
-        Diagnostics::new(&name, "", vec![unlocated(message)])
+        Diagnostics::new(name, "", vec![unlocated(message)])
     })?;
     match String::from_utf8(bytes) {
-        Ok(source) => parse_str(&name, &source),
-        Err(e) => Err(not_utf8(&name, e)),
+        Ok(source) => parse_str(name, &source),
+        Err(e) => Err(not_utf8(name, e)),
     }
 }
 

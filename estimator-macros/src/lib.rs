@@ -1,0 +1,114 @@
+//! Your filter in your own crate: a Kalman filter spec (the language of
+//! `docs/spec-language.md`) compiled into a Rust module while your crate compiles.
+//!
+//! - [`estimator!`]`{ … }` takes the spec inline;
+//! - [`include_estimator!`]`("filters/my.est")` reads it from a file, relative to your
+//!   crate's root (`CARGO_MANIFEST_DIR`), and rebuilds your crate when the file changes.
+//!
+//! Both expand to `pub mod <estimator name> { … }`: the module `estc gen` prints for the
+//! spec (in the spec's precision, with the default options), documented with the spec's
+//! `//!` doc. Put the macro where a `mod` item may go; to choose the module's visibility
+//! or path, wrap it (`mod filters { estimator_macros::estimator! { … } }`).
+//!
+//! The generated code refers to `estimator_core::…` (reject reasons, masks, the
+//! `estimator_core::Filter` trait), so a crate that uses the macros depends on
+//! `estimator-core` too:
+//!
+//! ```toml
+//! [dependencies]
+//! estimator-core = "0.1"
+//! estimator-macros = "0.1"
+//! ```
+//!
+//! ```
+//! estimator_macros::estimator! {
+//!     //! A cart on a rail: position and velocity, the position measured.
+//!     estimator cart;
+//!     period dt = 0.01;
+//!     state p: scalar { init_var = 1.0; }
+//!     state v: scalar { noise density = 0.1; }
+//!     process { p = p + dt * v; }
+//!     measurement pos: scalar { model = p; variance = 0.01; }
+//! }
+//!
+//! let mut filter = cart::Filter::new();
+//! filter.predict(0.01, &cart::Inputs::default());
+//! match filter.update_pos(0.02) {
+//!     Ok(innovation) => assert!(innovation.s > 0.0),
+//!     Err(reason) => panic!("rejected: {reason:?}"),
+//! }
+//! assert!(filter.state.p() > 0.0);
+//! ```
+//!
+//! # Errors
+//!
+//! A spec with errors does not compile: every diagnostic `estc check` would print
+//! becomes a `compile_error!` in the same words. For an inline spec each is reported at
+//! the offending tokens of the macro's input (secondary places, such as where a
+//! duplicated name was first defined, are named by file, line and column in the
+//! message); for a file, at the path literal, with `path:line:column` and the
+//! diagnostic as `estc check` renders it (source line, marker, notes).
+//!
+//! An inline spec is read as written, comments included, from the macro call's source
+//! text. When the compiler has no such text (the macro called by another macro with
+//! tokens from elsewhere), the tokens themselves are the spec; errors are still reported
+//! at the right tokens, or at the whole macro call if they cannot be matched.
+//!
+//! Inline, the spec's tokens must also be Rust tokens: unbalanced brackets, characters
+//! Rust does not lex (`'`, `` ` ``, …) or malformed numbers are rejected by the compiler
+//! before the macro runs, in its own words. `include_estimator!` has no such limits.
+//!
+//! # Paths
+//!
+//! `include_estimator!`'s path is relative to the directory of your `Cargo.toml`
+//! (absolute paths are kept). When the environment variable
+//! `ESTIMATOR_MACROS_BASE_DIR` is set, it takes the place of `CARGO_MANIFEST_DIR`: test
+//! harnesses such as trybuild build your test files as a crate of their own elsewhere,
+//! and set it to your crate's root.
+
+mod file;
+mod inline;
+mod pipeline;
+mod report;
+mod tokens;
+
+use proc_macro::TokenStream;
+
+/// A Kalman filter spec, inline, compiled into `pub mod <estimator name> { … }`.
+///
+/// ```
+/// estimator_macros::estimator! {
+///     estimator level;
+///     period dt = 1.0;
+///     state h: scalar { noise variance = 1e-4; }
+///     measurement gauge: scalar { model = h; variance = 0.04; }
+/// }
+/// let mut filter = level::Filter::new();
+/// filter.predict(1.0, &level::Inputs::default());
+/// assert!(filter.update_gauge(0.5).is_ok());
+/// ```
+///
+/// See the [crate documentation](crate) for errors and the module's shape.
+#[proc_macro]
+pub fn estimator(input: TokenStream) -> TokenStream {
+    inline::expand(input.into()).into()
+}
+
+/// The Kalman filter spec in a file, relative to the crate root, compiled into
+/// `pub mod <estimator name> { … }`; the crate is rebuilt when the file changes.
+///
+/// ```
+/// // The workspace's shipped 10-state attitude filter (in your crate: "filters/my.est").
+/// estimator_macros::include_estimator!("../estimator-spec/specs/orientation.est");
+///
+/// let mut filter = orientation::Filter::new();
+/// filter.predict(0.04, &orientation::Inputs::default());
+/// let [p, q, r] = filter.update_gyro([0.01, -0.02, 0.0]);
+/// assert!(p.is_ok() && q.is_ok() && r.is_ok());
+/// ```
+///
+/// See the [crate documentation](crate) for errors and paths.
+#[proc_macro]
+pub fn include_estimator(input: TokenStream) -> TokenStream {
+    file::expand(input.into()).into()
+}
