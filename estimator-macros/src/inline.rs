@@ -95,13 +95,17 @@ impl SpecText {
     }
 }
 
-/// The text inside the outer delimiters of a macro call's text (`path! { … }`), if it
-/// lexes and ends in a delimited group.
+/// The text inside the outer delimiters of a macro call's text (`path! { … }`, maybe
+/// with its `;`), if it lexes and has a delimited group.
 fn between_delimiters(call_text: &str) -> Option<String> {
     let stream: TokenStream = call_text.parse().ok()?;
-    let TokenTree::Group(group) = stream.into_iter().last()? else {
-        return None;
-    };
+    let group = stream
+        .into_iter()
+        .filter_map(|t| match t {
+            TokenTree::Group(g) => Some(g),
+            _ => None,
+        })
+        .last()?;
     let start = group.span_open().byte_range().end;
     let end = group.span_close().byte_range().start;
     call_text.get(start..end).map(str::to_owned)
@@ -145,6 +149,7 @@ mod tests {
     fn calls_with_any_delimiter() {
         assert_eq!(between_delimiters("m!(a b)").as_deref(), Some("a b"));
         assert_eq!(between_delimiters("crate::m![ x ]").as_deref(), Some(" x "));
+        assert_eq!(between_delimiters("m!(a);").as_deref(), Some("a"));
         assert_eq!(between_delimiters("m! x"), None);
         assert_eq!(between_delimiters("\"unterminated"), None);
     }

@@ -9,7 +9,8 @@ use estimator_spec::{Diagnostic, Diagnostics};
 use crate::pipeline::Module;
 
 /// `pub mod <estimator name> { <generated items> }`, with the spec's doc and the lints
-/// generated code does not follow allowed; `tracked`, the absolute path of a spec file,
+/// generated code does not follow allowed (unused items among them: a crate may use a
+/// few functions of many); `tracked`, the absolute path of a spec file,
 /// is included as bytes so that the crate is rebuilt when the file changes.
 pub fn module(module: &Module, tracked: Option<&str>) -> TokenStream {
     let items: TokenStream = match module.items.parse() {
@@ -20,14 +21,22 @@ pub fn module(module: &Module, tracked: Option<&str>) -> TokenStream {
         Ok(name) => name,
         Err(e) => return internal(&format!("the estimator's name is not an identifier: {e}")),
     };
-    let doc = (!module.doc.is_empty()).then(|| {
-        let doc = &module.doc;
-        quote!(#[doc = #doc])
+    let doc = if module.doc.is_empty() {
+        format!(
+            "The Kalman filter `{}`, generated from its spec.",
+            module.name
+        )
+    } else {
+        module.doc.clone()
+    };
+    let tracked = tracked.map(|path| {
+        quote!(
+            const _: &[u8] = ::core::include_bytes!(#path);
+        )
     });
-    let tracked = tracked.map(|path| quote!(const _: &[u8] = ::core::include_bytes!(#path);));
     quote! {
-        #doc
-        #[allow(non_snake_case, dead_code, clippy::all, clippy::pedantic)]
+        #[doc = #doc]
+        #[allow(non_snake_case, dead_code, missing_docs, clippy::all, clippy::pedantic)]
         pub mod #name {
             #tracked
             #items
@@ -116,7 +125,10 @@ pub fn file_errors(diagnostics: &Diagnostics, at: Span) -> TokenStream {
             format!("{name}:{line}:{column}: {message}")
         };
         // The rendering starts with `error: <message>`, which the line above replaces.
-        let body = text.split_once('\n').map_or("", |(_, rest)| rest).trim_end();
+        let body = text
+            .split_once('\n')
+            .map_or("", |(_, rest)| rest)
+            .trim_end();
         if !body.is_empty() {
             full.push('\n');
             full.push_str(body);

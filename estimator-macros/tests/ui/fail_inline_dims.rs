@@ -1,5 +1,5 @@
 // Shapes: a matrix times a vector of the wrong length, a sum of different shapes, a
-// model of the wrong shape.
+// model of the wrong shape (reported over the whole expression).
 
 estimator_macros::estimator! {
     estimator dims;
@@ -9,7 +9,7 @@ estimator_macros::estimator! {
     param S: mat3x3 = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
     measurement gyro: vec3 { model = S * q; variance = 1; }
     measurement mag: vec3 { model = w + q; variance = 1; }
-    measurement z: scalar { model = w; variance = 1; }
+    measurement z: scalar { model = w + 2 * w; variance = 1; }
 }
 
 fn main() {}
