@@ -112,3 +112,101 @@ pub fn estimator(input: TokenStream) -> TokenStream {
 pub fn include_estimator(input: TokenStream) -> TokenStream {
     file::expand(input.into()).into()
 }
+
+/// The expansions on any input, outside a macro (proc-macro2 is then in fallback mode
+/// throughout, spans are its own): an error or a module, never a panic.
+#[cfg(test)]
+mod tests {
+    use std::path::{Path, PathBuf};
+
+    use proc_macro2::TokenStream;
+
+    fn workspace(path: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+    }
+
+    fn errors(out: &TokenStream) -> usize {
+        out.to_string().matches("compile_error").count()
+    }
+
+    fn path_literal(path: &Path) -> TokenStream {
+        let path = path.to_str().expect("a UTF-8 path");
+        quote::quote!(#path)
+    }
+
+    /// Every bad spec of `estimator-spec`'s fixtures that lexes as Rust tokens, inline
+    /// and from its file: errors, as many as `estc check` reports.
+    #[test]
+    fn every_bad_fixture_is_errors() {
+        let dir = workspace("estimator-spec/tests/fixtures/bad");
+        let mut inline = 0;
+        for entry in std::fs::read_dir(&dir).expect("the fixtures") {
+            let path = entry.expect("a fixture").path();
+            let expected = estimator_spec::load_file(&path)
+                .expect_err("a bad spec")
+                .len();
+            let from_file = crate::file::expand(path_literal(&path));
+            assert_eq!(errors(&from_file), expected, "{}", path.display());
+            let text = std::fs::read_to_string(&path).unwrap_or_default();
+            if let Ok(tokens) = text.parse::<TokenStream>() {
+                let out = crate::inline::expand(tokens);
+                assert!(errors(&out) >= 1, "{}: {out}", path.display());
+                inline += 1;
+            }
+        }
+        assert!(inline >= 25, "only {inline} fixtures lexed");
+    }
+
+    #[test]
+    fn a_shipped_spec_is_its_module_and_tracked() {
+        let path = workspace("estimator-spec/specs/orientation.est");
+        let out = crate::file::expand(path_literal(&path)).to_string();
+        assert_eq!(errors(&out.parse().unwrap()), 0, "{out}");
+        assert!(out.contains("pub mod orientation"));
+        assert!(out.contains("include_bytes"));
+        let inline =
+            crate::inline::expand(std::fs::read_to_string(&path).unwrap().parse().unwrap());
+        assert!(inline.to_string().contains("pub mod orientation"));
+    }
+
+    /// Token soups: every one an error, none a panic.
+    #[test]
+    fn malformed_input_is_an_error() {
+        let deep = format!(
+            "estimator e; period dt = {}1{};",
+            "(".repeat(5000),
+            ")".repeat(5000)
+        );
+        let long = format!("estimator e; period dt = 1{};", "0".repeat(10_000));
+        let inputs = [
+            "",
+            ";",
+            "estimator",
+            "estimator e; period",
+            "{ } [ ] ( )",
+            "fn main() { println!(\"hi\"); }",
+            "'a 'b \"string\" b'x' 1u8 2.5f32 r#type",
+            "estimator r#fn; period dt = 0.1; state x: scalar; measurement m: scalar { model = x; variance = 1; }",
+            "#![doc = 1] #[cfg(x)] estimator e;",
+            deep.as_str(),
+            long.as_str(),
+        ];
+        for input in inputs {
+            let tokens: TokenStream = input.parse().expect("lexes");
+            let out = crate::inline::expand(tokens);
+            assert!(errors(&out) >= 1, "{input:?}: {out}");
+        }
+        for args in [
+            "",
+            "x",
+            "1",
+            "\"a\" \"b\"",
+            "b\"x.est\"",
+            "\"\"",
+            "\"/nonexistent/x.est\"",
+        ] {
+            let out = crate::file::expand(args.parse().expect("lexes"));
+            assert_eq!(errors(&out), 1, "{args:?}: {out}");
+        }
+    }
+}
