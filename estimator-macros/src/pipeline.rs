@@ -72,7 +72,8 @@ pub fn in_fallback<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     panic::catch_unwind(AssertUnwindSafe(f)).map_err(|payload| internal_error(&*payload))
 }
 
-/// proc-macro2's own lexer while it lives.
+/// proc-macro2's own lexer while it lives. The mode is global to the macro crate; rustc
+/// expands macros one at a time, so no other expansion sees it.
 struct Fallback;
 
 impl Fallback {
