@@ -9,7 +9,10 @@
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
+//! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
+//!   (host binary or Cortex-M4F firmware), built with the build API.
 
+mod new;
 mod runtime_cmds;
 
 use std::io::IsTerminal;
@@ -201,6 +204,19 @@ enum Command {
         #[arg(long)]
         spec: Option<PathBuf>,
     },
+    /// Create a project of your own in DIR: a filter spec, the build.rs that compiles it,
+    /// and a program that runs it on a simulated body (host, or Cortex-M4F firmware).
+    New {
+        /// The project's directory; its last component names the crate and the filter.
+        dir: PathBuf,
+        /// A `no_std` Cortex-M4F firmware run under QEMU instead of a host program.
+        #[arg(long)]
+        firmware: bool,
+        /// The estimator compiler's repository, which `estimator-core` and `estc-build`
+        /// come from (default: where this estc was built); relative to DIR.
+        #[arg(long, value_name = "REPO")]
+        path: Option<PathBuf>,
+    },
 }
 
 fn load(file: &Path) -> Result<Estimator, ExitCode> {
@@ -349,7 +365,37 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
         Command::Demo { seed, output, spec } => {
             runtime_cmds::demo_cmd(seed, &output, spec.as_deref())?;
         }
+        Command::New {
+            dir,
+            firmware,
+            path,
+        } => new_cmd(&dir, firmware, path.as_deref())?,
     }
+    Ok(())
+}
+
+fn new_cmd(dir: &Path, firmware: bool, repo: Option<&Path>) -> Result<(), ExitCode> {
+    let kind = if firmware {
+        new::Kind::Firmware
+    } else {
+        new::Kind::Host
+    };
+    let names = new::create(dir, kind, repo).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    })?;
+    let (what, run) = match kind {
+        new::Kind::Host => ("host program", "cargo run"),
+        new::Kind::Firmware => ("Cortex-M4F firmware", "cargo run --release"),
+    };
+    println!(
+        "Created `{}` ({what}) in {}: filter `{}` in filters/{}.est.",
+        names.crate_name,
+        dir.display(),
+        names.filter,
+        names.filter
+    );
+    println!("Next: cd {} && {run}", dir.display());
     Ok(())
 }
 
