@@ -30,4 +30,7 @@ cargo test --workspace
 echo "== no_std builds for thumbv7em-none-eabihf"
 cargo build -p generated --target thumbv7em-none-eabihf --quiet
 (cd firmware-target && cargo build --release --quiet)
+
+echo "== user projects: estc new (host, firmware under QEMU), a spec edit, examples/"
+bash scripts/user-projects.sh
 echo "== all checks passed"

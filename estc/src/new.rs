@@ -404,7 +404,7 @@ mod tests {
     }
 
     /// The checked-in examples are what `estc new examples/NAME [--firmware] --path ../..`
-    /// writes, file for file (their Cargo.lock aside).
+    /// writes, file for file (a Cargo.lock of a build in place aside).
     #[test]
     fn the_examples_are_what_estc_new_writes() {
         for (name, kind, flag) in [
