@@ -90,9 +90,13 @@ timed "build" bash -c "cd '$work/demo-fw' && cargo build --quiet"
 run_project "$work/demo-fw"
 grep -qx ok "$work/out" || fail "demo-fw: no ok"
 
-echo "-- examples/host-tracking, examples/firmware-tracking"
+echo "-- examples/host-tracking, examples/firmware-tracking: run, fmt, clippy"
 run_project examples/host-tracking
 check_attitude host-tracking 3
 run_project examples/firmware-tracking
 grep -qx ok "$work/out" || fail "firmware-tracking: no ok"
+# Outside the workspace, so not in scripts/test.sh's own fmt and clippy runs.
+for example in examples/host-tracking examples/firmware-tracking; do
+  (cd "$example" && cargo fmt --check && cargo clippy --quiet --all-targets -- -D warnings)
+done
 echo "-- user projects passed"
