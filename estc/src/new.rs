@@ -77,6 +77,13 @@ const TAKEN: &[(&str, &str)] = &[
     ("cortex_m_rt", "a dependency of the firmware"),
     ("cortex_m_semihosting", "a dependency of the firmware"),
     ("motion", "the project's simulation module"),
+    ("debug", "a module the firmware's main.rs imports"),
+];
+
+/// Rust's primitive types: a module of that name would hide the type (`f64::from`).
+const PRIMITIVES: &[&str] = &[
+    "bool", "char", "str", "f32", "f64", "i8", "i16", "i32", "i64", "i128", "isize", "u8", "u16",
+    "u32", "u64", "u128", "usize",
 ];
 
 /// Rust's keywords (strict and reserved, 2015–2024), which cannot name a crate or module.
@@ -134,6 +141,11 @@ impl Names {
         if KEYWORDS.contains(&filter.as_str()) {
             return Err(error(format!(
                 "invalid project name `{name}`: `{filter}` is a Rust keyword"
+            )));
+        }
+        if PRIMITIVES.contains(&filter.as_str()) {
+            return Err(error(format!(
+                "invalid project name `{name}`: `{filter}` is a primitive type"
             )));
         }
         if let Some((_, what)) = TAKEN.iter().find(|(taken, _)| *taken == filter) {
@@ -356,6 +368,8 @@ mod tests {
             "core",
             "estimator-core",
             "motion",
+            "debug",
+            "f64",
         ] {
             assert!(Names::new(bad).is_err(), "{bad:?} accepted");
         }
