@@ -3,12 +3,14 @@
 //! - `estc check FILE`: validate a spec, print every diagnostic; exit 0 if valid, 1 if not.
 //! - `estc jacobian FILE`: print F and every measurement's H, block by block.
 //! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [-o OUT]`:
-//!   print or write the generated Rust module.
+//!   print or write the generated Rust module; with `--lang c -o DIR`, write the C99
+//!   header and source (`DIR/<name>.h`, `DIR/<name>.c`).
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 
+mod gen_c;
 mod runtime_cmds;
 
 use std::io::IsTerminal;
@@ -36,6 +38,12 @@ struct Cli {
 enum PrecisionArg {
     F32,
     F64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LangArg {
+    Rust,
+    C,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -76,9 +84,13 @@ enum Command {
         /// Override the spec's scalar precision.
         #[arg(long, value_enum)]
         precision: Option<PrecisionArg>,
-        /// Write to this file instead of standard output.
+        /// Write to this file instead of standard output (`--lang c`: to this directory,
+        /// `DIR/<name>.h` and `DIR/<name>.c`).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// The language of the generated code: a Rust module, or a C99 header and source.
+        #[arg(long, value_enum, default_value = "rust")]
+        lang: LangArg,
         /// The rank-one covariance correction: straight-line code, one shared loop
         /// (smaller flash), or unrolled up to 256 touched entries.
         #[arg(long, value_enum, default_value = "auto")]
@@ -235,6 +247,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             file,
             precision,
             output,
+            lang,
             rank_one,
             fix,
             predict,
@@ -256,6 +269,10 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 RankOneArg::Auto => RankOneStyle::DEFAULT,
             };
             let ir = program::build(&lowered, style);
+            if lang == LangArg::C {
+                let dir = output.as_deref();
+                return gen_c::write(&file, &lowered, &ir, precision, source_name, dir);
+            }
             let options = RustOptions {
                 precision,
                 source_name,

@@ -1,8 +1,10 @@
-//! Printers: a filter's IR written out as source code, one printer per language. Rust
-//! today ([`rust`]); a C99 printer sits beside it, reading the same IR.
+//! Printers: a filter's IR written out as source code, one printer per language: Rust
+//! ([`rust`]) and C99 ([`c`]), reading the same IR.
 
+pub mod c;
 pub mod rust;
 
+pub use c::{emit as emit_c, CFiles, COptions};
 pub use rust::{emit as emit_rust, EmitError, RustOptions};
 
 use crate::lower::program::{self, RankOneStyle};

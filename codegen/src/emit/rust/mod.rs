@@ -8,7 +8,7 @@
 
 mod body;
 mod module;
-mod names;
+pub(crate) mod names;
 
 use std::fmt;
 
@@ -29,7 +29,7 @@ pub struct RustOptions {
 /// Why no module was printed: a constant that does not fit the precision, or (a bug of
 /// the printer, reported rather than written into the output) tokens that do not parse.
 #[derive(Debug)]
-pub struct EmitError(String);
+pub struct EmitError(pub(crate) String);
 
 impl fmt::Display for EmitError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -42,7 +42,7 @@ impl std::error::Error for EmitError {}
 /// Every constant the module would hold must be finite and, in f32, within its range: a
 /// constant folded from a fixed parameter (`--fix` a zero divisor) or an f64 spec's value
 /// printed in f32 would otherwise compile to a silently broken filter.
-fn check_constants(
+pub(crate) fn check_constants(
     lf: &LoweredFilter,
     ir: &FilterIr,
     precision: Precision,
