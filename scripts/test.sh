@@ -8,15 +8,20 @@ cd "$(dirname "$0")/.."
 rustup target add thumbv7em-none-eabihf >/dev/null
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
-# The firmware tests: QEMU (runs the Cortex-M4F image) and the ARM binutils (nm, objdump,
-# size read its ELF). Installed once, quietly, only when missing; they fail, not skip, in CI.
-if ! command -v qemu-system-arm >/dev/null || ! command -v arm-none-eabi-objdump >/dev/null; then
+# The firmware tests: QEMU (runs the Cortex-M4F image), the ARM binutils (nm, objdump,
+# size read its ELF) and arm-none-eabi-gcc (the C filter's firmware builds); the C backend's
+# tests: gcc (and cmake for examples/c-tracking). Installed once, quietly, only when
+# missing; they fail, not skip, in CI.
+if ! command -v qemu-system-arm >/dev/null || ! command -v arm-none-eabi-objdump >/dev/null \
+  || ! command -v arm-none-eabi-gcc >/dev/null || ! command -v gcc >/dev/null \
+  || ! command -v cmake >/dev/null; then
   if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
     apt-get update -qq >/dev/null
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      qemu-system-arm binutils-arm-none-eabi >/dev/null
+      qemu-system-arm binutils-arm-none-eabi gcc-arm-none-eabi gcc libc6-dev cmake make >/dev/null
   else
-    echo "warning: install qemu-system-arm and binutils-arm-none-eabi for the firmware tests" >&2
+    echo "warning: install qemu-system-arm, gcc-arm-none-eabi, gcc and cmake for the firmware" \
+      "and C tests" >&2
   fi
 fi
 
@@ -30,4 +35,5 @@ cargo test --workspace
 echo "== no_std builds for thumbv7em-none-eabihf"
 cargo build -p generated --target thumbv7em-none-eabihf --quiet
 (cd firmware-target && cargo build --release --quiet)
+(cd firmware-target && cargo build --release --quiet --features c-filter)
 echo "== all checks passed"

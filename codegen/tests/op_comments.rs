@@ -6,13 +6,15 @@
 //! row's body), are emitted with the correction unrolled: the comment counts the same
 //! arithmetic either way. The comment counts the nominal path, no state inhibited: a
 //! vector update's inhibited-state branch (each row's gain, then the shared correction)
-//! is left out of the count.
+//! is left out of the count. The C printer's functions (`codegen::emit::c`, the same IR)
+//! are held to their comments the same way.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use codegen::emit::rust_module;
-use codegen::lower::program::RankOneStyle;
+use codegen::emit::{emit_c, rust_module, COptions};
+use codegen::lower::program::{self, RankOneStyle};
+use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
 
 const SPECS: [(&str, RankOneStyle); 7] = [
@@ -60,8 +62,12 @@ fn count(body: &str) -> BTreeMap<&'static str, usize> {
 /// `body` without the branch taken while states are inhibited (`if !self.inhibit.is_empty()
 /// { … } else {`, up to its matching brace); the rows' own branch holds no arithmetic.
 fn nominal_path(body: &str) -> String {
-    const HEAD: &str = "if !self.inhibit.is_empty() {";
-    let Some(start) = body.find(HEAD) else {
+    nominal_path_after(body, "if !self.inhibit.is_empty() {")
+}
+
+/// `body` without the branch that opens with `head`, up to its matching brace.
+fn nominal_path_after(body: &str, head: &str) -> String {
+    let Some(start) = body.find(head) else {
         return body.to_owned();
     };
     let mut depth = 0usize;
@@ -72,7 +78,8 @@ fn nominal_path(body: &str) -> String {
                 depth -= 1;
                 if depth == 0 {
                     let end = start + i + 1;
-                    return format!("{}{}", &body[..start], nominal_path(&body[end..]));
+                    let rest = nominal_path_after(&body[end..], head);
+                    return format!("{}{rest}", &body[..start]);
                 }
             }
             _ => {}
@@ -132,5 +139,43 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
         }
     }
     // predict and every row and fused vector update of the seven specs.
+    assert!(checked >= 100, "only {checked} functions checked");
+}
+
+#[test]
+fn every_c_op_comment_counts_the_emitted_arithmetic() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs");
+    let mut checked = 0;
+    for (name, rank_one) in SPECS {
+        let spec = estimator_spec::load_file(&root.join(format!("{name}.est")))
+            .unwrap_or_else(|d| panic!("{name}: {d:?}"));
+        let lf = LoweredFilter::new(&spec);
+        let ir = program::build(&lf, rank_one);
+        let options = COptions {
+            precision: Precision::F64,
+            source_name: format!("{name}.est"),
+            prefix: None,
+        };
+        let source = emit_c(&lf, &ir, &options).expect("emits").source;
+        let inhibiting = format!("if ({name}_inhibiting(f)) {{");
+        let mut rest = source.as_str();
+        while let Some(at) = rest.find(" * Ops: ") {
+            let doc_line = rest[at..].lines().next().unwrap_or("");
+            let open = rest[at..]
+                .find("\n{\n")
+                .expect("a function after its comment")
+                + at;
+            let signature = rest[..open].lines().last().unwrap_or("");
+            let end = rest[open..].find("\n}\n").expect("the function's end") + open;
+            let got = count(&nominal_path_after(&rest[open..end], &inhibiting));
+            let want = claimed(&doc_line[" * Ops: ".len()..]);
+            assert_eq!(
+                got, want,
+                "{name}: `{signature}`: emitted arithmetic vs its comment"
+            );
+            checked += 1;
+            rest = &rest[end..];
+        }
+    }
     assert!(checked >= 100, "only {checked} functions checked");
 }

@@ -10,6 +10,8 @@
 //!   in hex (exact comparison; no float formatting, which would link panicking code);
 //! - `cost FUNCTION CALLS TICKS`, `imu|mag|gps STEPS TICKS MAX` (per part of a step);
 //! - `filter_bytes N`: `size_of::<Filter>()` (the filter's RAM);
+//! - with feature `c-filter`: `c_filter -OPT N`, the C compiler's optimisation and
+//!   `sizeof(tracking_filter)` (equal to `filter_bytes` when the layouts agree);
 //! - `done`.
 //!
 //! Ticks are SysTick ticks of the core clock. QEMU does not model cycles: run it with
@@ -19,6 +21,8 @@
 #![no_std]
 #![no_main]
 
+#[cfg(feature = "c-filter")]
+mod c_filter;
 mod log;
 mod replay;
 
@@ -28,7 +32,11 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use generated::f32::tracking::{Covariance, Filter, N_STATES};
+#[cfg(feature = "c-filter")]
+use c_filter::Filter;
+use generated::f32::tracking::{Covariance, N_STATES};
+#[cfg(not(feature = "c-filter"))]
+use generated::f32::tracking::Filter;
 
 use replay::Clock;
 
@@ -147,6 +155,8 @@ fn main() -> ! {
         report.gps_ticks_max
     );
     hprintln!("filter_bytes {}", size_of::<Filter>());
+    #[cfg(feature = "c-filter")]
+    hprintln!("c_filter {} {}", c_filter::C_OPT, c_filter::c_size());
     hprintln!("done");
     debug::exit(debug::EXIT_SUCCESS);
     loop {

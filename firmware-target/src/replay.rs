@@ -3,6 +3,10 @@
 //! each, fused), the magnetometer update when a magnetometer sample arrived, and the GPS
 //! position and velocity updates when a fix arrived.
 //!
+//! The filter is the generated Rust module, or with the firmware's feature `c-filter`
+//! (`cfg(c_filter)`, set by its build script) the generated C filter of `c_filter.rs`,
+//! whose methods have the same names: the same calls either way.
+//!
 //! Shared by the firmware and the host test (`tests/tests/firmware_qemu.rs` includes this
 //! file and `log.rs` with `#[path]`), so both run the same calls in the same order.
 //!
@@ -14,6 +18,9 @@
 
 use core::hint::black_box;
 
+#[cfg(c_filter)]
+use crate::c_filter::{Filter, Innovation, Inputs, Reject};
+#[cfg(not(c_filter))]
 use generated::f32::tracking::{Filter, Innovation, Inputs, Reject};
 
 use crate::log::{Sample, TE};
@@ -59,7 +66,7 @@ const FIRST_VECTOR: usize = 1;
 #[no_mangle]
 #[inline(never)]
 pub fn filter_predict(f: &mut Filter, dt: f32) {
-    f.predict(dt, &Inputs {});
+    f.predict(dt, &Inputs::default());
 }
 
 macro_rules! vector_wrappers {

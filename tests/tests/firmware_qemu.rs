@@ -6,8 +6,12 @@
 //! IEEE-754 bits. This test includes the same `log.rs` and `replay.rs` with `#[path]`, so
 //! the host runs the very same calls in the same order on the same samples.
 //!
-//! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target: skipped with a message
-//! when QEMU is missing on a developer machine, failed when `CI` is set.
+//! The same firmware with the generated C filter instead (feature `c-filter`,
+//! arm-none-eabi-gcc at `-O2` and `-Os`) must end in the same bits.
+//!
+//! Needs `qemu-system-arm` (and `arm-none-eabi-gcc` for the C builds) and the
+//! `thumbv7em-none-eabihf` target: skipped with a message when missing on a developer
+//! machine, failed when `CI` is set.
 
 mod firmware;
 
@@ -33,6 +37,29 @@ fn firmware_output() -> Option<&'static Output> {
         Some(Output::parse(&firmware::qemu::run(&qemu, &elf)))
     })
     .as_ref()
+}
+
+/// The firmware with the generated C filter (feature `c-filter`), `-O2` and `-Os`
+/// (`None`: skipped, QEMU or arm-none-eabi-gcc missing on a developer machine).
+fn c_firmware_outputs() -> Option<&'static [(firmware::Config, Output)]> {
+    static OUT: OnceLock<Option<Vec<(firmware::Config, Output)>>> = OnceLock::new();
+    OUT.get_or_init(|| {
+        let qemu = firmware::require_tool("qemu-system-arm")?;
+        firmware::require_tool("arm-none-eabi-gcc")?;
+        let configs = [firmware::Config::CSpeed, firmware::Config::CSize];
+        Some(
+            configs
+                .into_iter()
+                .map(|c| {
+                    (
+                        c,
+                        Output::parse(&firmware::qemu::run(&qemu, &firmware::build(c))),
+                    )
+                })
+                .collect(),
+        )
+    })
+    .as_deref()
 }
 
 /// The host run of the same generated f32 code on the same log.
@@ -252,4 +279,43 @@ fn the_log_is_consistent_with_the_sensor_models() {
     assert!((s - 1f32.sin()).abs() < 1e-6 && (c - 1f32.cos()).abs() < 1e-6);
     let (s, c) = log::sin_cos(3.0);
     assert!((s - 3f32.sin()).abs() < 1e-6 && (c - 3f32.cos()).abs() < 1e-6);
+}
+
+/// The generated C filter, compiled by arm-none-eabi-gcc at `-O2` and at `-Os` (looped
+/// correction) into the same firmware, replays the log to the same bits as the Rust
+/// module on the host (and so as the Rust firmware): 0 ULP on the 19 states and the 19
+/// variances, the same rows accepted, the same struct size on both sides of the FFI.
+#[test]
+fn c_firmware_output_is_the_rust_output_bit_for_bit() {
+    let Some(outputs) = c_firmware_outputs() else {
+        return;
+    };
+    let (host, report) = host_run();
+    for (config, fw) in outputs {
+        let what = config.key();
+        let (opt, size) = fw
+            .c_filter
+            .clone()
+            .expect("the C build reports its C filter");
+        let expected_opt = if *config == firmware::Config::CSize {
+            "-Os"
+        } else {
+            "-O2"
+        };
+        assert_eq!(opt, expected_opt, "{what}");
+        assert_eq!(
+            size, fw.filter_bytes,
+            "{what}: sizeof(tracking_filter) vs the Rust mirror"
+        );
+        assert_eq!(fw.accepted, u64::from(report.accepted), "{what}");
+        assert_eq!(fw.rejected, report.rejected.map(u64::from), "{what}");
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&fw.x), bits(&host.state.x), "{what}: state");
+        assert_eq!(
+            bits(&fw.pdiag),
+            bits(&diagonal(&host)),
+            "{what}: P diagonal"
+        );
+        eprintln!("{what} ({opt}): 38 values bit-identical to the Rust module");
+    }
 }

@@ -56,6 +56,8 @@ pub struct Tools {
     pub nm: PathBuf,
     pub objdump: PathBuf,
     pub size: PathBuf,
+    /// Builds the C filter's configurations.
+    pub gcc: PathBuf,
 }
 
 impl Tools {
@@ -65,6 +67,7 @@ impl Tools {
             nm: require_tool("arm-none-eabi-nm")?,
             objdump: require_tool("arm-none-eabi-objdump")?,
             size: require_tool("arm-none-eabi-size")?,
+            gcc: require_tool("arm-none-eabi-gcc")?,
         })
     }
 }
@@ -169,6 +172,7 @@ pub fn budget_text(figures: &[Figures]) -> String {
          # `bash scripts/firmware-figures.sh`. tests/tests/firmware_budget.rs fails when a\n\
          # build exceeds one of them by more than 10%. Flash: code bytes reachable from the\n\
          # filter entry points (predict and the 5 vector updates, which reach the 15 rows);\n\
+         # c-speed, c-size: the generated C filter (arm-none-eabi-gcc -O2, -Os);\n\
          # instructions: executed per step under QEMU -icount.\n",
     );
     for f in figures {

@@ -14,31 +14,39 @@ pub mod qemu;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The two build configurations the figures are reported for.
+/// The build configurations the figures are reported for: the generated Rust module and
+/// the generated C filter (feature `c-filter`, compiled by `arm-none-eabi-gcc`), each
+/// speed-first and size-first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Config {
     /// `cargo build --release` (opt-level 3).
     Speed,
     /// `cargo build --profile release-size` (opt-level "z").
     Size,
+    /// The C filter at `-O2`, the Rust around it as `Speed`.
+    CSpeed,
+    /// The C filter at `-Os` with the looped correction, the Rust around it as `Size`.
+    CSize,
 }
 
 impl Config {
-    pub const ALL: [Config; 2] = [Config::Speed, Config::Size];
+    pub const ALL: [Config; 4] = [Config::Speed, Config::Size, Config::CSpeed, Config::CSize];
 
     /// Cargo features of the build: size-first also emits the looped rank-one update.
     pub fn features(self) -> &'static [&'static str] {
         match self {
             Config::Speed => &[],
             Config::Size => &["--features", "size-first"],
+            Config::CSpeed => &["--features", "c-filter"],
+            Config::CSize => &["--features", "size-first c-filter"],
         }
     }
 
     /// The cargo profile.
     pub fn profile(self) -> &'static str {
         match self {
-            Config::Speed => "release",
-            Config::Size => "release-size",
+            Config::Speed | Config::CSpeed => "release",
+            Config::Size | Config::CSize => "release-size",
         }
     }
 
@@ -47,6 +55,8 @@ impl Config {
         match self {
             Config::Speed => "speed",
             Config::Size => "size",
+            Config::CSpeed => "c-speed",
+            Config::CSize => "c-size",
         }
     }
 }
@@ -79,7 +89,7 @@ pub fn require_tool(tool: &str) -> Option<PathBuf> {
     });
     if found.is_none() {
         let msg = format!(
-            "`{tool}` not found on PATH (Debian: qemu-system-arm, binutils-arm-none-eabi; \
+            "`{tool}` not found on PATH (Debian: qemu-system-arm, gcc-arm-none-eabi; \
              `bash scripts/test.sh` installs them)"
         );
         assert!(!in_ci(), "{msg}: CI must not skip the firmware tests");
@@ -88,9 +98,15 @@ pub fn require_tool(tool: &str) -> Option<PathBuf> {
     found
 }
 
-/// Builds the firmware in `config` and returns its ELF. The firmware has its own target
-/// directory (`firmware-target/target`), whatever `CARGO_TARGET_DIR` the tests run with.
+/// Builds the firmware in `config` and returns its ELF, copied to a name of its own
+/// (`firmware-target-<key>`: configurations of one profile share cargo's output path). The
+/// firmware has its own target directory (`firmware-target/target`), whatever
+/// `CARGO_TARGET_DIR` the tests run with. One build at a time in a test process.
 pub fn build(config: Config) -> PathBuf {
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let dir = firmware_dir();
     let target_dir = dir.join("target");
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
@@ -111,5 +127,8 @@ pub fn build(config: Config) -> PathBuf {
         .join(config.profile())
         .join("firmware-target");
     assert!(elf.is_file(), "no ELF at {}", elf.display());
-    elf
+    let own = elf.with_file_name(format!("firmware-target-{}", config.key()));
+    std::fs::copy(&elf, &own)
+        .unwrap_or_else(|e| panic!("copying {} to {}: {e}", elf.display(), own.display()));
+    own
 }

@@ -94,6 +94,9 @@ pub struct Output {
     pub mag: (u64, u64, u64),
     pub gps: (u64, u64, u64),
     pub filter_bytes: u64,
+    /// The C filter's build (feature `c-filter`): the C compiler's `-O` flag and
+    /// `sizeof(tracking_filter)`.
+    pub c_filter: Option<(String, u64)>,
 }
 
 impl Output {
@@ -144,6 +147,13 @@ impl Output {
                 Some("mag") => o.mag = (num(1), num(2), num(3)),
                 Some("gps") => o.gps = (num(1), num(2), num(3)),
                 Some("filter_bytes") => o.filter_bytes = num(1),
+                Some("c_filter") => {
+                    let opt = f
+                        .get(1)
+                        .expect("c_filter has the C optimisation")
+                        .to_string();
+                    o.c_filter = Some((opt, num(2)));
+                }
                 Some("done") => done = true,
                 _ => panic!("unexpected firmware line `{line}`"),
             }

@@ -462,8 +462,13 @@ impl<'a> Api<'a> {
     }
 
     fn header_prototypes(&self, h: &mut String) {
-        for (doc, proto) in self.prototypes() {
-            let doc: Vec<String> = doc.iter().flat_map(|l| wrap(l, 86)).collect();
+        let functions: Vec<&Function> = self.ir.functions().collect();
+        for (k, (doc, proto)) in self.prototypes().into_iter().enumerate() {
+            // Entries 2.. are the IR's functions, then the fixed API.
+            let doc = match k.checked_sub(2).and_then(|i| functions.get(i)) {
+                Some(f) => self.function_comment(f),
+                None => doc.iter().flat_map(|l| wrap(l, 86)).collect(),
+            };
             comment(h, "", &doc);
             let _ = writeln!(h, "{proto};\n");
         }
@@ -617,6 +622,20 @@ impl<'a> Api<'a> {
             doc.push(format!("Ops: {}.", self.ir.ops(f)));
         }
         doc
+    }
+
+    /// The doc lines of `f` wrapped, its `Ops:` line whole (tests parse it).
+    fn function_comment(&self, f: &Function) -> Vec<String> {
+        self.function_doc(f)
+            .iter()
+            .flat_map(|l| {
+                if l.starts_with("Ops: ") {
+                    vec![l.clone()]
+                } else {
+                    wrap(l, 86)
+                }
+            })
+            .collect()
     }
 
     fn signature(&self, f: &Function) -> String {
@@ -963,12 +982,7 @@ impl<'a> Api<'a> {
     }
 
     fn function(&self, c: &mut String, f: &Function) {
-        let doc: Vec<String> = self
-            .function_doc(f)
-            .iter()
-            .flat_map(|l| wrap(l, 86))
-            .collect();
-        comment(c, "", &doc);
+        comment(c, "", &self.function_comment(f));
         let _ = writeln!(c, "{}\n{{", self.signature(f));
         let body = BodyPrinter::new(self.lf, self.ir, self.names, self.opts.precision, f).body();
         let mut unused = Vec::new();

@@ -1,0 +1,137 @@
+//! Feature `c-filter`: the generated C99 tracking filter (`tracking.c`, compiled by
+//! `arm-none-eabi-gcc` in `build.rs`) behind the Rust module's method names, so
+//! `replay.rs` drives it with the same calls in the same order.
+//!
+//! [`Filter`] mirrors `tracking_filter` field for field (`#[repr(C)]`: the state, the
+//! packed covariance, the parameters — all `float` —, the two mask word arrays); the
+//! firmware prints `sizeof(tracking_filter)` next to `size_of::<Filter>()` and the host
+//! test checks them equal. The reject codes come back as `Reject` values.
+
+pub use generated::f32::tracking::{Innovation, Reject};
+use generated::f32::tracking::{N_COV, N_STATES};
+
+include!(concat!(env!("OUT_DIR"), "/c_layout.rs"));
+
+/// `tracking_filter.x`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct State {
+    pub x: [f32; N_STATES],
+}
+
+/// `tracking_filter.p`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct Covariance {
+    pub p: [f32; N_COV],
+}
+
+/// `tracking_filter`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct Filter {
+    pub state: State,
+    pub cov: Covariance,
+    params: [f32; PARAM_SCALARS],
+    inhibit: [u64; STATE_WORDS],
+    rows: [u64; ROW_WORDS],
+}
+
+/// `tracking_inputs` (the spec has none: one unused member).
+#[repr(C)]
+#[derive(Clone, Copy, Default)]
+pub struct Inputs {
+    unused: f32,
+}
+
+/// `tracking_innovation`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct CInnovation {
+    nu: f32,
+    s: f32,
+}
+
+type Vector = unsafe extern "C" fn(*mut Filter, *const f32, *mut i32, *mut CInnovation);
+
+extern "C" {
+    fn tracking_init(f: *mut Filter);
+    fn tracking_predict(f: *mut Filter, dt: f32, inputs: *const Inputs);
+    fn tracking_update_gyro(f: *mut Filter, y: *const f32, r: *mut i32, i: *mut CInnovation);
+    fn tracking_update_accel(f: *mut Filter, y: *const f32, r: *mut i32, i: *mut CInnovation);
+    fn tracking_update_mag(f: *mut Filter, y: *const f32, r: *mut i32, i: *mut CInnovation);
+    fn tracking_update_gps_pos(f: *mut Filter, y: *const f32, r: *mut i32, i: *mut CInnovation);
+    fn tracking_update_gps_vel(f: *mut Filter, y: *const f32, r: *mut i32, i: *mut CInnovation);
+    fn tracking_sizeof_filter() -> u32;
+}
+
+/// `sizeof(tracking_filter)` as the C compiler lays it out.
+pub fn c_size() -> u32 {
+    // SAFETY: a constant function of the C glue.
+    unsafe { tracking_sizeof_filter() }
+}
+
+/// A C reject code (`tracking_reject`) as the Rust result.
+fn result(code: i32, innovation: CInnovation) -> Result<Innovation, Reject> {
+    match code {
+        0 => Ok(Innovation {
+            nu: innovation.nu,
+            s: innovation.s,
+        }),
+        1 => Err(Reject::NonFiniteMeasurement),
+        2 => Err(Reject::OutOfRange),
+        3 => Err(Reject::NonPositiveVariance),
+        4 => Err(Reject::Gate),
+        _ => Err(Reject::Disabled),
+    }
+}
+
+/// One three-row vector update of the C filter.
+fn vector(update: Vector, f: &mut Filter, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+    let mut codes = [0i32; 3];
+    let mut innovations = [CInnovation { nu: 0.0, s: 0.0 }; 3];
+    // SAFETY: three values, three codes and three innovations, as the C function takes.
+    unsafe { update(f, y.as_ptr(), codes.as_mut_ptr(), innovations.as_mut_ptr()) };
+    [0, 1, 2].map(|k| result(codes[k], innovations[k]))
+}
+
+impl Filter {
+    /// `tracking_init`: the spec's initial state, covariance and parameters.
+    pub fn new() -> Self {
+        let mut f = Filter {
+            state: State { x: [0.0; N_STATES] },
+            cov: Covariance { p: [0.0; N_COV] },
+            params: [0.0; PARAM_SCALARS],
+            inhibit: [0; STATE_WORDS],
+            rows: [0; ROW_WORDS],
+        };
+        // SAFETY: `f` has the layout of `tracking_filter`.
+        unsafe { tracking_init(&mut f) };
+        f
+    }
+
+    pub fn predict(&mut self, dt: f32, inputs: &Inputs) {
+        // SAFETY: as `new`; the inputs struct is `tracking_inputs`.
+        unsafe { tracking_predict(self, dt, inputs) }
+    }
+
+    pub fn update_gyro(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+        vector(tracking_update_gyro, self, y)
+    }
+
+    pub fn update_accel(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+        vector(tracking_update_accel, self, y)
+    }
+
+    pub fn update_mag(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+        vector(tracking_update_mag, self, y)
+    }
+
+    pub fn update_gps_pos(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+        vector(tracking_update_gps_pos, self, y)
+    }
+
+    pub fn update_gps_vel(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+        vector(tracking_update_gps_vel, self, y)
+    }
+}
