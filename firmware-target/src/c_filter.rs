@@ -52,8 +52,6 @@ struct CInnovation {
     s: f32,
 }
 
-type Vector = unsafe extern "C" fn(*mut Filter, *const f32, *mut i32, *mut CInnovation);
-
 extern "C" {
     fn tracking_init(f: *mut Filter);
     fn tracking_predict(f: *mut Filter, dt: f32, inputs: *const Inputs);
@@ -86,13 +84,41 @@ fn result(code: i32, innovation: CInnovation) -> Result<Innovation, Reject> {
     }
 }
 
-/// One three-row vector update of the C filter.
-fn vector(update: Vector, f: &mut Filter, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
-    let mut codes = [0i32; 3];
-    let mut innovations = [CInnovation { nu: 0.0, s: 0.0 }; 3];
-    // SAFETY: three values, three codes and three innovations, as the C function takes.
-    unsafe { update(f, y.as_ptr(), codes.as_mut_ptr(), innovations.as_mut_ptr()) };
-    [0, 1, 2].map(|k| result(codes[k], innovations[k]))
+/// The results of one three-row vector update of the C filter.
+fn results(codes: [i32; 3], innovations: [CInnovation; 3]) -> [Result<Innovation, Reject>; 3] {
+    // Destructured, not indexed: no bounds check (and so no panic path) at any opt-level.
+    let ([c0, c1, c2], [i0, i1, i2]) = (codes, innovations);
+    [result(c0, i0), result(c1, i1), result(c2, i2)]
+}
+
+/// The vector updates as methods, each calling its C function directly (no function
+/// pointer: the firmware figures bound every call's stack statically).
+macro_rules! vector_updates {
+    ($($method:ident = $c:ident),* $(,)?) => {
+        impl Filter {
+            $(
+                #[doc = concat!("`", stringify!($c), "`: the three rows fused.")]
+                pub fn $method(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
+                    let mut codes = [0i32; 3];
+                    let mut innovations = [CInnovation { nu: 0.0, s: 0.0 }; 3];
+                    // SAFETY: three values, codes and innovations, as the C function takes;
+                    // `self` has the layout of `tracking_filter`.
+                    unsafe {
+                        $c(self, y.as_ptr(), codes.as_mut_ptr(), innovations.as_mut_ptr())
+                    };
+                    results(codes, innovations)
+                }
+            )*
+        }
+    };
+}
+
+vector_updates! {
+    update_gyro = tracking_update_gyro,
+    update_accel = tracking_update_accel,
+    update_mag = tracking_update_mag,
+    update_gps_pos = tracking_update_gps_pos,
+    update_gps_vel = tracking_update_gps_vel,
 }
 
 impl Filter {
@@ -113,25 +139,5 @@ impl Filter {
     pub fn predict(&mut self, dt: f32, inputs: &Inputs) {
         // SAFETY: as `new`; the inputs struct is `tracking_inputs`.
         unsafe { tracking_predict(self, dt, inputs) }
-    }
-
-    pub fn update_gyro(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
-        vector(tracking_update_gyro, self, y)
-    }
-
-    pub fn update_accel(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
-        vector(tracking_update_accel, self, y)
-    }
-
-    pub fn update_mag(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
-        vector(tracking_update_mag, self, y)
-    }
-
-    pub fn update_gps_pos(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
-        vector(tracking_update_gps_pos, self, y)
-    }
-
-    pub fn update_gps_vel(&mut self, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
-        vector(tracking_update_gps_vel, self, y)
     }
 }

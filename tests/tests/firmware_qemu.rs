@@ -7,7 +7,8 @@
 //! the host runs the very same calls in the same order on the same samples.
 //!
 //! The same firmware with the generated C filter instead (feature `c-filter`,
-//! arm-none-eabi-gcc at `-O2` and `-Os`) must end in the same bits.
+//! arm-none-eabi-gcc at `-O2` and `-Os`) must end in the bits of the Rust firmware of the
+//! same configuration (speed-first, size-first).
 //!
 //! Needs `qemu-system-arm` (and `arm-none-eabi-gcc` for the C builds) and the
 //! `thumbv7em-none-eabihf` target: skipped with a message when missing on a developer
@@ -39,14 +40,19 @@ fn firmware_output() -> Option<&'static Output> {
     .as_ref()
 }
 
-/// The firmware with the generated C filter (feature `c-filter`), `-O2` and `-Os`
-/// (`None`: skipped, QEMU or arm-none-eabi-gcc missing on a developer machine).
-fn c_firmware_outputs() -> Option<&'static [(firmware::Config, Output)]> {
+/// The firmware in the other configurations: the C filter (feature `c-filter`) at `-O2`
+/// and at `-Os`, and the Rust size-first build the latter is compared with (`None`:
+/// skipped, QEMU or arm-none-eabi-gcc missing on a developer machine).
+fn other_firmware_outputs() -> Option<&'static [(firmware::Config, Output)]> {
     static OUT: OnceLock<Option<Vec<(firmware::Config, Output)>>> = OnceLock::new();
     OUT.get_or_init(|| {
         let qemu = firmware::require_tool("qemu-system-arm")?;
         firmware::require_tool("arm-none-eabi-gcc")?;
-        let configs = [firmware::Config::CSpeed, firmware::Config::CSize];
+        let configs = [
+            firmware::Config::CSpeed,
+            firmware::Config::Size,
+            firmware::Config::CSize,
+        ];
         Some(
             configs
                 .into_iter()
@@ -281,41 +287,50 @@ fn the_log_is_consistent_with_the_sensor_models() {
     assert!((s - 3f32.sin()).abs() < 1e-6 && (c - 3f32.cos()).abs() < 1e-6);
 }
 
-/// The generated C filter, compiled by arm-none-eabi-gcc at `-O2` and at `-Os` (looped
-/// correction) into the same firmware, replays the log to the same bits as the Rust
-/// module on the host (and so as the Rust firmware): 0 ULP on the 19 states and the 19
-/// variances, the same rows accepted, the same struct size on both sides of the FFI.
+/// The generated C filter, compiled by arm-none-eabi-gcc into the same firmware, ends in
+/// the Rust firmware's bits: at `-O2` (fused vector updates) those of the speed-first
+/// build, at `-Os` (looped correction, the vector updates calling the rows) those of the
+/// size-first build — 0 ULP on the 19 states and the 19 variances, the same rows accepted
+/// and rejected, the same struct size on both sides of the FFI. (The two builds differ
+/// from each other: fused rows round differently from rows in turn.)
 #[test]
-fn c_firmware_output_is_the_rust_output_bit_for_bit() {
-    let Some(outputs) = c_firmware_outputs() else {
+fn c_firmware_output_is_the_rust_firmware_output_bit_for_bit() {
+    let (Some(speed), Some(others)) = (firmware_output(), other_firmware_outputs()) else {
         return;
     };
-    let (host, report) = host_run();
-    for (config, fw) in outputs {
+    let output = |config| {
+        others
+            .iter()
+            .find(|(c, _)| *c == config)
+            .map(|(_, o)| o)
+            .expect("built")
+    };
+    let pairs = [
+        (firmware::Config::CSpeed, speed, "-O2"),
+        (
+            firmware::Config::CSize,
+            output(firmware::Config::Size),
+            "-Os",
+        ),
+    ];
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (config, rust, expected_opt) in pairs {
+        let c = output(config);
         let what = config.key();
-        let (opt, size) = fw
+        let (opt, size) = c
             .c_filter
             .clone()
             .expect("the C build reports its C filter");
-        let expected_opt = if *config == firmware::Config::CSize {
-            "-Os"
-        } else {
-            "-O2"
-        };
         assert_eq!(opt, expected_opt, "{what}");
         assert_eq!(
-            size, fw.filter_bytes,
+            size, c.filter_bytes,
             "{what}: sizeof(tracking_filter) vs the Rust mirror"
         );
-        assert_eq!(fw.accepted, u64::from(report.accepted), "{what}");
-        assert_eq!(fw.rejected, report.rejected.map(u64::from), "{what}");
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&fw.x), bits(&host.state.x), "{what}: state");
-        assert_eq!(
-            bits(&fw.pdiag),
-            bits(&diagonal(&host)),
-            "{what}: P diagonal"
-        );
-        eprintln!("{what} ({opt}): 38 values bit-identical to the Rust module");
+        assert_eq!(c.filter_bytes, rust.filter_bytes, "{what}: filter RAM");
+        assert_eq!(c.accepted, rust.accepted, "{what}");
+        assert_eq!(c.rejected, rust.rejected, "{what}");
+        assert_eq!(bits(&c.x), bits(&rust.x), "{what}: state");
+        assert_eq!(bits(&c.pdiag), bits(&rust.pdiag), "{what}: P diagonal");
+        eprintln!("{what} ({opt}): 38 values bit-identical to the Rust firmware");
     }
 }
