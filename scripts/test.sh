@@ -32,6 +32,14 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== host tests"
 cargo test --workspace
 
+echo "== C example (examples/c-tracking: CMake runs estc gen --lang c, gcc builds it)"
+cargo build -p estc --quiet
+estc_bin="${CARGO_TARGET_DIR:-$PWD/target}/debug/estc"
+cmake -S examples/c-tracking -B "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking" \
+  -DESTC="$estc_bin" >/dev/null
+cmake --build "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking" >/dev/null
+"${CARGO_TARGET_DIR:-$PWD/target}/c-tracking/c_tracking"
+
 echo "== no_std builds for thumbv7em-none-eabihf"
 cargo build -p generated --target thumbv7em-none-eabihf --quiet
 (cd firmware-target && cargo build --release --quiet)
