@@ -552,6 +552,9 @@ mod tests {
         ] {
             let t = scalar_text(v, Precision::F64);
             assert_eq!(t.parse::<f64>().map(f64::to_bits), Ok(v.to_bits()), "{t}");
+            if !(v as f32).is_finite() {
+                continue; // refused before printing (`check_constants`)
+            }
             let t = scalar_text(v, Precision::F32);
             let body = t.strip_suffix('f').expect("f32 constants end in f");
             let expected = (v as f32).to_bits();

@@ -319,8 +319,8 @@ pub(super) fn check(lf: &LoweredFilter, ir: &FilterIr, names: &CNames) -> Result
     for name in functions.chain(rows).chain(states) {
         if !seen.insert(name.to_ascii_lowercase()) {
             return Err(format!(
-                "two declarations of `{}` both generate the C identifier `{name}` (C names are \
-                 upper-cased for constants); rename one for the C backend",
+                "two names of `{}` generate the same C identifier `{name}` (rows and states are \
+                 upper-cased in C constants); rename one for the C backend",
                 spec.name
             ));
         }
