@@ -1,13 +1,15 @@
 //! Budget of the generated tracking filter in the firmware: flash and executed
 //! instructions per step may not grow more than 10% above the figures recorded in
-//! `tests/firmware-budget.toml`, in either build configuration (speed-first opt-level 3,
-//! size-first opt-level "z"); and no panic machinery is reachable from the filter code.
+//! `tests/firmware-budget.toml`, in every build configuration (the Rust module speed-first
+//! opt-level 3 and size-first opt-level "z"; the generated C filter, feature `c-filter`,
+//! at arm-none-eabi-gcc `-O2` and `-Os`); and no panic machinery is reachable from the
+//! filter code.
 //!
 //! `FIRMWARE_RECORD=1` (what `scripts/firmware-figures.sh` sets) rewrites the budget file
 //! with the current figures and prints the README table instead of checking.
 //!
-//! Needs `qemu-system-arm` and the ARM binutils: skipped with a message when they are
-//! missing on a developer machine, failed when `CI` is set.
+//! Needs `qemu-system-arm`, the ARM binutils and `arm-none-eabi-gcc`: skipped with a
+//! message when they are missing on a developer machine, failed when `CI` is set.
 
 mod firmware;
 
