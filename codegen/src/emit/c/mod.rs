@@ -113,6 +113,19 @@ mod tests {
         assert!(c.source.contains("#include \"e.h\""));
     }
 
+    /// Two rows whose C constants coincide (`ab`, `aB`: `E_ROW_AB` twice) are an error.
+    #[test]
+    fn rows_that_clash_in_upper_case_are_refused() {
+        let spec = SPEC.replace("PARAM", "param k").replace(
+            "measurement m:",
+            "measurement ab: scalar { model = x; variance = 1; }\nmeasurement aB:",
+        );
+        match files(&spec, None) {
+            Err(e) => assert!(e.to_string().contains("E_ROW_AB"), "{e}"),
+            Ok(c) => panic!("clashing constants printed:\n{}", c.header),
+        }
+    }
+
     /// A prefix that is no identifier is refused; a valid one names every symbol.
     #[test]
     fn the_prefix_names_every_file_scope_symbol() {

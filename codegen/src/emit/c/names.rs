@@ -317,7 +317,7 @@ pub(super) fn check(lf: &LoweredFilter, ir: &FilterIr, names: &CNames) -> Result
         .iter()
         .map(|s| names.constant(&format!("idx_{}", s.name)));
     for name in functions.chain(rows).chain(states) {
-        if !seen.insert(name.to_ascii_lowercase()) {
+        if !seen.insert(name.clone()) {
             return Err(format!(
                 "two names of `{}` generate the same C identifier `{name}` (rows and states are \
                  upper-cased in C constants); rename one for the C backend",
