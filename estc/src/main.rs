@@ -4,7 +4,8 @@
 //! - `estc jacobian FILE`: print F and every measurement's H, block by block.
 //! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [--fix P,…]
 //!   [--predict …] [-o OUT [--check]]`: print or write the generated Rust module; with
-//!   `--check`, exit 1 with a short summary when OUT is not what it would write now.
+//!   `--check`, exit 1 with a short summary when OUT is not what it would write now. With `--lang c -o DIR`, write
+//!   the C99 header and source (`DIR/<name>.h`, `DIR/<name>.c`).
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
@@ -12,6 +13,7 @@
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
 
+mod gen_c;
 mod new;
 mod runtime_cmds;
 
@@ -40,6 +42,12 @@ struct Cli {
 enum PrecisionArg {
     F32,
     F64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LangArg {
+    Rust,
+    C,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -99,9 +107,13 @@ enum Command {
         /// Override the spec's scalar precision.
         #[arg(long, value_enum)]
         precision: Option<PrecisionArg>,
-        /// Write to this file instead of standard output.
+        /// Write to this file instead of standard output (`--lang c`: to this directory,
+        /// `DIR/<name>.h` and `DIR/<name>.c`).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// The language of the generated code: a Rust module, or a C99 header and source.
+        #[arg(long, value_enum, default_value = "rust")]
+        lang: LangArg,
         /// The rank-one covariance correction: straight-line code, one shared loop
         /// (smaller flash), or unrolled up to 256 touched entries.
         #[arg(long, value_enum, default_value = "auto")]
@@ -297,6 +309,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             file,
             precision,
             output,
+            lang,
             rank_one,
             fix,
             predict,
@@ -311,6 +324,23 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                     predict: predict.strategy(),
                 },
             };
+            if lang == LangArg::C {
+                let lowered = LoweredFilter::with_options(&spec, &options.lower).map_err(|e| {
+                    eprintln!("error: {}: {e}", file.display());
+                    ExitCode::from(1)
+                })?;
+                let ir = program::build(&lowered, options.rank_one);
+                let precision = options.precision.unwrap_or(spec.precision);
+                let source_name = codegen::emit::source_name(&file);
+                return gen_c::write(
+                    &file,
+                    &lowered,
+                    &ir,
+                    precision,
+                    source_name,
+                    output.as_deref(),
+                );
+            }
             let text = generate(&spec, &file, &options)?;
             match output {
                 Some(path) if check => check_output(&path, &text)?,

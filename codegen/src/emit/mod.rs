@@ -1,13 +1,15 @@
-//! Printers: a filter's IR written out as source code, one printer per language. Rust
-//! today ([`rust`]); a C99 printer sits beside it, reading the same IR.
+//! Printers: a filter's IR written out as source code, one printer per language: Rust
+//! ([`rust`]) and C99 ([`c`]), reading the same IR.
 //!
 //! [`generate`] is the whole pipeline with every option a user chooses (`estc gen`,
 //! `estc_build::Config`); [`check_file`] compares a file on disk with what it would be now
 //! (`estc gen --check`, the build API's check mode).
 
+pub mod c;
 pub mod rust;
 mod stale;
 
+pub use c::{emit as emit_c, CFiles, COptions};
 pub use rust::{emit as emit_rust, EmitError, RustOptions};
 pub use stale::{check_file, diff_summary};
 
