@@ -11,15 +11,16 @@
 //! `-ffp-contract=off` and without `-ffast-math`, the C filter computes the same bits as
 //! the Rust module of the same spec (`tests/tests/c_backend.rs` holds it to that).
 //!
-//! - `api`, the header (types, constants, prototypes) and the source around the bodies
-//!   (tables, constructor, dispatchers, masks, schedules, parameters by name, the shared
-//!   correction);
+//! - `api`, the header (types, constants, prototypes) and what both files share;
+//! - `source`, the source around the bodies (tables, constructor, dispatchers, masks,
+//!   schedules, parameters by name, the shared correction);
 //! - `body`, the statements of each function;
 //! - `names`, identifiers.
 
 mod api;
 mod body;
 mod names;
+mod source;
 
 pub use estimator_spec::model::Precision;
 
