@@ -79,7 +79,10 @@ fn process_and_measurements() {
     }
     assert_eq!(e.measurement("accel").unwrap().lets.len(), 1);
     assert_eq!(e.measurement("gps_pos").unwrap().variance, [4.0; 3]);
-    assert_eq!(e.measurement("gyro").unwrap().gate, None);
+    // Every measurement gated beyond 5σ (ν² > 25·s).
+    for m in &e.measurements {
+        assert_eq!(m.gate, Some(25.0), "{}", m.name);
+    }
     assert_eq!(e.row_count(), 15);
 }
 
