@@ -71,6 +71,7 @@ mod inline {
             model = S_g * w + b_g;
             variance = 1e-4;
             bound = 35; // plausibility [rad/s: 2000 °/s, a MEMS gyro's usual full scale]
+            gate = 25; // innovation gate: ν² > 25·s (beyond 5σ) rejects
         }
 
         /// Accelerometer (eq. 24): specific force in body axes.
@@ -79,6 +80,7 @@ mod inline {
             model = S_a * dcm(q) * (a - g) + beta_a;
             variance = 0.01;
             bound = 160; // plausibility [m/s²: 16 g, a MEMS accelerometer's usual full scale]
+            gate = 25; // innovation gate: ν² > 25·s (beyond 5σ) rejects
         }
 
         /// Magnetometer after sphere calibration (eq. 22).
@@ -86,6 +88,7 @@ mod inline {
             model = dcm(q) * m_ned;
             variance = 1e-3;
             bound = 10; // plausibility [the calibrated field has norm 1]
+            gate = 25; // innovation gate: ν² > 25·s (beyond 5σ) rejects
         }
 
         /// GPS position in NED (eq. 29).
@@ -93,6 +96,7 @@ mod inline {
             model = r;
             variance = 4.0;
             bound = 1e7; // plausibility [m: beyond the Earth's radius from the origin]
+            gate = 25; // innovation gate: ν² > 25·s (beyond 5σ) rejects
         }
 
         /// GPS velocity in NED (eq. 30).
@@ -100,6 +104,7 @@ mod inline {
             model = v;
             variance = 0.04;
             bound = 1000; // plausibility [m/s: above a civil receiver's 515 m/s limit]
+            gate = 25; // innovation gate: ν² > 25·s (beyond 5σ) rejects
         }
     }
 }
