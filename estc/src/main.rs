@@ -9,6 +9,8 @@
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
+//! - `estc import ulog FILE.ulg -o DIR`: a PX4 log to DIR/log.csv, reference.csv, run.toml.
+//! - `estc compare EST REF [--from S] [--to S] [--plot PNG]`: attitude and position errors.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
@@ -176,6 +178,27 @@ enum Command {
         #[arg(long)]
         interpret: bool,
     },
+    /// Convert a flight log into estc's files: DIR/log.csv (the sensors), DIR/reference.csv
+    /// (the log's onboard attitude and position) and DIR/run.toml (the field direction).
+    Import {
+        #[command(subcommand)]
+        format: ImportFormat,
+    },
+    /// Compare an estimate with a reference (e.g. an import's reference.csv): attitude
+    /// error in roll, pitch and yaw, position error, RMS and max; a PNG with --plot.
+    Compare {
+        estimate: PathBuf,
+        reference: PathBuf,
+        /// Compare from this time on [s].
+        #[arg(long)]
+        from: Option<f64>,
+        /// Compare up to this time [s].
+        #[arg(long)]
+        to: Option<f64>,
+        /// Write the errors over time as this PNG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
     /// Sphere-fit calibration of a log's magnetometer (centre, radius, dip angle) or
     /// accelerometer (diagonal gains, bias) readings.
     Calibrate {
@@ -228,6 +251,21 @@ enum Command {
         /// come from (default: where this estc was built); relative to DIR.
         #[arg(long, value_name = "REPO")]
         path: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum ImportFormat {
+    /// A PX4 ULog file (.ulg): IMU, magnetometer, GPS (to NED about the first fix), the
+    /// onboard attitude and local position.
+    Ulog {
+        file: PathBuf,
+        /// The directory to write log.csv, reference.csv and run.toml into.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Import a truncated or partly corrupt log up to where it breaks.
+        #[arg(long)]
+        partial: bool,
     },
 }
 
@@ -383,6 +421,21 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             skip_bad_rows,
             interpret,
         )?,
+        Command::Import {
+            format:
+                ImportFormat::Ulog {
+                    file,
+                    output,
+                    partial,
+                },
+        } => runtime_cmds::import_ulog_cmd(&file, &output, partial)?,
+        Command::Compare {
+            estimate,
+            reference,
+            from,
+            to,
+            plot,
+        } => runtime_cmds::compare_cmd(&estimate, &reference, from, to, plot.as_deref())?,
         Command::Calibrate { sensor, log, g0 } => runtime_cmds::calibrate_cmd(&sensor, &log, g0)?,
         Command::Plot {
             estimate,

@@ -1,4 +1,6 @@
-//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `experiments`, `demo`.
+//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`,
+//! `experiments`, `demo`; and bring real logs in and compare with them: `import ulog`,
+//! `compare`.
 
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -316,5 +318,53 @@ pub fn experiments_cmd(out: &Path, spec: Option<&Path>) -> Result<(), ExitCode> 
         file.display(),
         started.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+/// `estc import ulog FILE -o DIR [--partial]`.
+pub fn import_ulog_cmd(file: &Path, out: &Path, partial: bool) -> Result<(), ExitCode> {
+    use estimator_runtime::ulog;
+    let started = Instant::now();
+    let imported = ulog::import(file, partial).map_err(fail)?;
+    let written = ulog::write(&imported, out, file).map_err(fail)?;
+    print!("{}: {}", file.display(), imported.summary);
+    match &imported.field {
+        Some(f) => print!("{f}"),
+        None => println!("no field direction (no magnetometer): keep the spec's m_ned"),
+    }
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    println!(
+        "wrote {} ({:.2} s)",
+        names.join(", "),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `estc compare EST REF [--from S] [--to S] [--plot PNG]`.
+pub fn compare_cmd(
+    estimate: &Path,
+    reference: &Path,
+    from: Option<f64>,
+    to: Option<f64>,
+    plot: Option<&Path>,
+) -> Result<(), ExitCode> {
+    use estimator_runtime::compare::{compare, plot_errors, Window};
+    if let Some(p) = plot {
+        refuse_overwriting_inputs(
+            p,
+            &[("the estimate", estimate), ("the reference", reference)],
+        )
+        .map_err(fail)?;
+    }
+    let est = read_table(estimate).map_err(fail)?;
+    let reference_table = read_table(reference).map_err(fail)?;
+    let window = Window::new(from, to).map_err(fail)?;
+    let c = compare(&est, &reference_table, &window).map_err(fail)?;
+    print!("{c}");
+    if let Some(p) = plot {
+        plot_errors(&c, p).map_err(fail)?;
+        println!("{}", p.display());
+    }
     Ok(())
 }

@@ -3,14 +3,17 @@
 //! ([`sim`]), every generated filter behind one trait ([`filter`]), the run loop of the
 //! report's Figure 6 ([`run`]) with its checked config ([`config`]), plausibility
 //! bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
-//! the report's experiments ([`experiments`]). Every output is written whole or not at all
+//! the report's experiments ([`experiments`]), PX4 flight logs imported ([`ulog`], GPS
+//! through [`geodesy`]) and estimates compared with a reference ([`compare`]). Every output is written whole or not at all
 //! ([`atomic`]); input echoed in messages is bounded ([`text`]).
 
 pub mod atomic;
 pub mod calib;
+pub mod compare;
 pub mod config;
 pub mod experiments;
 pub mod filter;
+pub mod geodesy;
 pub mod lines;
 pub mod lockout;
 pub mod log;
@@ -22,3 +25,4 @@ pub mod score;
 pub mod sim;
 pub mod spec;
 pub mod text;
+pub mod ulog;

@@ -166,11 +166,40 @@ fn clip(
 }
 
 fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
+    let panels: Vec<Panel> = fig
+        .columns
+        .iter()
+        .map(|c| {
+            let tr = if fig.log10 {
+                Vec::new()
+            } else {
+                truth.map(|t| series(t, c, false)).unwrap_or_default()
+            };
+            Panel {
+                caption: c.clone(),
+                // The truth first, so that the estimate is drawn over it.
+                curves: vec![(tr, RED), (series(est, c, fig.log10), BLUE)],
+            }
+        })
+        .collect();
+    write_panels(file, fig.title, &panels)
+}
+
+/// One panel of a figure: its caption and curves (points, colour), drawn in order.
+pub struct Panel {
+    pub caption: String,
+    pub curves: Vec<(Vec<(f64, f64)>, RGBColor)>,
+}
+
+/// Draws `panels` one above the other under `title` and writes them as a PNG (not
+/// atomically: [`plot_run`] and callers write through [`crate::atomic::replace`]).
+pub fn write_panels(file: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
+    register_font();
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", file.display());
-    let n = fig.columns.len();
+    let n = panels.len().max(1);
     let (width, height) = (1000u32, (180 * n + 60) as u32);
     let mut rgb = vec![0u8; 3 * width as usize * height as usize];
-    render(fig, est, truth, &mut rgb, (width, height)).map_err(|e| err(&e))?;
+    render(title, panels, &mut rgb, (width, height)).map_err(|e| err(&e))?;
     write_png(file, &rgb, (width, height)).map_err(|e| err(&e))
 }
 
@@ -185,42 +214,32 @@ fn write_png(file: &Path, rgb: &[u8], (width, height): (u32, u32)) -> Result<(),
     writer.finish().map_err(|e| e.to_string())
 }
 
-/// Draws the figure's panels into an RGB buffer of the given size.
-fn render(
-    fig: &Figure,
-    est: &Table,
-    truth: Option<&Table>,
-    rgb: &mut [u8],
-    size: (u32, u32),
-) -> Result<(), String> {
+/// Draws the panels into an RGB buffer of the given size.
+fn render(title: &str, panels: &[Panel], rgb: &mut [u8], size: (u32, u32)) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| e.to_string();
-    let n = fig.columns.len();
     let root = BitMapBackend::with_buffer(rgb, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let root = root
-        .titled(fig.title, ("sans-serif", 22))
+        .titled(title, ("sans-serif", 22))
         .map_err(|e| err(&e))?;
-    for (panel, c) in root.split_evenly((n, 1)).iter().zip(&fig.columns) {
-        let e = series(est, c, fig.log10);
-        let tr = if fig.log10 {
-            Vec::new()
-        } else {
-            truth.map(|t| series(t, c, false)).unwrap_or_default()
-        };
-        let all = || e.iter().chain(&tr);
+    for (area, panel) in root
+        .split_evenly((panels.len().max(1), 1))
+        .iter()
+        .zip(panels)
+    {
+        let all = || panel.curves.iter().flat_map(|c| c.0.iter());
         let (Some(x_range), Some(y_range)) = (
             axis_range(all().map(|p| p.0), 0.0),
             axis_range(all().map(|p| p.1), 0.05),
         ) else {
             continue;
         };
-        let (e, tr) = (clip(e, &x_range, &y_range), clip(tr, &x_range, &y_range));
-        let mut chart = ChartBuilder::on(panel)
+        let mut chart = ChartBuilder::on(area)
             .margin(8)
             .x_label_area_size(28)
             .y_label_area_size(70)
-            .caption(c, ("sans-serif", 16))
-            .build_cartesian_2d(x_range, y_range)
+            .caption(&panel.caption, ("sans-serif", 16))
+            .build_cartesian_2d(x_range.clone(), y_range.clone())
             .map_err(|e| err(&e))?;
         chart
             .configure_mesh()
@@ -228,14 +247,15 @@ fn render(
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(|e| err(&e))?;
-        if !tr.is_empty() {
+        for (points, colour) in &panel.curves {
+            if points.is_empty() {
+                continue;
+            }
+            let points = clip(points.clone(), &x_range, &y_range);
             chart
-                .draw_series(LineSeries::new(tr, RED.stroke_width(1)))
+                .draw_series(LineSeries::new(points, colour.stroke_width(1)))
                 .map_err(|e| err(&e))?;
         }
-        chart
-            .draw_series(LineSeries::new(e, BLUE.stroke_width(1)))
-            .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))
 }
