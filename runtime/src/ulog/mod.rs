@@ -219,19 +219,41 @@ fn add_gps(
     Some(reference::Origin { ned, geoid_offset })
 }
 
-/// The run config the import writes: the field direction for the filters' `m_ned`.
-pub fn run_config(field: Option<&Field>) -> String {
+/// The run config the import writes: the field direction for the filters' `m_ned` and,
+/// for a log without GPS, the acceleration state pinned to zero (`q_a = 0`, `a`'s
+/// initial variance 1e-6): with nothing observing position or velocity, the tracking
+/// filters' acceleration (a random walk) trades against the tilt — the accelerometer
+/// reads `C(q)(a − g)`, which a tilt and a horizontal acceleration explain alike — and
+/// the attitude wanders along that unobservable direction (on the bench log, 133° RMS
+/// after 20 s with the spec's own `a` tuning; 0.4° pinned). Pinned, the filter is an
+/// AHRS: the accelerometer is the gravity reference, motion's accelerations are noise
+/// that the innovation gates reject when large.
+pub fn run_config(field: Option<&Field>, gps: bool) -> String {
+    let mut out = String::from("# estc run config written by `estc import ulog` for this log\n");
+    let mut params = Vec::new();
     match field {
-        Some(f) => format!(
-            "# estc run config written by `estc import ulog`: the field direction from {} \
-             ({} samples at rest)\n[params]\n{}\n",
+        Some(f) => params.push(format!(
+            "# the field direction from {} ({} samples at rest)\n{}",
             f.source,
             f.rest_samples,
             m_ned_line(f)
-        ),
-        None => "# estc run config written by `estc import ulog`: the log has no magnetometer\n"
-            .to_owned(),
+        )),
+        None => out.push_str("# no magnetometer: the spec's m_ned is kept\n"),
     }
+    if !gps {
+        params.push(
+            "# no GPS: the acceleration state pinned to zero (an AHRS: the accelerometer is \
+             the gravity reference)\nq_a = 0.0"
+                .to_owned(),
+        );
+    }
+    if !params.is_empty() {
+        out.push_str(&format!("[params]\n{}\n", params.join("\n")));
+    }
+    if !gps {
+        out.push_str("[init_var]\na = 1e-6\n");
+    }
+    out
 }
 
 /// `m_ned = [x, y, z]`, as a run config takes it.
@@ -259,7 +281,7 @@ pub fn write(import: &Import, dir: &Path, input: &Path) -> Result<Vec<PathBuf>, 
         crate::log::write_table(&reference, r)?;
         written.push(reference);
     }
-    crate::atomic::write_bytes(&config, run_config(import.field.as_ref()).as_bytes())?;
+    crate::atomic::write_bytes(&config, run_config(import.field.as_ref(), import.summary.origin.is_some()).as_bytes())?;
     written.push(config);
     Ok(written)
 }
