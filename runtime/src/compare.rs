@@ -117,12 +117,15 @@ pub fn slerp(a: Quat, b: Quat, w: f64) -> Quat {
         b = b.map(|v| -v);
         d = -d;
     }
-    if d > 0.9995 {
+    // b = cos θ a + sin θ u with u ⟂ a: sin θ as |b − (a·b) a| keeps its precision for
+    // small angles (acos of a dot product near 1 does not).
+    let perp = [0, 1, 2, 3].map(|i| b[i] - d * a[i]);
+    let s = perp.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if s < 1e-12 {
         return normalize4([0, 1, 2, 3].map(|i| a[i] + w * (b[i] - a[i])));
     }
-    let theta = d.min(1.0).acos();
+    let theta = s.atan2(d);
     let (sa, sb) = (((1.0 - w) * theta).sin(), (w * theta).sin());
-    let s = theta.sin();
     normalize4([0, 1, 2, 3].map(|i| (sa * a[i] + sb * b[i]) / s))
 }
 

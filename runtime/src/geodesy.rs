@@ -148,13 +148,13 @@ mod tests {
 
     #[test]
     fn ned_about_an_origin_matches_the_radii_of_curvature() {
-        // At Toulouse (the report's site): 1 km along the meridian is Δφ = 1000/M with the
+        // At Toulouse (the report's site), on the ellipsoid: 1 km along the meridian is Δφ = 1000/M with the
         // meridian radius M = a(1 − e²)/(1 − e² sin²φ)^{3/2}; 1 km along the parallel is
         // Δλ = 1000/(N cos φ). Either lands 1000 m north (east) and, the Earth curving
         // away, s²/(2R) ≈ 8 cm down; the parallel, a small circle of radius N cos φ,
         // also bends s²/(2 N cos φ) towards the Earth's axis, of which sin φ is north:
         // s² tan φ/(2N) ≈ 7.5 cm. 100 m up is −100 m down exactly.
-        let o = Geodetic::from_degrees(43.6045, 1.4440, 150.0);
+        let o = Geodetic::from_degrees(43.6045, 1.4440, 0.0);
         let e2 = wgs84_e2();
         let s2 = (1.0 - e2 * o.lat.sin().powi(2)).sqrt();
         let m = WGS84_A * (1.0 - e2) / s2.powi(3);

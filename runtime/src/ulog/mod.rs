@@ -21,6 +21,8 @@ pub mod field;
 pub mod read;
 pub mod reference;
 pub mod sensors;
+#[cfg(test)]
+mod tests;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -147,7 +149,8 @@ pub fn import(file: &Path, partial: bool) -> Result<Import, FileError> {
     let attitude = reference::attitude(&topics);
     let field = match sensors::mag(&topics) {
         Some((mag, topic)) => {
-            let m_scale = median(mag.iter().map(|s| norm(s.1)).collect()).filter(|s| *s > 0.0);
+            let kept = mag.iter().filter(|s| s.0 >= t0);
+            let m_scale = median(kept.map(|s| norm(s.1)).collect()).filter(|s| *s > 0.0);
             let unit: Timed = match m_scale {
                 Some(s) => mag.iter().map(|&(t, v)| (t, scale(v, 1.0 / s))).collect(),
                 None => mag.clone(),
@@ -281,7 +284,10 @@ pub fn write(import: &Import, dir: &Path, input: &Path) -> Result<Vec<PathBuf>, 
         crate::log::write_table(&reference, r)?;
         written.push(reference);
     }
-    crate::atomic::write_bytes(&config, run_config(import.field.as_ref(), import.summary.origin.is_some()).as_bytes())?;
+    crate::atomic::write_bytes(
+        &config,
+        run_config(import.field.as_ref(), import.summary.origin.is_some()).as_bytes(),
+    )?;
     written.push(config);
     Ok(written)
 }
