@@ -8,7 +8,7 @@
 //!   the C99 header and source (`DIR/<name>.h`, `DIR/<name>.c`).
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
-//! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
+//! - `estc run SPEC --log LOG [--config run.toml] [--every N] -o est.csv`: a filter on a log.
 //! - `estc import ulog FILE.ulg -o DIR`: a PX4 log to DIR/log.csv, reference.csv, run.toml.
 //! - `estc compare EST REF [--from S] [--to S] [--plot PNG]`: attitude and position errors.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
@@ -177,6 +177,11 @@ enum Command {
         /// other spec always is; the results are the same bits).
         #[arg(long)]
         interpret: bool,
+        /// Write every N-th estimate row (the first tick's, then one in N): an hour at
+        /// 250 Hz is 0.9 million rows otherwise. The filter still runs at every tick.
+        #[arg(long, default_value_t = 1, value_name = "N",
+              value_parser = clap::value_parser!(u64).range(1..))]
+        every: u64,
     },
     /// Convert a flight log into estc's files: DIR/log.csv (the sensors), DIR/reference.csv
     /// (the log's onboard attitude and position) and DIR/run.toml (the field direction).
@@ -413,13 +418,17 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             output,
             skip_bad_rows,
             interpret,
+            every,
         } => runtime_cmds::run_cmd(
             &spec,
             &log,
             config.as_deref(),
             &output,
-            skip_bad_rows,
-            interpret,
+            runtime_cmds::RunOptions {
+                skip_bad_rows,
+                interpret,
+                every,
+            },
         )?,
         Command::Import {
             format:

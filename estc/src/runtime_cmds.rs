@@ -18,6 +18,7 @@ use estimator_runtime::plot::{figure_files, plot_run, plottable};
 use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 use estimator_runtime::spec::{filter_for_file, Engine, SpecError};
+use estimator_runtime::text::sig;
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// Prints `error: msg` (the one place that adds the prefix) and gives exit status 1.
@@ -71,15 +72,27 @@ fn progress_bar(total: u64) -> Option<ProgressBar> {
     Some(bar)
 }
 
-/// `estc run SPEC --log LOG [--config run.toml] -o est.csv`.
+/// The switches of `estc run`.
+pub struct RunOptions {
+    pub skip_bad_rows: bool,
+    pub interpret: bool,
+    /// Write every N-th estimate row (≥ 1).
+    pub every: u64,
+}
+
+/// `estc run SPEC --log LOG [--config run.toml] [--every N] -o est.csv`.
 pub fn run_cmd(
     spec: &Path,
     log: &Path,
     config: Option<&Path>,
     out: &Path,
-    skip_bad_rows: bool,
-    interpret: bool,
+    opts: RunOptions,
 ) -> Result<(), ExitCode> {
+    let RunOptions {
+        skip_bad_rows,
+        interpret,
+        every,
+    } = opts;
     let mut inputs = vec![("the log", log), ("the spec", spec)];
     inputs.extend(config.map(|c| ("the run config", c)));
     refuse_overwriting_inputs(out, &inputs).map_err(fail)?;
@@ -110,7 +123,8 @@ pub fn run_cmd(
     }
     let started = Instant::now();
     let bar = progress_bar(log_data.samples.len() as u64);
-    let result = run_to_file(&mut *filter, &log_data, &plan, log, out, &mut |done, _| {
+    let target = Output { log, out, every };
+    let result = run_to_file(&mut *filter, &log_data, &plan, &target, &mut |done, _| {
         if let Some(b) = &bar {
             b.set_position(done as u64);
         }
@@ -120,8 +134,9 @@ pub fn run_cmd(
     }
     let result = result.map_err(fail)?;
     eprint!("{result}");
+    let rows = result.ticks.div_ceil(every.max(1));
     eprintln!(
-        "{}: {} ticks of `{}` ({}) in {:.3} s (run and write)",
+        "{}: {} ticks of `{}` ({}), {rows} rows written, in {:.3} s (run and write)",
         out.display(),
         result.ticks,
         filter.name(),
@@ -134,24 +149,38 @@ pub fn run_cmd(
     Ok(())
 }
 
-/// Runs the filter, streaming each tick's estimate into a temporary file that becomes
-/// `out` only when the whole run succeeded (memory does not grow with the ticks; a run
-/// that stops leaves no estimate file, or the previous one).
+/// Where a run's estimates go: the estimate file `out`, one row in `every`; the log
+/// names errors.
+struct Output<'a> {
+    log: &'a Path,
+    out: &'a Path,
+    every: u64,
+}
+
+/// Runs the filter, streaming each tick's estimate (every `every`-th) into a temporary
+/// file that becomes `out` only when the whole run succeeded (memory does not grow with
+/// the ticks; a run that stops leaves no estimate file, or the previous one).
 fn run_to_file(
     filter: &mut dyn DynFilter,
     log_data: &SensorLog,
     plan: &Plan,
-    log: &Path,
-    out: &Path,
+    target: &Output<'_>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunResult, String> {
+    let Output { log, out, every } = *target;
     let columns = estimate_columns(&filter.state_names());
     replace(out, |_, file| {
         let mut w = BufWriter::new(file);
         let mut failed: Option<String> = None;
         let io = |e: &dyn std::fmt::Display| format!("{}: cannot write: {e}", out.display());
         write_table_header(&mut w, &columns).map_err(|e| io(&e))?;
+        let mut tick = 0u64;
         let r = run_into(filter, log_data, plan, progress, &mut |t, row| {
+            let due = tick % every.max(1) == 0;
+            tick += 1;
+            if !due {
+                return Ok(());
+            }
             write_table_row(&mut w, t, row).inspect_err(|e| failed = Some(e.to_string()))
         });
         if let Some(e) = failed {
@@ -221,7 +250,32 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
     Ok(())
 }
 
-/// `estc calibrate mag|accel LOG [--g0 G]`: the sphere fit of one sensor's readings.
+/// `[a, b, c]` to `digits` significant digits.
+fn vec3(v: &[f64], digits: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| sig(*x, digits)).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// The coverage line of a sphere fit, and a warning on stderr when it is too small.
+fn coverage(spread: f64) {
+    use estimator_runtime::calib::MIN_SPREAD;
+    println!(
+        "direction spread: {} (readings all round the sphere: 0.577, a hemisphere: 0.289)",
+        sig(spread, 3)
+    );
+    if spread < MIN_SPREAD {
+        eprintln!(
+            "warning: the readings cover too little of the sphere for a trustworthy fit \
+             (direction spread {} < {MIN_SPREAD}): the centre and the radius trade against \
+             each other and the standard errors understate it; rotate the sensor through \
+             all orientations while logging",
+            sig(spread, 3)
+        );
+    }
+}
+
+/// `estc calibrate mag|accel LOG [--g0 G]`: the sphere fit of one sensor's readings,
+/// values to 6 significant digits and standard errors to 2 whatever the unit.
 pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> {
     use estimator_runtime::calib::{dip_angle, fit_accel, fit_mag, readings};
     let (data, _) = read_log(log, BadRows::Fail).map_err(fail)?;
@@ -235,11 +289,17 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
             fit_mag(&r).map_err(|e| fail(format!("{}: `mag` sphere fit: {e}", log.display())))?;
         println!("magnetometer sphere fit of {} readings:", f.samples);
         println!(
-            "centre (bias): [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
-            f.centre[0], f.centre[1], f.centre[2], f.centre_se[0], f.centre_se[1], f.centre_se[2]
+            "centre (bias): {} ± {}",
+            vec3(&f.centre, 6),
+            vec3(&f.centre_se, 2)
         );
-        println!("radius (field norm): {:.6} ± {:.6}", f.radius, f.radius_se);
-        println!("residual RMS: {:.6}", f.rms);
+        println!(
+            "radius (field norm): {} ± {}",
+            sig(f.radius, 6),
+            sig(f.radius_se, 2)
+        );
+        println!("residual RMS: {}", sig(f.rms, 3));
+        coverage(f.spread);
         // The dip needs the accelerometer too; report it when the log has both.
         if let Ok(acc) = fit_accel(&readings(&data, "accel"), g0) {
             if let Ok((dip, n)) = dip_angle(&data, &acc, f.centre, 0.02) {
@@ -257,28 +317,13 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
             "accelerometer sphere fit of {} readings (g0 = {g0}):",
             f.samples
         );
-        println!(
-            "gains K: [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
-            f.gain[0], f.gain[1], f.gain[2], f.gain_se[0], f.gain_se[1], f.gain_se[2]
-        );
-        println!(
-            "bias beta: [{:.6}, {:.6}, {:.6}] ± [{:.6}, {:.6}, {:.6}]",
-            f.bias[0], f.bias[1], f.bias[2], f.bias_se[0], f.bias_se[1], f.bias_se[2]
-        );
-        println!("residual RMS: {:.6} m/s²", f.rms);
-        let s = f.s_a();
+        println!("gains K: {} ± {}", vec3(&f.gain, 6), vec3(&f.gain_se, 2));
+        println!("bias beta: {} ± {}", vec3(&f.bias, 6), vec3(&f.bias_se, 2));
+        println!("residual RMS: {} m/s²", sig(f.rms, 3));
+        coverage(f.spread);
         println!("# run.toml for the tracking filters:\n[params]");
-        println!(
-            "S_a = [{}]",
-            s.iter()
-                .map(|v| format!("{v:.6}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        println!(
-            "beta_a = [{:.6}, {:.6}, {:.6}]",
-            f.bias[0], f.bias[1], f.bias[2]
-        );
+        println!("S_a = {}", vec3(&f.s_a(), 6));
+        println!("beta_a = {}", vec3(&f.bias, 6));
     }
     Ok(())
 }

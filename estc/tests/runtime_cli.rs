@@ -185,3 +185,177 @@ fn any_spec_runs_and_the_interpreter_writes_the_compiled_estimates() {
     assert_ne!(text.as_bytes(), a.as_slice());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The real logs the runtime's import tests use (`runtime/tests/data/ulog/`).
+fn ulog(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../runtime/tests/data/ulog")
+        .join(name)
+}
+
+fn tracking_spec() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs/tracking.est")
+}
+
+/// `estc import ulog`, then `estc run` of the shipped tracking spec with the run.toml the
+/// import wrote; the estimate's directory.
+fn import_and_run(log: &str, d: &Path, extra: &[&str]) -> (PathBuf, String) {
+    let out = stdout(&estc(&["import", "ulog", s(&ulog(log)), "-o", s(d)]));
+    let (est, spec) = (d.join("est.csv"), tracking_spec());
+    let (log_csv, config) = (d.join("log.csv"), d.join("run.toml"));
+    let mut args = vec![
+        "run",
+        s(&spec),
+        "--log",
+        s(&log_csv),
+        "--config",
+        s(&config),
+        "-o",
+        s(&est),
+    ];
+    args.extend_from_slice(extra);
+    let o = estc(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (est, out)
+}
+
+/// The attitude angle and position-norm RMS of `est` against `d/reference.csv`.
+fn errors(est: &Path, d: &Path, from: f64, to: Option<f64>) -> (f64, f64) {
+    use estimator_runtime::compare::{compare, Window};
+    use estimator_runtime::log::read_table;
+    let e = read_table(est).expect("estimate");
+    let r = read_table(&d.join("reference.csv")).expect("reference");
+    let c = compare(&e, &r, &Window::new(Some(from), to).expect("window")).expect("compares");
+    (c.attitude_stats()[3].rms, c.position_stats()[3].rms)
+}
+
+#[test]
+fn the_real_bench_log_imported_and_run_agrees_with_its_onboard_estimate() {
+    let d = std::env::temp_dir().join(format!("estc_ulog_bench_{}", std::process::id()));
+    let (est, out) = import_and_run("sample.ulg", &d, &[]);
+    // The field direction is printed as the run config takes it, and written there.
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("m_ned = ["))
+        .expect("m_ned printed");
+    let cfg = std::fs::read_to_string(d.join("run.toml")).expect("run.toml");
+    assert!(cfg.contains(line) && cfg.contains("q_a = 0.0"), "{cfg}");
+    // The targets, met with the import's run.toml (m_ned found at rest through
+    // the onboard attitude; no GPS, so the acceleration pinned): measured 0.43° RMS
+    // after 20 s (yaw 0.42°, roll and pitch below 0.06°) and 1.16° during the handled
+    // motion (2–8 s), against PX4's attitude_estimator_q in `vehicle_attitude`.
+    let (after, _) = errors(&est, &d, 20.0, None);
+    let (moving, _) = errors(&est, &d, 2.0, Some(8.0));
+    assert!(after < 1.0, "{after}° RMS after 20 s");
+    assert!(moving < 3.0, "{moving}° RMS during 2–8 s");
+    // The same through the command, with its figure.
+    let png = d.join("compare.png");
+    let table = stdout(&estc(&[
+        "compare",
+        s(&est),
+        s(&d.join("reference.csv")),
+        "--from",
+        "20",
+        "--plot",
+        s(&png),
+    ]));
+    assert!(table.contains("roll") && table.contains("yaw"), "{table}");
+    assert!(table.contains("position: not in both files"), "{table}");
+    assert!(std::fs::read(&png).expect("png").starts_with(b"\x89PNG"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn the_sitl_log_with_gps_runs_and_compares_in_attitude_and_position() {
+    let d = std::env::temp_dir().join(format!("estc_ulog_sitl_{}", std::process::id()));
+    let (est, _) = import_and_run("sample_px4_events.ulg", &d, &[]);
+    let cfg = std::fs::read_to_string(d.join("run.toml")).expect("run.toml");
+    assert!(
+        !cfg.contains("q_a"),
+        "with GPS the spec's tuning is kept: {cfg}"
+    );
+    // Simulated sensors, against EKF2's estimate: measured 0.24° RMS after 10 s (GPS
+    // from 9.2 s) and 0.12 m of position RMS, mostly height (EKF2 also fuses the
+    // barometer). Bounds: about twice the measured values, which are far below the
+    // spec's own GPS noise (σ = 2 m): a broken transform or frame would be metres off.
+    let (attitude, position) = errors(&est, &d, 10.0, None);
+    assert!(attitude < 0.5, "{attitude}° RMS after 10 s");
+    assert!(position < 0.3, "{position} m RMS after 10 s");
+    // Every 25th estimate row: the same rows as the full run's 0th, 25th, …
+    let every = d.join("every.csv");
+    let o = estc(&[
+        "run",
+        s(&tracking_spec()),
+        "--log",
+        s(&d.join("log.csv")),
+        "--config",
+        s(&d.join("run.toml")),
+        "--every",
+        "25",
+        "-o",
+        s(&every),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let full = std::fs::read_to_string(&est).expect("full");
+    let some = std::fs::read_to_string(&every).expect("every");
+    let full_rows: Vec<&str> = full.lines().collect();
+    let want: Vec<&str> = std::iter::once(full_rows[0])
+        .chain(full_rows[1..].iter().step_by(25).copied())
+        .collect();
+    assert_eq!(some.lines().collect::<Vec<_>>(), want);
+    assert_eq!(want.len() - 1, 7783usize.div_ceil(25));
+    let bad = estc(&[
+        "run",
+        s(&tracking_spec()),
+        "--log",
+        s(&d.join("log.csv")),
+        "--every",
+        "0",
+        "-o",
+        s(&every),
+    ]);
+    assert_eq!(bad.status.code(), Some(2), "--every 0 is a usage error");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_import_never_writes_over_its_input_and_bad_logs_are_errors() {
+    let d = std::env::temp_dir().join(format!("estc_ulog_bad_{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    // The ULog file named like an output, in the output directory: refused, untouched.
+    let input = d.join("log.csv");
+    std::fs::copy(ulog("sample_px4_events.ulg"), &input).expect("copy");
+    let before = std::fs::read(&input).expect("read");
+    let o = estc(&["import", "ulog", s(&input), "-o", s(&d)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("refusing to overwrite an input"), "{err}");
+    assert_eq!(std::fs::read(&input).expect("read"), before);
+    // A cut log is an error pointing at --partial, which imports what is there.
+    let real = std::fs::read(ulog("sample.ulg")).expect("read");
+    let cut = d.join("cut.ulg");
+    std::fs::write(&cut, &real[..real.len() / 2]).expect("write");
+    let out = d.join("cut");
+    let o = estc(&["import", "ulog", s(&cut), "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.starts_with("error: ") && err.contains("--partial"),
+        "{err}"
+    );
+    assert!(!out.join("log.csv").exists());
+    let text = stdout(&estc(&[
+        "import",
+        "ulog",
+        s(&cut),
+        "-o",
+        s(&out),
+        "--partial",
+    ]));
+    assert!(
+        text.contains("warning: the log ends in the middle of a record"),
+        "{text}"
+    );
+    assert!(out.join("log.csv").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -8,6 +8,12 @@
 //!   `Σ (‖K⁻¹ (a_k − β)‖ − g0)²`.
 //! - Dip angle: [`dip_angle`] from joint gravity and field readings,
 //!   `cos θ = g·m / (|g||m|)`, θ measured from the vertical (down), dip = 90° − θ.
+//! - Coverage: [`spread`], how far the readings' directions about the fitted centre
+//!   reach round the sphere (the square root of the smallest eigenvalue of their
+//!   covariance: 0.577 for the whole sphere, 0.289 for a hemisphere, 0.027 for a cap of
+//!   ±25°). Below [`MIN_SPREAD`] the fit is not to be trusted, whatever its residuals and
+//!   standard errors say: a sphere through a small cap trades its radius against its
+//!   centre along the cap's axis, and the residuals of a wrong sphere stay small.
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
@@ -33,6 +39,8 @@ pub struct MagFit {
     pub rms: f64,
     /// Number of readings.
     pub samples: usize,
+    /// How far the readings reach round the sphere ([`spread`]).
+    pub spread: f64,
 }
 
 /// An accelerometer ellipsoid: `a = K f + β` with `‖f‖ = g0` at rest.
@@ -48,6 +56,8 @@ pub struct AccelFit {
     /// RMS of the residuals `‖K⁻¹ (a_k − β)‖ − g0` [m/s²].
     pub rms: f64,
     pub samples: usize,
+    /// How far the readings reach round the sphere ([`spread`]).
+    pub spread: f64,
 }
 
 impl AccelFit {
@@ -273,7 +283,39 @@ pub fn fit_mag(readings: &[V3]) -> Result<MagFit, String> {
         radius_se: se[3],
         rms,
         samples: readings.len(),
+        spread: spread(readings, [p[0], p[1], p[2]], [1.0; 3]),
     })
+}
+
+/// Below this [`spread`] a sphere fit is not trustworthy: the readings cover less of
+/// the sphere than a hemisphere (0.289) does.
+pub const MIN_SPREAD: f64 = 0.2;
+
+/// The spread of the directions of `readings` about `centre` (each axis divided by
+/// `gain`): `√λ_min` of the covariance of the unit vectors `(m_k − c)/K`, normalised.
+/// Readings all over the sphere give `1/√3 ≈ 0.577`, a hemisphere `1/√12 ≈ 0.289`, a cap
+/// of half-angle α `(1 − cos α)/√12`; 0 for fewer than two directions.
+pub fn spread(readings: &[V3], centre: V3, gain: V3) -> f64 {
+    let units: Vec<V3> = readings
+        .iter()
+        .map(|m| [0, 1, 2].map(|i| (m[i] - centre[i]) / gain[i]))
+        .filter(|d| norm(*d) > 0.0 && d.iter().all(|v| v.is_finite()))
+        .map(crate::math::unit)
+        .collect();
+    if units.len() < 2 {
+        return 0.0;
+    }
+    let n = units.len() as f64;
+    let mean = units.iter().fold([0.0; 3], |s, u| {
+        crate::math::add(s, crate::math::scale(*u, 1.0 / n))
+    });
+    let mut cov = nalgebra::Matrix3::<f64>::zeros();
+    for u in &units {
+        let d = nalgebra::Vector3::from(sub(*u, mean));
+        cov += d * d.transpose() / n;
+    }
+    let smallest = cov.symmetric_eigenvalues().min();
+    smallest.max(0.0).sqrt()
 }
 
 /// Fits the accelerometer gains and bias to `readings` taken at rest (or rotating about
@@ -308,6 +350,7 @@ pub fn fit_accel(readings: &[V3], g0: f64) -> Result<AccelFit, String> {
         bias_se: [se[3], se[4], se[5]],
         rms,
         samples: readings.len(),
+        spread: spread(readings, [p[3], p[4], p[5]], [p[0], p[1], p[2]]),
     })
 }
 
@@ -439,6 +482,51 @@ mod tests {
         for i in 0..3 {
             assert!((f.centre_se[i] / se - 1.0).abs() < 0.3, "{f:?}");
         }
+    }
+
+    /// Readings of a unit field `[cos 63°, 0, sin 63°]` with the sensor turned through
+    /// every rotation of at most `max_deg` about each axis (a grid), plus `c`.
+    fn rotated_within(max_deg: f64, c: V3) -> Vec<V3> {
+        let m = [63f64.to_radians().cos(), 0.0, 63f64.to_radians().sin()];
+        let steps = 8;
+        let mut out = Vec::new();
+        for i in 0..=steps {
+            for j in 0..=steps {
+                for k in 0..=steps {
+                    let a = |s: i32| (f64::from(s) / f64::from(steps) * 2.0 - 1.0) * max_deg;
+                    let q = crate::math::quat_exp([a(i), a(j), a(k)].map(f64::to_radians));
+                    out.push(add(mat_vec(&crate::math::dcm(q), m), c));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_spread_tells_a_whole_sphere_from_a_small_cap() {
+        // (readings, expected spread, tolerance): the sphere and hemisphere values are
+        // 1/√3 and 1/√12 (a Fibonacci lattice approximates them within 1 %).
+        let hemisphere: Vec<V3> = directions(2000)
+            .into_iter()
+            .filter(|u| u[2] >= 0.0)
+            .collect();
+        let cases: Vec<(Vec<V3>, f64, f64)> = vec![
+            (directions(2000), 1.0 / 3f64.sqrt(), 0.01),
+            (hemisphere, 1.0 / 12f64.sqrt(), 0.01),
+            (vec![[1.0, 0.0, 0.0]; 10], 0.0, 1e-12),
+        ];
+        for (data, want, tol) in &cases {
+            let s = spread(data, [0.0; 3], [1.0; 3]);
+            assert!((s - want).abs() < *tol, "{s} vs {want}");
+        }
+        // A sensor turned by ±25° about each axis (the log): the fit converges
+        // (noiseless readings), with small residuals, and is flagged; turned all round,
+        // it is not.
+        let c = [0.1, -0.05, 0.2];
+        let small = fit_mag(&rotated_within(25.0, c)).expect("the fit converges");
+        assert!(small.spread < MIN_SPREAD && small.rms < 1e-6, "{small:?}");
+        let all = fit_mag(&rotated_within(180.0, c)).expect("fit");
+        assert!(all.spread > 0.5, "{all:?}");
     }
 
     #[test]
