@@ -395,6 +395,7 @@ pub fn compare_cmd(
     plot: Option<&Path>,
 ) -> Result<(), ExitCode> {
     use estimator_runtime::compare::{compare, plot_errors, Window};
+    let window = Window::new(from, to).map_err(fail)?;
     if let Some(p) = plot {
         refuse_overwriting_inputs(
             p,
@@ -404,7 +405,6 @@ pub fn compare_cmd(
     }
     let est = read_table(estimate).map_err(fail)?;
     let reference_table = read_table(reference).map_err(fail)?;
-    let window = Window::new(from, to).map_err(fail)?;
     let c = compare(&est, &reference_table, &window).map_err(fail)?;
     print!("{c}");
     if let Some(p) = plot {

@@ -61,6 +61,26 @@ fn garbage(n: usize) -> Vec<u8> {
         .collect()
 }
 
+/// The real bench log of the import tests.
+fn real_ulog() -> Vec<u8> {
+    std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../runtime/tests/data/ulog/sample.ulg"),
+    )
+    .expect("sample.ulg")
+}
+
+/// The bench log with its IMU topic renamed (`sensor_combined` → `sensor_c0mbined`).
+fn renamed_imu() -> Vec<u8> {
+    let mut b = real_ulog();
+    let (from, to) = (b"sensor_combined", b"sensor_c0mbined");
+    for k in 0..b.len().saturating_sub(from.len()) {
+        if &b[k..k + from.len()] == from {
+            b[k..k + from.len()].copy_from_slice(to);
+        }
+    }
+    b
+}
+
 fn text(s: &str) -> Vec<u8> {
     s.as_bytes().to_vec()
 }
@@ -447,6 +467,65 @@ fn cases() -> Vec<Case> {
             1,
             "does not cover enough attitudes",
             &[],
+        ),
+        c(
+            "import of a file that is not a ULog",
+            vec![("x.ulg", garbage(4096))],
+            "import ulog {d}/x.ulg -o {d}/out",
+            1,
+            "x.ulg: not a ULog file",
+            &["out/log.csv"],
+        ),
+        c(
+            "import of a missing file",
+            vec![],
+            "import ulog {d}/none.ulg -o {d}/out",
+            1,
+            "none.ulg: No such file",
+            &["out/log.csv"],
+        ),
+        c(
+            "import of a log without an IMU topic",
+            vec![("no_imu.ulg", renamed_imu())],
+            "import ulog {d}/no_imu.ulg -o {d}/out",
+            1,
+            "the log has no `sensor_combined` (gyro_rad, accelerometer_m_s2) or `vehicle_imu`",
+            &["out/log.csv", "out/reference.csv"],
+        ),
+        c(
+            "import of a cut log",
+            vec![("cut.ulg", real_ulog()[..1_000_000].to_vec())],
+            "import ulog {d}/cut.ulg -o {d}/out",
+            1,
+            "`--partial` imports the messages before it",
+            &["out/log.csv"],
+        ),
+        c(
+            "compare without attitude columns",
+            vec![
+                ("est.csv", text("t,w_0\n0,1\n")),
+                ("ref.csv", text("t,q_0\n0,1\n")),
+            ],
+            "compare {d}/est.csv {d}/ref.csv",
+            1,
+            "both files need the attitude columns q_0, q_1, q_2, q_3",
+            &[],
+        ),
+        c(
+            "compare over an empty window",
+            vec![],
+            "compare {d}/est.csv {d}/ref.csv --from 5 --to 1",
+            1,
+            "an empty window",
+            &[],
+        ),
+        c(
+            "compare plotting over its estimate",
+            vec![("est.csv", text("t,q_0,q_1,q_2,q_3\n0,1,0,0,0\n"))],
+            "compare {d}/est.csv {d}/est.csv --plot {d}/est.csv",
+            1,
+            "refusing to overwrite an input",
+            &["est.csv"],
         ),
         c(
             "calibrate mag on one attitude",

@@ -359,3 +359,64 @@ fn an_import_never_writes_over_its_input_and_bad_logs_are_errors() {
     assert!(out.join("log.csv").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A magnetometer log in tesla (a 48 µT field, 1 µT of hard iron) turned through
+/// rotations of at most `max_deg` about each axis.
+fn tesla_log(max_deg: f64) -> String {
+    use estimator_runtime::math::{dcm, mat_vec, quat_exp};
+    let dip = 63f64.to_radians();
+    let m = [48e-6 * dip.cos(), 0.0, 48e-6 * dip.sin()];
+    let mut text = String::from("t,sensor,x,y,z\n");
+    let steps = 6;
+    let mut t = 0.0;
+    for i in 0..=steps {
+        for j in 0..=steps {
+            for k in 0..=steps {
+                let a = |s: i32| (f64::from(s) / f64::from(steps) * 2.0 - 1.0) * max_deg;
+                let q = quat_exp([a(i), a(j), a(k)].map(f64::to_radians));
+                let v = mat_vec(&dcm(q), m);
+                text.push_str(&format!(
+                    "{t},mag,{:e},{:e},{:e}\n",
+                    v[0] + 1e-6,
+                    v[1],
+                    v[2]
+                ));
+                t += 0.01;
+            }
+        }
+    }
+    text
+}
+
+#[test]
+fn calibrate_prints_significant_digits_in_any_unit_and_warns_on_a_small_rotation() {
+    let d = std::env::temp_dir().join(format!("estc_calib_tesla_{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    for (max_deg, warned) in [(25.0, true), (180.0, false)] {
+        let log = d.join(format!("mag{max_deg}.csv"));
+        std::fs::write(&log, tesla_log(max_deg)).expect("write");
+        let o = estc(&["calibrate", "mag", s(&log)]);
+        let (out, err) = (stdout(&o), String::from_utf8_lossy(&o.stderr).into_owned());
+        assert_eq!(
+            err.contains("warning: the readings cover too little"),
+            warned,
+            "{err}"
+        );
+        // The centre's x is the 1 µT of hard iron: printed as 1e-6, not 0.000001.
+        let centre = out
+            .lines()
+            .find(|l| l.starts_with("centre"))
+            .expect("centre");
+        assert!(centre.starts_with("centre (bias): [1e-6, "), "{centre}");
+        let radius = out
+            .lines()
+            .find(|l| l.starts_with("radius"))
+            .expect("radius");
+        assert!(
+            radius.starts_with("radius (field norm): 4.8e-5 ± "),
+            "{radius}"
+        );
+        assert!(!out.contains("0.00000"), "{out}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
