@@ -176,7 +176,7 @@ fn run_to_file(
         write_table_header(&mut w, &columns).map_err(|e| io(&e))?;
         let mut tick = 0u64;
         let r = run_into(filter, log_data, plan, progress, &mut |t, row| {
-            let due = tick % every.max(1) == 0;
+            let due = tick.checked_rem(every) == Some(0);
             tick += 1;
             if !due {
                 return Ok(());

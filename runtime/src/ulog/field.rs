@@ -113,7 +113,8 @@ pub fn estimate(
         .collect();
     let dips: Vec<f64> = at_rest
         .iter()
-        .map(|(_, m, a)| dot(unit(*a), *m).clamp(-1.0, 1.0).asin().to_degrees() * -1.0)
+        // ĝ = −â is down: sin I = ĝ·m̂.
+        .map(|(_, m, a)| (-dot(unit(*a), *m)).clamp(-1.0, 1.0).asin().to_degrees())
         .collect();
     let dip_gravity_deg = mean(&dips);
     // The samples to rotate into NED: those at rest, or every one if none is.
