@@ -383,6 +383,14 @@ pub fn import_ulog_cmd(file: &Path, out: &Path, partial: bool) -> Result<(), Exi
         names.join(", "),
         started.elapsed().as_secs_f64()
     );
+    let d = out.display();
+    println!(
+        "next: estc run estimator-spec/specs/tracking.est --log {d}/log.csv --config \
+         {d}/run.toml -o {d}/est.csv"
+    );
+    if imported.reference.is_some() {
+        println!("      estc compare {d}/est.csv {d}/reference.csv --plot {d}/compare.png");
+    }
     Ok(())
 }
 

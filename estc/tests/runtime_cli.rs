@@ -262,6 +262,14 @@ fn the_real_bench_log_imported_and_run_agrees_with_its_onboard_estimate() {
     assert!(table.contains("roll") && table.contains("yaw"), "{table}");
     assert!(table.contains("position: not in both files"), "{table}");
     assert!(std::fs::read(&png).expect("png").starts_with(b"\x89PNG"));
+    // The reference against itself: every error 0.
+    let r = d.join("reference.csv");
+    let itself = stdout(&estc(&["compare", s(&r), s(&r)]));
+    let zeros = itself
+        .lines()
+        .filter(|l| l.ends_with("0.000     0.000"))
+        .count();
+    assert_eq!(zeros, 4, "{itself}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

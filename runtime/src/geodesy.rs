@@ -3,8 +3,10 @@
 //! (ECEF) coordinates, then to local NED about a fixed origin (the first fix):
 //! `r_ned = C_ecef→ned (r_ecef − r0_ecef)`, with the rotation of the origin's latitude and
 //! longitude held constant. Exact for any distance (no flat-Earth approximation); the
-//! down axis is the origin's ellipsoid normal, so a point 1 km away on the ellipsoid is
-//! about 8 cm "down" (the Earth's curvature).
+//! down axis is the origin's ellipsoid normal (the rotation takes the geodetic latitude,
+//! not the geocentric one: the report's "geoid effect", angles that are not the
+//! geocentric latitude and longitude of the take-off point), so a point 1 km away on the
+//! ellipsoid is about 8 cm "down" (the Earth's curvature).
 
 use crate::math::V3;
 

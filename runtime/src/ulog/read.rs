@@ -156,12 +156,12 @@ impl Collect<'_> {
     fn data(&mut self, msg: &px4_ulog::stream_parser::DataMessage) {
         let format = msg.flattened_format;
         let name = format.message_name();
-        if !self.seen.iter().any(|s| s == name) {
-            self.seen.push(name.to_owned());
-        }
-        let wanted = &self.wanted;
-        let topics = &mut self.topics;
+        let (wanted, topics, seen) = (&self.wanted, &mut self.topics, &mut self.seen);
         let plan = self.plans.entry(msg.msg_id).or_insert_with(|| {
+            // The first message of this id: note its topic, and plan what to read.
+            if !seen.iter().any(|s| s == name) {
+                seen.push(name.to_owned());
+            }
             if msg.multi_id.value() != 0 {
                 return None;
             }

@@ -238,6 +238,38 @@ fn bad_files_are_errors_naming_the_file_not_panics() {
 }
 
 #[test]
+fn a_log_without_an_onboard_attitude_or_a_magnetometer_imports_the_rest() {
+    let real = std::fs::read(data("sample.ulg")).expect("read");
+    // (file, topic or field renamed away, its new name): same lengths, so the file stays
+    // a valid ULog without it.
+    let cases: &[(&str, &[u8], &[u8])] = &[
+        ("no_attitude.ulg", b"vehicle_attitude", b"vehicle_attitudX"),
+        ("no_mag.ulg", b"magnetometer_ga", b"magnetometer_gX"),
+    ];
+    for (name, from, to) in cases {
+        let p = temp(name, &replaced(&real, from, to));
+        let i = import(&p, false).expect(name);
+        assert_eq!(sensor(&i, "gyro").count, 17_070, "{name}");
+        let notes = i.summary.notes.join("\n");
+        if *name == "no_attitude.ulg" {
+            // The field from gravity alone: the same dip, declination 0, no reference.
+            assert!(i.reference.is_none() && notes.contains("no `vehicle_attitude`"));
+            let f = i.field.as_ref().expect("a field");
+            assert!(
+                f.source.starts_with("gravity") && f.m_ned[1] == 0.0,
+                "{f:?}"
+            );
+            let with = bench().field.as_ref().expect("field").dip_deg;
+            assert!((f.dip_deg - with).abs() < 0.5, "{f:?} vs {with}");
+        } else {
+            assert!(i.field.is_none() && i.log.of("mag").next().is_none());
+            assert!(notes.contains("no magnetometer"), "{notes}");
+            assert!(!run_config(None, false).contains("m_ned ="));
+        }
+    }
+}
+
+#[test]
 fn a_cut_log_imports_up_to_the_cut_with_partial_and_no_cut_panics() {
     let real = std::fs::read(data("sample.ulg")).expect("read");
     let p = temp("half.ulg", &real[..2_000_000]);
