@@ -146,6 +146,9 @@ pub fn import(file: &Path, partial: bool) -> Result<Import, FileError> {
         .sensors
         .push(add(&mut log, "accel", imu_topic, &accel, t0));
     summary.duration = log.of("gyro").last().map_or(0.0, |s| s.t);
+    if let Some(note) = gyro_gap_note(&log) {
+        summary.notes.push(note);
+    }
     let attitude = reference::attitude(&topics);
     let field = match sensors::mag(&topics) {
         Some((mag, topic)) => {
@@ -182,6 +185,26 @@ pub fn import(file: &Path, partial: bool) -> Result<Import, FileError> {
         reference,
         field,
         summary,
+    })
+}
+
+/// A gyro dropout longer than this is noted [s].
+const NOTED_GAP: f64 = 1.0;
+
+/// A note on the longest gap between gyro samples, when over [`NOTED_GAP`].
+fn gyro_gap_note(log: &SensorLog) -> Option<String> {
+    let times: Vec<f64> = log.of("gyro").map(|s| s.t).collect();
+    let (at, gap) = times
+        .windows(2)
+        .map(|w| (w[0], w[1] - w[0]))
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (gap > NOTED_GAP).then(|| {
+        format!(
+            "the gyro has a gap of {} s after t = {} s: `estc run` stops at a gap longer \
+             than its `max_gap` (2 s by default, up to 60 s in the run config)",
+            sig(gap, 3),
+            sig(at, 6)
+        )
     })
 }
 

@@ -76,6 +76,13 @@ fn both_logs_import_with_their_sample_counts_rates_and_topics() {
         .notes
         .iter()
         .any(|n| n.contains("no 3-D GPS fix")));
+    assert!(!bench().summary.notes.iter().any(|n| n.contains("gap")));
+    let mut gappy = SensorLog::default();
+    for t in [0.0, 0.004, 0.008, 3.008, 3.012] {
+        gappy.push(t, "gyro", [0.0; 3]);
+    }
+    let note = gyro_gap_note(&gappy).expect("a 3 s gap");
+    assert!(note.contains("a gap of 3 s after t = 0.008 s"), "{note}");
     // Rows are in time order from t = 0 (the first gyro sample).
     for i in [bench(), sitl()] {
         assert!(i.log.samples.windows(2).all(|w| w[0].t <= w[1].t));
