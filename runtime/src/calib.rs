@@ -22,7 +22,7 @@ use crate::filter::DynFilter;
 use crate::log::SensorLog;
 use crate::math::{dot, norm, sub, V3};
 use crate::run::Values;
-use crate::text::num;
+use crate::text::{num, sig};
 
 /// A magnetometer sphere: `m = ρ u + c` for unit `u`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -333,10 +333,10 @@ pub fn fit_accel(readings: &[V3], g0: f64) -> Result<AccelFit, String> {
         return Err(format!(
             "the fit did not converge to plausible gains (K = [{}] ± [{}], expected within \
              {}–{} ± {MAX_GAIN_SE}): {COVERAGE}",
-            (0..3).map(|i| num(p[i])).collect::<Vec<_>>().join(", "),
+            (0..3).map(|i| sig(p[i], 4)).collect::<Vec<_>>().join(", "),
             se.iter()
                 .take(3)
-                .map(|v| num(*v))
+                .map(|v| sig(*v, 2))
                 .collect::<Vec<_>>()
                 .join(", "),
             GAIN_RANGE.start(),

@@ -40,7 +40,13 @@ pub fn sig(x: f64, digits: usize) -> String {
     let rounded: f64 = format!("{:.*e}", digits - 1, x).parse().unwrap_or(x);
     let e = rounded.abs().log10().floor();
     if (-3.0..6.0).contains(&e) {
-        let decimals = (digits as i64 - 1 - e as i64).max(0) as usize;
+        let decimals = digits as i64 - 1 - e as i64;
+        if decimals < 0 {
+            // More integer digits than significant ones: round the last ones to zeros.
+            let unit = 10f64.powi(-decimals as i32);
+            return format!("{:.0}", (x / unit).round() * unit);
+        }
+        let decimals = decimals as usize;
         trim(format!("{x:.decimals$}"))
     } else {
         let s = format!("{:.*e}", digits - 1, x);
@@ -86,6 +92,8 @@ mod tests {
             (1.05, 6, "1.05"),
             (9.999_999_6, 6, "10"),
             (123_456.7, 6, "123457"),
+            (397_169.29, 4, "397200"),
+            (-15.55, 2, "-16"),
             (1_234_567.0, 3, "1.23e6"),
             (0.0, 6, "0"),
             (-2.0, 1, "-2"),
