@@ -1,4 +1,4 @@
-//! Compiles every spec of `estimator-spec/specs/` into `OUT_DIR`: one Rust module per spec
+//! Compiles every shipped spec (`estimator_spec::shipped`) into `OUT_DIR`: one Rust module per spec
 //! and precision (`<name>_f64.rs`, `<name>_f32.rs`), plus `filters.rs` declaring them.
 //! A spec error fails the build with the same diagnostics `estc check` prints.
 
@@ -10,24 +10,13 @@ use codegen::emit::{emit_rust, RustOptions};
 use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
+use estimator_spec::shipped::SHIPPED;
 
 fn main() {
-    let manifest =
-        PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-    let specs_dir = manifest.join("../estimator-spec/specs");
     let out_dir = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+    // The specs are compiled into `estimator-spec` (`shipped`): when one changes, that
+    // build-dependency is rebuilt and cargo reruns this script.
     println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-changed={}", specs_dir.display());
-
-    let mut specs: Vec<PathBuf> = match fs::read_dir(&specs_dir) {
-        Ok(dir) => dir
-            .filter_map(Result::ok)
-            .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|x| x == "est"))
-            .collect(),
-        Err(e) => fail(&format!("cannot read {}: {e}", specs_dir.display())),
-    };
-    specs.sort();
 
     let rank_one = if env::var_os("CARGO_FEATURE_SIZE_FIRST").is_some() {
         RankOneStyle::Looped
@@ -45,15 +34,14 @@ fn main() {
     .map(|(_, p)| p)
     .collect();
     let mut modules: Vec<(String, String, Precision)> = Vec::new();
-    for path in &specs {
-        println!("cargo:rerun-if-changed={}", path.display());
-        let spec = match estimator_spec::load_file(path) {
+    for shipped in SHIPPED {
+        let spec = match shipped.load() {
             Ok(s) => s,
             Err(diags) => fail(&diags.render(false)),
         };
         let lowered = LoweredFilter::new(&spec);
         let ir = program::build(&lowered, rank_one);
-        let source_name = format!("estimator-spec/specs/{}", file_name(path));
+        let source_name = shipped.source_name();
         for &precision in &precisions {
             let options = RustOptions {
                 precision,
@@ -61,7 +49,7 @@ fn main() {
             };
             let text = match emit_rust(&lowered, &ir, &options) {
                 Ok(text) => text,
-                Err(e) => fail(&format!("{}: {e}", path.display())),
+                Err(e) => fail(&format!("{}: {e}", shipped.file)),
             };
             let file = format!("{}_{}.rs", spec.name, precision.as_str());
             write(&out_dir.join(&file), &text);
@@ -100,11 +88,6 @@ fn main() {
          #[macro_export]\nmacro_rules! for_each_filter {{ ($m:ident) => {{{calls} }}; }}"
     );
     write(&out_dir.join("filters.rs"), &index);
-}
-
-fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
 }
 
 fn write(path: &Path, text: &str) {

@@ -32,6 +32,11 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== host tests"
 cargo test --workspace
 
+echo "== packaging and docs of the public crates"
+bash scripts/package-check.sh
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --quiet -p estimator-core -p estimator-spec \
+  -p estc-codegen -p estc-build -p estimator-macros
+
 echo "== C example (examples/c-tracking: CMake runs estc gen --lang c, gcc builds it)"
 cargo build -p estc --quiet
 estc_bin="${CARGO_TARGET_DIR:-$PWD/target}/debug/estc"
@@ -41,7 +46,7 @@ cmake --build "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking" >/dev/null
 "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking/c_tracking"
 
 echo "== no_std builds for thumbv7em-none-eabihf"
-cargo build -p generated --target thumbv7em-none-eabihf --quiet
+cargo build -p estc-generated --target thumbv7em-none-eabihf --quiet
 (cd firmware-target && cargo build --release --quiet)
 (cd firmware-target && cargo build --release --quiet --features c-filter)
 

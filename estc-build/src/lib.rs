@@ -185,6 +185,32 @@ impl Config {
     /// A common pattern checks by default and regenerates on request:
     /// `.check(std::env::var_os("ESTC_REGENERATE").is_none())`, with
     /// `println!("cargo:rerun-if-env-changed=ESTC_REGENERATE")` in your build script.
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// let dir = std::env::temp_dir().join(format!("estc-build-doc-{}", std::process::id()));
+    /// std::fs::create_dir_all(&dir)?;
+    /// let spec = dir.join("cart.est");
+    /// let cart = "estimator cart;\nperiod dt = 0.01;\nstate p: scalar { init_var = 1.0; }\n\
+    ///             state v: scalar { noise density = 0.1; }\nprocess { p = p + dt * v; }\n\
+    ///             measurement pos: scalar { model = p; variance = 0.01; }\n";
+    /// std::fs::write(&spec, cart)?;
+    ///
+    /// // Generate the module you commit, then check it as a build script would.
+    /// let committed = dir.join("src-generated");
+    /// estc_build::Config::new().out_dir(&committed).compile(&[&spec])?;
+    /// assert!(committed.join("cart.rs").exists());
+    /// estc_build::Config::new().out_dir(&committed).check(true).compile(&[&spec])?;
+    ///
+    /// // The spec changes, the committed module does not: the check fails, and says so.
+    /// std::fs::write(&spec, cart.replace("variance = 0.01", "variance = 0.04"))?;
+    /// let stale = estc_build::Config::new().out_dir(&committed).check(true).compile(&[&spec]);
+    /// let message = stale.unwrap_err().to_string();
+    /// assert!(message.contains("cart.rs"), "{message}");
+    /// # std::fs::remove_dir_all(&dir)?;
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn check(mut self, check: bool) -> Self {
         self.check = check;
         self

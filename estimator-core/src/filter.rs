@@ -19,6 +19,35 @@ pub type RowResult<S> = Result<Innovation<S>, Reject>;
 /// A filter by names and indices. Indices: states in state-vector order, rows in row
 /// order (measurement after measurement), measurements in spec order. Out-of-range
 /// indices and unknown names never panic: they read as absent and change nothing.
+///
+/// ```
+/// use estimator_core::Filter;
+///
+/// estimator_macros::estimator! {
+///     estimator cart;
+///     period dt = 0.01;
+///     state p: scalar { init_var = 1.0; }
+///     state v: scalar { noise density = 0.1; }
+///     process { p = p + dt * v; }
+///     measurement pos: scalar { model = p; variance = 0.01; }
+/// }
+///
+/// /// A tool written once for any filter: fuse `y` on the row named `row`.
+/// fn fuse_named(filter: &mut dyn Filter<Scalar = f64>, row: &str, y: f64) -> bool {
+///     let found = (0..).map_while(|r| filter.row_name(r).map(|n| (r, n == row)));
+///     match found.filter(|&(_, hit)| hit).map(|(r, _)| r).next() {
+///         Some(r) => filter.update_row(r, y, &[]).is_ok(),
+///         None => false,
+///     }
+/// }
+///
+/// let mut filter = cart::Filter::new();
+/// filter.predict(0.01, &cart::Inputs::default());
+/// assert!(fuse_named(&mut filter, "pos", 0.3));
+/// assert!(!fuse_named(&mut filter, "speed", 1.0)); // unknown: nothing fused, no panic
+/// assert_eq!(Filter::state_name(&filter, 1), Some("v"));
+/// assert!(Filter::state(&filter)[0] > 0.0);
+/// ```
 pub trait Filter {
     type Scalar: crate::Scalar;
 

@@ -2,6 +2,20 @@
 
 /// A set of indices (bit `i`: index `i`), `W` 64-bit words: the states to inhibit, the
 /// rows to fuse. Indices are `usize` or anything that converts to one (a module's `Row`).
+///
+/// ```
+/// use estimator_core::Mask;
+///
+/// // Freeze a 3-state bias block at states 10..13 of a 19-state filter, then release one.
+/// let mut inhibit = Mask::<1>::NONE;
+/// inhibit.insert_range(10, 3);
+/// inhibit.remove(12_usize);
+/// assert!(inhibit.contains(10_usize) && inhibit.contains(11_usize));
+/// assert!(!inhibit.contains(12_usize));
+/// assert_eq!(Mask::<1>::first(3).bits, [0b111]);
+/// inhibit.insert(200_usize); // past 64·W: ignored, never a panic
+/// assert_eq!(inhibit.bits, [0b1100_0000_0000]);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Mask<const W: usize> {
     pub bits: [u64; W],
@@ -87,6 +101,18 @@ pub fn is_empty(bits: &[u64]) -> bool {
 /// A fusion schedule over `N` rows (a row mask of `W` words): row `r` is due at tick `t` when
 /// `(t + phase[r]) % every[r] == 0` (`every[r] == 0`: never). The report's test 9 fuses
 /// one accelerometer axis per 40 ms tick: `every = 3` and phases 0, 1, 2 on its rows.
+///
+/// ```
+/// use estimator_core::Schedule;
+///
+/// // Three accelerometer rows, one per tick in turn.
+/// let schedule = Schedule::<3, 1> { every: [3, 3, 3], phase: [0, 2, 1] };
+/// let rows_due: Vec<Vec<usize>> = (0..4)
+///     .map(|tick| (0..3).filter(|&r| schedule.due(tick).contains(r)).collect())
+///     .collect();
+/// assert_eq!(rows_due, [vec![0], vec![1], vec![2], vec![0]]);
+/// assert!(!schedule.is_due(7, 0)); // an unknown row is never due
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Schedule<const N: usize, const W: usize> {
     pub every: [u32; N],

@@ -1,6 +1,21 @@
 //! What a scalar row update returns: the innovation it fused, or why it fused nothing.
 
 /// Why a measurement row was not fused. The state and covariance are untouched.
+///
+/// ```
+/// use estimator_core::{Innovation, Reject};
+///
+/// // What a run loop does with a row's result: count it, never stop the filter.
+/// let results: [Result<Innovation<f64>, Reject>; 3] = [
+///     Ok(Innovation { nu: 0.1, s: 0.04 }),
+///     Err(Reject::Gate),
+///     Err(Reject::NonFiniteMeasurement),
+/// ];
+/// let rejected: Vec<&str> = results.iter().filter_map(|r| r.err()).map(Reject::label).collect();
+/// assert_eq!(rejected, ["gated", "non-finite"]);
+/// let nis: f64 = results.iter().flatten().map(|i| i.nu * i.nu / i.s).sum();
+/// assert!((nis - 0.25).abs() < 1e-12);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Reject {
     /// The measurement is NaN or infinite.

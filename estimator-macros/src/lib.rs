@@ -98,13 +98,13 @@ pub fn estimator(input: TokenStream) -> TokenStream {
 /// `pub mod <estimator name> { … }`; the crate is rebuilt when the file changes.
 ///
 /// ```
-/// // The workspace's shipped 10-state attitude filter (in your crate: "filters/my.est").
-/// estimator_macros::include_estimator!("../estimator-spec/specs/orientation.est");
+/// // A spec file of this crate (in yours: "filters/my.est", beside Cargo.toml).
+/// estimator_macros::include_estimator!("tests/ui/specs/cart.est");
 ///
-/// let mut filter = orientation::Filter::new();
-/// filter.predict(0.04, &orientation::Inputs::default());
-/// let [p, q, r] = filter.update_gyro([0.01, -0.02, 0.0]);
-/// assert!(p.is_ok() && q.is_ok() && r.is_ok());
+/// let mut filter = cart::Filter::new();
+/// filter.predict(0.1, &cart::Inputs::default());
+/// assert!(filter.update_pos(0.2).is_ok());
+/// assert!(filter.state.p() > 0.0);
 /// ```
 ///
 /// See the [crate documentation](crate) for errors and paths.

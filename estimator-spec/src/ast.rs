@@ -1,6 +1,6 @@
 //! The syntax tree of a spec file, as written: names are unresolved, expressions are
 //! untyped and constants unevaluated. Produced by [`crate::parse`], consumed by
-//! [`crate::check`]; every node carries its byte span for diagnostics.
+//! the checker (`check`); every node carries its byte span for diagnostics.
 
 use crate::model::Span;
 

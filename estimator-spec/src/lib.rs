@@ -10,6 +10,7 @@ pub mod eval;
 pub mod limits;
 pub mod model;
 pub mod parse;
+pub mod shipped;
 mod source;
 
 pub use check::generated_names::camel as row_variant_name;

@@ -8,15 +8,10 @@ use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 pub use estimator_core::{Filter, Reject, Span};
 use estimator_spec::model::Estimator;
+use estimator_spec::shipped::SHIPPED;
 
 /// A fused row's innovation `ν` and its variance `s`.
 pub type Innovation = estimator_core::Innovation<f64>;
-
-/// The spec sources of the built-in filters (written by `build.rs`).
-#[allow(clippy::all, clippy::pedantic)]
-mod sources {
-    include!(concat!(env!("OUT_DIR"), "/spec_sources.rs"));
-}
 
 /// A named contiguous range of a flat vector (a state block, a measurement, an input).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -90,15 +85,12 @@ fn ranges<'a>(spans: impl Iterator<Item = Span<'a>>) -> Vec<Range> {
 
 /// The names of every built-in (compiled) filter.
 pub fn names() -> Vec<&'static str> {
-    sources::SOURCES.iter().map(|&(n, _)| n).collect()
+    SHIPPED.iter().map(|s| s.name).collect()
 }
 
 /// The spec source a built-in filter was compiled from.
 pub fn builtin_source(name: &str) -> Option<&'static str> {
-    sources::SOURCES
-        .iter()
-        .find(|&&(n, _)| n == name)
-        .map(|&(_, s)| s)
+    estimator_spec::shipped::find(name).map(|s| s.source)
 }
 
 /// A fresh built-in filter (spec defaults) by spec name: the compiled code.

@@ -4,8 +4,8 @@
 //! - [`simplify`]: the smart constructors that keep every node canonical;
 //! - [`diff`]: memoised symbolic differentiation with exact structural zeros;
 //! - [`eval`]: `f64` evaluation and substitution;
-//! - [`print`]: readable infix text;
-//! - [`cse`]: lowering many roots at once to a straight-line [`Program`];
+//! - [`print`](mod@print): readable infix text;
+//! - [`cse`](mod@cse): lowering many roots at once to a straight-line [`Program`];
 //! - [`ops`]: operation counts ([`OpCount`]).
 
 pub mod cse;

@@ -1,5 +1,5 @@
 //! The parser: tokenises with `proc-macro2`, splits the tokens into items and body
-//! statements ([`split`]), and parses each with `syn` on its own, so that every syntax
+//! statements (`split`), and parses each with `syn` on its own, so that every syntax
 //! error of a file is reported. The result is an [`ast::File`] of what did parse.
 
 mod delims;

@@ -1,10 +1,10 @@
 //! The Rust printer: a filter's IR as a self-contained, `no_std`, allocation-free module
 //! (quote tokens formatted by prettyplease) that depends on `estimator-core` only.
 //!
-//! - [`module`]: the module skeleton and API — tables, types, constructor, dispatchers, the
+//! - `module`: the module skeleton and API — tables, types, constructor, dispatchers, the
 //!   `estimator_core::Filter` implementation;
-//! - [`body`]: the statements of each function;
-//! - [`names`]: identifiers of symbols and locals.
+//! - `body`: the statements of each function;
+//! - `names`: identifiers of symbols and locals.
 
 mod body;
 mod module;

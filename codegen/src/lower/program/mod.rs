@@ -3,10 +3,10 @@
 //! form of each row's rank-one correction ([`RankOneStyle`]), the layout walk of the
 //! shared correction, the order of the fused vector update's single pass over P.
 //!
-//! - [`predict`]: `x ← f(x)`, `P ← F P Fᵀ + Qd` step by step, renormalisation, stores;
-//! - [`row`]: one scalar row: guards, `h`, `u = P Hᵀ`, `s`, gate, gain, corrections;
-//! - [`vector`]: one measurement's rows, fused (one pass over P) or one after the other;
-//! - [`scope`]: the function builder shared by the three.
+//! - `predict`: `x ← f(x)`, `P ← F P Fᵀ + Qd` step by step, renormalisation, stores;
+//! - `row`: one scalar row: guards, `h`, `u = P Hᵀ`, `s`, gate, gain, corrections;
+//! - `vector`: one measurement's rows, fused (one pass over P) or one after the other;
+//! - `scope`: the function builder shared by the three.
 
 mod predict;
 mod row;
