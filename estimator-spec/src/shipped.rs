@@ -72,7 +72,9 @@ mod tests {
     #[test]
     fn each_spec_checks_and_is_named_after_its_file() {
         for spec in SHIPPED {
-            let model = spec.load().unwrap_or_else(|d| panic!("{}", d.render(false)));
+            let model = spec
+                .load()
+                .unwrap_or_else(|d| panic!("{}", d.render(false)));
             assert_eq!(model.name, spec.name, "{}", spec.file);
         }
     }
