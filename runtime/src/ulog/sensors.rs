@@ -10,7 +10,7 @@
 //! | mag [gauss] | `vehicle_magnetometer` | `magnetometer_ga[i]` | `timestamp_sample` |
 //! | | `sensor_combined` (older logs) | `magnetometer_ga[i]`, a new sample when its time changes | `timestamp + magnetometer_timestamp_relative` |
 //! | | `sensor_mag` | `x, y, z` | `timestamp_sample` |
-//! | GPS | `vehicle_gps_position`, `sensor_gps` | `latitude_deg`/`longitude_deg`/`altitude_ellipsoid_m` (or `lat`/`lon` in 1e-7°, `alt_ellipsoid` in mm; the MSL altitude when no ellipsoid height is logged), `vel_n_m_s`/`vel_e_m_s`/`vel_d_m_s` when `vel_ned_valid`; only fixes with `fix_type` ≥ 3 (3-D) | `timestamp_sample` |
+//! | GPS | `vehicle_gps_position`, `sensor_gps` | `latitude_deg`/`longitude_deg`/`altitude_ellipsoid_m` (or `lat`/`lon` in 1e-7°, `alt_ellipsoid` in mm; the MSL altitude when no ellipsoid height is logged, or one is 0), `vel_n_m_s`/`vel_e_m_s`/`vel_d_m_s` when `vel_ned_valid`; only fixes with `fix_type` ≥ 3 (3-D) | `timestamp_sample` |
 //!
 //! (`timestamp_sample`, when a topic has it and it is non-zero, else `timestamp`.) The
 //! calibrated topics come first: PX4 applies its own sensor calibration before
@@ -200,8 +200,12 @@ pub fn gps(topics: &Topics) -> Option<(Vec<Fix>, &'static str)> {
     };
     let (lat, lon) = (deg("latitude_deg", "lat")?, deg("longitude_deg", "lon")?);
     let msl = metres("altitude_msl_m", "alt");
-    let h = metres("altitude_ellipsoid_m", "alt_ellipsoid").or_else(|| msl.clone())?;
     let fix = t.col("fix_type")?;
+    let h = height(
+        metres("altitude_ellipsoid_m", "alt_ellipsoid"),
+        msl.clone(),
+        fix,
+    )?;
     let vel = axes3(t, ["vel_n_m_s", "vel_e_m_s", "vel_d_m_s"]);
     let vel_ok = t.col("vel_ned_valid");
     let fixes: Vec<Fix> = (0..times.len())
@@ -221,6 +225,21 @@ pub fn gps(topics: &Topics) -> Option<(Vec<Fix>, &'static str)> {
         })
         .collect();
     (!fixes.is_empty()).then_some((fixes, name))
+}
+
+/// The heights for the ECEF transform: the ellipsoid height when the receiver gives one
+/// for every 3-D fix (some log 0 when they have none), else the MSL altitude (the geoid
+/// undulation, tens of metres, then scales the local frame by about 1e-5: 1 cm per km).
+fn height(ellipsoid: Option<Vec<f64>>, msl: Option<Vec<f64>>, fix: &[f64]) -> Option<Vec<f64>> {
+    let complete = |h: &Vec<f64>| {
+        h.iter()
+            .zip(fix)
+            .all(|(h, f)| *f < 3.0 || (*h != 0.0 && h.is_finite()))
+    };
+    match ellipsoid {
+        Some(h) if complete(&h) || msl.is_none() => Some(h),
+        _ => msl,
+    }
 }
 
 fn axes3<'a>(t: &'a Topic, names: [&str; 3]) -> Option<[&'a [f64]; 3]> {
@@ -296,3 +315,29 @@ const GPS_FIELDS: &[&str] = &[
     "vel_d_m_s",
     "vel_ned_valid",
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ellipsoid_height_is_used_only_when_every_fix_has_one() {
+        let fix = [0.0, 3.0, 3.0];
+        let msl = Some(vec![0.0, 488.0, 489.0]);
+        // (ellipsoid heights, expected): a 0 on a 3-D fix means "not given".
+        let cases: &[(Option<Vec<f64>>, Vec<f64>)] = &[
+            (Some(vec![0.0, 535.0, 536.0]), vec![0.0, 535.0, 536.0]),
+            (Some(vec![0.0, 0.0, 536.0]), vec![0.0, 488.0, 489.0]),
+            (Some(vec![0.0, f64::NAN, 536.0]), vec![0.0, 488.0, 489.0]),
+            (None, vec![0.0, 488.0, 489.0]),
+        ];
+        for (ellipsoid, want) in cases {
+            assert_eq!(
+                height(ellipsoid.clone(), msl.clone(), &fix).as_ref(),
+                Some(want)
+            );
+        }
+        assert_eq!(height(Some(vec![1.0]), None, &[3.0]), Some(vec![1.0]));
+        assert_eq!(height(None, None, &[3.0]), None);
+    }
+}
