@@ -340,11 +340,8 @@ impl fmt::Display for Summary {
         if let Some(b) = &self.broken {
             writeln!(
                 f,
-                "warning: {}",
-                read::broken_message(b).replace(
-                    "; `--partial` imports the messages before it",
-                    ": imported what came before it"
-                )
+                "warning: {}: imported what came before it",
+                read::broken_what(b)
             )?;
         }
         for n in &self.notes {

@@ -257,7 +257,15 @@ fn definitions_error(e: &std::io::Error) -> String {
 
 /// The error of a data section that did not end cleanly.
 pub fn broken_message(b: &Broken) -> String {
-    let what = match b {
+    format!(
+        "{}; `--partial` imports the messages before it",
+        broken_what(b)
+    )
+}
+
+/// What broke in a data section that did not end cleanly.
+pub fn broken_what(b: &Broken) -> String {
+    match b {
         Broken::Truncated => {
             "the log ends in the middle of a record (a truncated file: the logger lost \
              power, or the file was cut)"
@@ -267,6 +275,5 @@ pub fn broken_message(b: &Broken) -> String {
             "a record of the data section is corrupt ({})",
             crate::text::excerpt(why)
         ),
-    };
-    format!("{what}; `--partial` imports the messages before it")
+    }
 }

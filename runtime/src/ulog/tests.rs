@@ -277,6 +277,25 @@ fn a_log_without_an_onboard_attitude_or_a_magnetometer_imports_the_rest() {
 }
 
 #[test]
+fn without_sensor_combined_the_imu_comes_from_vehicle_imu_in_si_units() {
+    // The SITL log logs `vehicle_imu` too (at 2 Hz: the logger's decimation):
+    // delta_angle / delta_angle_dt [rad / µs] and delta_velocity / delta_velocity_dt.
+    let real = std::fs::read(data("sample_px4_events.ulg")).expect("read");
+    let p = temp(
+        "imu_only.ulg",
+        &replaced(&real, b"sensor_combined", b"sensor_c0mbined"),
+    );
+    let i = import(&p, false).expect("imports from vehicle_imu");
+    let g = sensor(&i, "gyro");
+    assert_eq!((g.topic, g.count), ("vehicle_imu", 62), "{g:?}");
+    assert!((g.rate_hz - 2.0).abs() < 0.1, "{g:?}");
+    let a = rest_accel(&i);
+    assert!(a[2] < -9.5 && (norm(a) - 9.81).abs() < 0.2, "{a:?}");
+    let w = i.log.of("gyro").next().expect("a gyro sample").v;
+    assert!(norm(w) < 0.05, "at rest: {w:?} rad/s");
+}
+
+#[test]
 fn a_cut_log_imports_up_to_the_cut_with_partial_and_no_cut_panics() {
     let real = std::fs::read(data("sample.ulg")).expect("read");
     let p = temp("half.ulg", &real[..2_000_000]);
