@@ -9,6 +9,10 @@ cd "$(dirname "$0")/.."
 
 crates=(estimator-core estimator-spec estc-codegen estc-build estimator-macros
   estc-generated estimator-runtime estc)
+# Each crate's directory (two publish under another name than their directory's).
+declare -A dirs=([estimator-core]=estimator-core [estimator-spec]=estimator-spec
+  [estc-codegen]=codegen [estc-build]=estc-build [estimator-macros]=estimator-macros
+  [estc-generated]=generated [estimator-runtime]=runtime [estc]=estc)
 # A published crate must not depend on one that is not.
 private=(generated-c estimator-tests firmware-target)
 
@@ -29,6 +33,19 @@ for crate in "${crates[@]}"; do
     [ "$crate" = estc ] && [ "$file" = src/lib.rs ] && file=src/main.rs
     grep -qx "$file" <<<"$list" || { echo "package-check: $crate lacks $file" >&2; status=1; }
   done
+  # Every file git tracks in the crate's directory is packaged, but for the crate's own
+  # `exclude` (a directory holding a Cargo.toml is silently left out, for one).
+  dir=${dirs[$crate]}
+  excluded=$(sed -n 's/^exclude = \[\(.*\)\]/\1/p' "$dir/Cargo.toml" | tr -d '" ' | tr ',' '\n')
+  while read -r tracked; do
+    [ -z "$tracked" ] && continue
+    grep -qxF "$tracked" <<<"$list" && continue
+    skip=0
+    for pattern in $excluded; do
+      case "$tracked" in "$pattern"*) skip=1 ;; esac
+    done
+    [ "$skip" = 1 ] || { echo "package-check: $crate leaves out $tracked" >&2; status=1; }
+  done < <(git ls-files "$dir" | sed "s|^$dir/||")
   if grep -E '^(target|\.ci)/' <<<"$list"; then
     echo "package-check: $crate packages build or CI files" >&2
     status=1

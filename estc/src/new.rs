@@ -39,6 +39,9 @@ macro_rules! template {
     };
 }
 
+// The templates' manifests are `Cargo.toml.in`: a directory holding a `Cargo.toml` is a
+// package of its own, which cargo leaves out of this crate's published package.
+
 /// What both kinds of project hold.
 const COMMON: &[Template] = &[
     template!("filters/{{filter}}.est", "filter.est"),
@@ -47,14 +50,14 @@ const COMMON: &[Template] = &[
 ];
 
 const HOST: &[Template] = &[
-    template!("Cargo.toml", "host/Cargo.toml"),
+    template!("Cargo.toml", "host/Cargo.toml.in"),
     template!("build.rs", "host/build.rs"),
     template!("src/main.rs", "host/main.rs"),
     template!("README.md", "host/README.md"),
 ];
 
 const FIRMWARE: &[Template] = &[
-    template!("Cargo.toml", "firmware/Cargo.toml"),
+    template!("Cargo.toml", "firmware/Cargo.toml.in"),
     template!("build.rs", "firmware/build.rs"),
     template!("src/main.rs", "firmware/main.rs"),
     template!("README.md", "firmware/README.md"),
