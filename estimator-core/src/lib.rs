@@ -8,14 +8,19 @@
 //!   rounded square root (`vsqrt.f32` on hard-float ARM);
 //! - [`correct`]: the covariance correction that inhibited states (and the looped, smaller
 //!   flash form of a row) go through, and quaternion renormalisation;
+//! - [`horizon::Ring`]: the fixed-capacity buffer of a fusion horizon (measurements that
+//!   arrive late, fused at their own time), and [`compass::heading`]: a magnetometer
+//!   sample as the heading it measures (heading-only fusion, `compass = …;` in a spec);
 //! - [`Filter`]: the object-safe view of any filter — a generated module or the
 //!   interpreter — by names and indices;
 //! - [`include_filter!`]: a module a build script generated into `OUT_DIR` (`estc-build`),
 //!   included in your crate.
 #![no_std]
 
+pub mod compass;
 pub mod correct;
 pub mod filter;
+pub mod horizon;
 mod include;
 pub mod mask;
 pub mod math;
