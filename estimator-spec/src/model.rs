@@ -325,6 +325,13 @@ pub struct Measurement {
     /// Default absolute plausibility bound: a row whose measured value has `|y|` above it
     /// is rejected as out of range (`None`: no bound by default).
     pub bound: Option<f64>,
+    /// How late a sample arrives after the time it measures [s] (`delay = …;`, 0 when
+    /// not given): the run loop fuses it against the state of that time.
+    pub delay: f64,
+    /// `compass = p;`: the measurement is the heading `[cos ψ, sin ψ]` of a magnetometer
+    /// sample levelled with the attitude, against the reference field `p` (a `vec3`
+    /// parameter): see `estimator_core::compass`.
+    pub compass: Option<String>,
     pub span: Span,
 }
 

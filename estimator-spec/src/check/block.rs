@@ -5,16 +5,18 @@ use std::collections::HashMap;
 
 use crate::ast::{self, Body, ExprKind as A, Name, Stmt};
 use crate::diag::Diagnostic;
-use crate::limits::MAX_LETS;
+use crate::limits::{MAX_DELAY, MAX_LETS};
 use crate::model::{Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
 
 use super::generated_names::check_identifier;
-use super::names::{check_free, describe_type, duplicate, Global, Names};
+use super::names::{check_free, describe_type, duplicate, suggest, Global, Names};
 use super::state::accept_key;
 use super::types::{Local, Scope};
-use super::values::{constant, per_element, positive, positive_scalar};
+use super::values::{constant, exact, per_element, positive, positive_scalar};
 
-const MEASUREMENT_KEYS: [&str; 5] = ["model", "variance", "gate", "bound", "rows"];
+const MEASUREMENT_KEYS: [&str; 7] = [
+    "model", "variance", "gate", "bound", "rows", "delay", "compass",
+];
 
 /// The `let`s of one block, as they are defined.
 struct Lets<'a> {
@@ -227,7 +229,7 @@ pub fn measurement(
     let mut lets = Lets::new(names, body);
     let mut seen: HashMap<String, Span> = HashMap::new();
     let (mut model, mut variance, mut gate, mut rows) = (None, None, None, None);
-    let mut bound = None;
+    let (mut bound, mut delay, mut compass) = (None, None, None);
     let mut ok = ty.is_some();
     for stmt in &body.stmts {
         let (key, sub, value) = match stmt {
@@ -258,6 +260,10 @@ pub fn measurement(
             "variance" => constant(value, names, diags).map(|v| variance = Some((v, value.span))),
             "gate" => positive_scalar(value, "the gate", names, diags).map(|g| gate = Some(g)),
             "bound" => positive_scalar(value, "the bound", names, diags).map(|b| bound = Some(b)),
+            "delay" => delay_seconds(value, names, diags).map(|d| delay = Some(d)),
+            "compass" => {
+                compass_reference(value, names, diags).map(|c| compass = Some((c, value.span)))
+            }
             _ => row_names(value, diags).map(|r| rows = Some((r, value.span))),
         };
         ok &= result.is_some();
@@ -279,6 +285,9 @@ pub fn measurement(
         }
     }
     let ty = ty?;
+    if let Some((_, span)) = &compass {
+        ok &= compass_fits(ty, *span, names, diags);
+    }
     let rows = match rows {
         Some((rows, span)) if rows.len() != ty.len() => {
             diags.push(
@@ -311,8 +320,92 @@ pub fn measurement(
         variance: variance?,
         gate,
         bound,
+        delay: delay.unwrap_or(0.0),
+        compass: compass.map(|(c, _)| c),
         span: name.span,
     })
+}
+
+/// `delay = c;`: a constant number of seconds from 0 to [`MAX_DELAY`].
+fn delay_seconds(value: &ast::Expr, names: &Names, diags: &mut Vec<Diagnostic>) -> Option<f64> {
+    let v = constant(value, names, diags)?;
+    let d = exact(v, Type::Scalar, "the delay", value.span, diags)?[0];
+    if (0.0..=MAX_DELAY).contains(&d) {
+        return Some(d);
+    }
+    diags.push(
+        Diagnostic::new(value.span, "delay out of range")
+            .label(format!(
+                "{d} s, expected a number of seconds from 0 to {MAX_DELAY}"
+            ))
+            .note(
+                "a sample arrives this long after the time it measures; the run loop fuses \
+                 it against the state of that time",
+            ),
+    );
+    None
+}
+
+/// `compass = p;`: the name of a `vec3` parameter, the reference field in NED.
+fn compass_reference(
+    value: &ast::Expr,
+    names: &Names,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<String> {
+    let expected = "expected the name of a vec3 parameter: the reference field in NED \
+                    (e.g. `compass = m_ned;`)";
+    let A::Name(n) = &value.kind else {
+        diags.push(Diagnostic::new(value.span, "expected a parameter name").label(expected));
+        return None;
+    };
+    let problem = match names.get(&n.text) {
+        Some((Global::Param(_, Type::Vector(3)), _)) => return Some(n.text.clone()),
+        Some((Global::Broken, _)) => return None,
+        Some((Global::Param(_, ty), _)) => format!("`{}` is a {}", n.text, describe_type(ty)),
+        Some((g, _)) => format!("`{}` is {}", n.text, g.describe()),
+        None if names.is_broken(&n.text) => return None,
+        None => match suggest(&n.text, names.all()) {
+            Some(s) => format!("there is no parameter `{}` (did you mean `{s}`?)", n.text),
+            None => format!("there is no parameter `{}`", n.text),
+        },
+    };
+    diags.push(
+        Diagnostic::new(n.span, "the compass reference must be a vec3 parameter")
+            .label(problem)
+            .note(expected),
+    );
+    None
+}
+
+/// A `compass` measurement is a `vec2` (the heading `[cos ψ, sin ψ]`) in an estimator
+/// with exactly one quaternion state (the attitude the field is levelled with).
+fn compass_fits(ty: Type, span: Span, names: &Names, diags: &mut Vec<Diagnostic>) -> bool {
+    let mut quats: Vec<&str> = names
+        .all()
+        .filter(|n| matches!(names.get(n), Some((Global::State(_, Type::Quat), _))))
+        .collect();
+    quats.sort_unstable();
+    let problem = if ty != Type::Vector(2) {
+        format!(
+            "the measurement is a {}, expected a vec2: the heading [cos ψ, sin ψ]",
+            describe_type(ty)
+        )
+    } else if quats.len() != 1 {
+        format!(
+            "the estimator has {} quaternion states ({}), expected one: the attitude the \
+             field is levelled with",
+            quats.len(),
+            quats.join(", ")
+        )
+    } else {
+        return true;
+    };
+    diags.push(
+        Diagnostic::new(span, "a compass measurement needs a vec2 and one attitude")
+            .label(problem)
+            .note("see `estimator_core::compass`: the model is the heading of the attitude, `[c[0, 0] / n, c[0, 1] / n]` with `c = dcm(q)`, `n = sqrt(c[0, 0]^2 + c[0, 1]^2)`"),
+    );
+    false
 }
 
 /// Checks a measurement model's shape and that it depends on the state.

@@ -167,6 +167,11 @@ pub fn fit_precision(spec: &Estimator, diags: &mut Vec<Diagnostic>) {
                 std::slice::from_ref(b),
             ));
         }
+        values.push((
+            format!("the delay of `{}`", m.name),
+            m.span,
+            std::slice::from_ref(&m.delay),
+        ));
     }
     for (what, span, data) in values {
         if let Some(v) = data.iter().find(|v| !fits_f32(**v)) {

@@ -410,6 +410,8 @@ fn measurement_value_and_errors() {
         variance: vec![1.0; ty.len()],
         gate: None,
         bound: None,
+        delay: 0.0,
+        compass: None,
         span: Span::default(),
     };
     m.measurements = vec![
