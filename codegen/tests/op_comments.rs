@@ -17,8 +17,9 @@ use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
 
-const SPECS: [(&str, RankOneStyle); 7] = [
+const SPECS: [(&str, RankOneStyle); 8] = [
     ("tracking", RankOneStyle::DEFAULT),
+    ("ahrs", RankOneStyle::DEFAULT),
     ("orientation", RankOneStyle::DEFAULT),
     ("localisation", RankOneStyle::DEFAULT),
     ("tracking_split", RankOneStyle::DEFAULT),
@@ -138,7 +139,7 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
             rest = &rest[end..];
         }
     }
-    // predict and every row and fused vector update of the seven specs.
+    // predict and every row and fused vector update of the eight specs.
     assert!(checked >= 100, "only {checked} functions checked");
 }
 

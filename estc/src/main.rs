@@ -152,10 +152,16 @@ enum Command {
         profile: String,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// `ideal` (calibrated accelerometer and magnetometer, gyro bias only) or
-        /// `calibration` (injected gyro and accelerometer gains, misalignments, biases).
-        #[arg(long, default_value = "ideal", value_parser = ["ideal", "calibration"])]
+        /// `ideal` (calibrated accelerometer and magnetometer, gyro bias only),
+        /// `calibration` (injected gyro and accelerometer gains, misalignments, biases) or
+        /// `disturbed` (ideal, and a magnetic disturbance of half the Earth's field, east
+        /// and up, from 30 s to 60 s).
+        #[arg(long, default_value = "ideal", value_parser = ["ideal", "calibration", "disturbed"])]
         sensors: String,
+        /// Gyro and accelerometer rate [Hz]: 1000 divided by a whole number (the same
+        /// noise density as at the default 25 Hz: more noise per sample).
+        #[arg(long, default_value_t = 25.0, value_name = "HZ")]
+        imu_rate: f64,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -165,7 +171,8 @@ enum Command {
         #[arg(long)]
         log: PathBuf,
         /// TOML overrides: params, init, init_var, disable, inhibit, gate, bound, schedule,
-        /// tick, timing, max_gap (checked; errors as file:line:column: key).
+        /// delay, tick, timing, max_gap, average, average_period, average_sensors
+        /// (checked; errors as file:line:column: key).
         #[arg(long)]
         config: Option<PathBuf>,
         #[arg(short, long)]
@@ -409,8 +416,9 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             profile,
             seed,
             sensors,
+            imu_rate,
             output,
-        } => runtime_cmds::simulate_cmd(&profile, seed, &sensors, &output)?,
+        } => runtime_cmds::simulate_cmd(&profile, seed, &sensors, imu_rate, &output)?,
         Command::Run {
             spec,
             log,

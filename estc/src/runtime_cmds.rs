@@ -17,7 +17,7 @@ use estimator_runtime::log::{
 use estimator_runtime::plot::{figure_files, plot_run, plottable};
 use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
-use estimator_runtime::spec::{filter_for_file, Engine, SpecError};
+use estimator_runtime::spec::{load, Engine, Loaded, SpecError};
 use estimator_runtime::text::sig;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -37,13 +37,24 @@ fn make_dir(dir: &Path) -> Result<(), ExitCode> {
     std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create {}: {e}", dir.display())))
 }
 
-/// `estc simulate --profile P --seed N -o DIR`: writes `DIR/log.csv` and `DIR/truth.csv`.
-pub fn simulate_cmd(profile: &str, seed: u64, sensors: &str, out: &Path) -> Result<(), ExitCode> {
+/// `estc simulate --profile P --seed N [--sensors S] [--imu-rate HZ] -o DIR`: writes
+/// `DIR/log.csv` and `DIR/truth.csv`.
+pub fn simulate_cmd(
+    profile: &str,
+    seed: u64,
+    sensors: &str,
+    imu_rate: f64,
+    out: &Path,
+) -> Result<(), ExitCode> {
     let motions = parse_profile(profile, seed).map_err(fail)?;
     let sensors = match sensors {
         "calibration" => calibration_sensors(),
+        "disturbed" => Sensors::disturbed(),
         _ => Sensors::default(),
     };
+    let sensors = sensors
+        .at_imu_rate(imu_rate)
+        .map_err(|e| fail(format!("--imu-rate: {e}")))?;
     let sim = simulate(&motions, &sensors, seed).map_err(fail)?;
     make_dir(out)?;
     let (log, truth) = (out.join("log.csv"), out.join("truth.csv"));
@@ -101,13 +112,17 @@ pub fn run_cmd(
     } else {
         Engine::Compiled
     };
-    let (mut filter, engine) = filter_for_file(spec, prefer).map_err(spec_failure)?;
+    let Loaded {
+        mut filter,
+        engine,
+        info,
+    } = load(spec, prefer).map_err(spec_failure)?;
     let cfg = match config {
         Some(c) => RunConfig::load(c).map_err(fail)?,
         None => RunConfig::default(),
     };
     let plan = cfg
-        .apply(&mut *filter)
+        .apply_with(&mut *filter, &info)
         .map_err(|e| fail(config.map_or_else(|| e.to_string(), |c| e.in_file(c))))?;
     let bad = if skip_bad_rows {
         BadRows::Skip
@@ -198,9 +213,9 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
     let mut scenario = demo(seed);
     let o = match spec {
         Some(file) => {
-            let (filter, _) = filter_for_file(file, Engine::Compiled).map_err(spec_failure)?;
-            scenario.name = format!("demo: box profile, `{}`, all sensors", filter.name());
-            run_scenario_with(&scenario, filter).map_err(fail)?
+            let l = load(file, Engine::Compiled).map_err(spec_failure)?;
+            scenario.name = format!("demo: box profile, `{}`, all sensors", l.filter.name());
+            run_scenario_with(&scenario, l.filter, &l.info).map_err(fail)?
         }
         None => run_scenario(&scenario).map_err(fail)?,
     };
@@ -388,6 +403,12 @@ pub fn import_ulog_cmd(file: &Path, out: &Path, partial: bool) -> Result<(), Exi
         "next: estc run estimator-spec/specs/tracking.est --log {d}/log.csv --config \
          {d}/run.toml -o {d}/est.csv"
     );
+    if imported.summary.origin.is_none() {
+        println!(
+            "  or, without GPS, the AHRS: estc run estimator-spec/specs/ahrs.est --log \
+             {d}/log.csv --config {d}/ahrs.toml -o {d}/est.csv"
+        );
+    }
     if imported.reference.is_some() {
         println!("      estc compare {d}/est.csv {d}/reference.csv --plot {d}/compare.png");
     }

@@ -328,11 +328,19 @@ pub struct Measurement {
     /// How late a sample arrives after the time it measures [s] (`delay = …;`, 0 when
     /// not given): the run loop fuses it against the state of that time.
     pub delay: f64,
-    /// `compass = p;`: the measurement is the heading `[cos ψ, sin ψ]` of a magnetometer
-    /// sample levelled with the attitude, against the reference field `p` (a `vec3`
-    /// parameter): see `estimator_core::compass`.
-    pub compass: Option<String>,
+    /// `compass = p;`: the measurement is the yaw error a magnetometer sample measures,
+    /// levelled with the current attitude, against the reference field `p`: see
+    /// `estimator_core::compass`.
+    pub compass: Option<Compass>,
     pub span: Span,
+}
+
+/// A `compass` measurement's names: the reference field (a `vec3` parameter) and the
+/// `quat` input the run loop sets to the current attitude before each sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Compass {
+    pub reference: String,
+    pub attitude: String,
 }
 
 /// A checked estimator spec.

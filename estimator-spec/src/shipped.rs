@@ -24,6 +24,7 @@ macro_rules! shipped {
 
 /// Every shipped spec, by file name.
 pub const SHIPPED: &[ShippedSpec] = shipped![
+    "ahrs",
     "calibration",
     "full",
     "gyro_calibration",

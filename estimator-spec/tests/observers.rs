@@ -4,7 +4,10 @@
 //! names, and sensor models that agree with MODEL.md's equations evaluated by hand at
 //! random states. For `localisation`, the GPS delay model (eq. 27/28) equals the plain
 //! model (eq. 29/30) with T = 0 and `r - T v + T²/2 a`, `v - T a` otherwise; for
-//! `tracking_split`, no model couples the localisation and orientation parts.
+//! `tracking_split`, no model couples the localisation and orientation parts. The `ahrs`
+//! (issue 14, not the report's) is the orientation sub-filter with no acceleration input
+//! and a heading-only magnetometer (`compass`): the turn about the vertical from the
+//! attitude input `q_hat` to the state.
 
 use estimator_spec::model::{Estimator, Type};
 
@@ -19,6 +22,8 @@ struct Case {
     states: usize,
     layout: &'static [Block],
     measurements: &'static [&'static str],
+    /// Measurements that are not 3-axis (`name`, type, rows, compass reference).
+    other_rows: &'static [(&'static str, Type, &'static [&'static str], &'static str)],
     params: &'static [&'static str],
     inputs: &'static [&'static str],
 }
@@ -48,6 +53,7 @@ const CASES: &[Case] = &[
         states: 19,
         layout: &[kin(0), kin(1), kin(2), kin(3), kin(4), ("b_g", 17, 19, V3)],
         measurements: IMU_GPS,
+        other_rows: &[],
         params: &["g0", "m_ned", "S_g", "S_a", "beta_a"],
         inputs: &[],
     },
@@ -65,6 +71,7 @@ const CASES: &[Case] = &[
             ("s_g", 20, 28, M3),
         ],
         measurements: IMU_GPS,
+        other_rows: &[],
         params: &["g0", "m_ned", "S_a", "beta_a"],
         inputs: &[],
     },
@@ -83,6 +90,7 @@ const CASES: &[Case] = &[
             ("b_g", 32, 34, V3),
         ],
         measurements: IMU_GPS,
+        other_rows: &[],
         params: &["g0", "m_ned", "K_a", "beta_a"],
         inputs: &[],
     },
@@ -102,6 +110,7 @@ const CASES: &[Case] = &[
             ("b_g", 38, 40, V3),
         ],
         measurements: IMU_GPS,
+        other_rows: &[],
         params: &["g0", "m_ned"],
         inputs: &[],
     },
@@ -111,6 +120,7 @@ const CASES: &[Case] = &[
         states: 9,
         layout: &[kin(0), kin(1), kin(2)],
         measurements: &["gps_pos", "gps_vel", "gps_pos_delayed", "gps_vel_delayed"],
+        other_rows: &[],
         params: &["T"],
         inputs: &[],
     },
@@ -120,8 +130,19 @@ const CASES: &[Case] = &[
         states: 10,
         layout: &[("q", 1, 4, Type::Quat), ("w", 5, 7, V3), ("b_g", 8, 10, V3)],
         measurements: &["gyro", "accel", "mag"],
+        other_rows: &[],
         params: &["g0", "m_ned", "S_a", "beta_a"],
         inputs: &["a_in"],
+    },
+    Case {
+        file: "ahrs.est",
+        name: "ahrs",
+        states: 10,
+        layout: &[("q", 1, 4, Type::Quat), ("w", 5, 7, V3), ("b_g", 8, 10, V3)],
+        measurements: &["gyro", "accel", "mag"],
+        other_rows: &[("mag", Type::Scalar, &[""], "m_ned")],
+        params: &["g0", "m_ned", "S_a", "beta_a"],
+        inputs: &["q_hat"],
     },
     Case {
         file: "tracking_split.est",
@@ -129,6 +150,7 @@ const CASES: &[Case] = &[
         states: 19,
         layout: &[kin(0), kin(1), kin(2), kin(3), kin(4), ("b_g", 17, 19, V3)],
         measurements: IMU_GPS,
+        other_rows: &[],
         params: &["g0", "m_ned", "S_a", "beta_a"],
         inputs: &["a_in"],
     },
@@ -194,13 +216,27 @@ fn measurements_params_and_inputs() {
         let names: Vec<&str> = e.measurements.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, c.measurements, "{}", c.file);
         for m in &e.measurements {
-            assert_eq!(m.ty, V3, "{} {}", c.file, m.name);
-            assert_eq!(m.rows, ["x", "y", "z"], "{} {}", c.file, m.name);
+            let (ty, rows, compass) = match c.other_rows.iter().find(|o| o.0 == m.name) {
+                Some(&(_, ty, rows, reference)) => (ty, rows.to_vec(), Some(reference)),
+                None => (V3, vec!["x", "y", "z"], None),
+            };
+            assert_eq!(m.ty, ty, "{} {}", c.file, m.name);
+            assert_eq!(m.rows, rows, "{} {}", c.file, m.name);
+            let got = m
+                .compass
+                .as_ref()
+                .map(|c| (c.reference.as_str(), c.attitude.as_str()));
+            assert_eq!(got, compass.map(|r| (r, "q_hat")), "{} {}", c.file, m.name);
+            assert_eq!(m.delay, 0.0, "{} {}", c.file, m.name);
         }
         let params: Vec<&str> = e.params.iter().map(|p| p.name.as_str()).collect();
         assert_eq!(params, c.params, "{}", c.file);
         let inputs: Vec<(&str, Type)> = e.inputs.iter().map(|i| (i.name.as_str(), i.ty)).collect();
-        let want: Vec<(&str, Type)> = c.inputs.iter().map(|&n| (n, V3)).collect();
+        let want: Vec<(&str, Type)> = c
+            .inputs
+            .iter()
+            .map(|&n| (n, if n == "q_hat" { Type::Quat } else { V3 }))
+            .collect();
         assert_eq!(inputs, want, "{}", c.file);
         assert_eq!(e.period.name, "Te", "{}", c.file);
         assert_eq!(e.period.default, 0.04, "{}", c.file);
@@ -354,8 +390,24 @@ fn assert_close(got: &[f64], want: &[f64], what: &str) {
     }
 }
 
+/// The turn about the vertical from `q_hat` to `q`: `(R₁₀ − R₀₁)/2` of
+/// `R = C(q)ᵀ C(q_hat)`, written out.
+fn turn_about_vertical(q: &[f64], q_hat: &[f64]) -> Vec<f64> {
+    let (c, h) = (dcm(q), dcm(q_hat));
+    let r = |i: usize, j: usize| (0..3).map(|k| c[k][i] * h[k][j]).sum::<f64>();
+    vec![(r(1, 0) - r(0, 1)) / 2.0]
+}
+
 /// The hand-written model of measurement `name` of spec `spec` (MODEL.md's sensor table).
-fn by_hand(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f64]) -> [f64; 3] {
+fn by_hand(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f64]) -> Vec<f64> {
+    if (spec, name) == ("ahrs", "mag") {
+        return turn_about_vertical(block(e, x, "q"), u);
+    }
+    by_hand3(spec, name, e, x, p, u).to_vec()
+}
+
+/// [`by_hand`] for the 3-axis measurements.
+fn by_hand3(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f64]) -> [f64; 3] {
     let st = |n| block(e, x, n);
     let pa = |n| param(e, p, n);
     let c = || dcm(st("q"));
@@ -369,7 +421,10 @@ fn by_hand(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f64
         (_, "gps_vel") => core::array::from_fn(|i| st("v")[i]),
         (_, "mag") => mat_vec(&flat(c()), pa("m_ned")),
         ("tracking", "gyro") => add(mat_vec(pa("S_g"), st("w")), st("b_g")),
-        ("orientation" | "tracking_split", "gyro") => add(mat_vec(&IDENTITY, st("w")), st("b_g")),
+        ("orientation" | "tracking_split" | "ahrs", "gyro") => {
+            add(mat_vec(&IDENTITY, st("w")), st("b_g"))
+        }
+        ("ahrs", "accel") => specific_force(pa("S_a"), &[0.0; 3], pa("beta_a")),
         (_, "gyro") => add(mat_vec(st("s_g"), st("w")), st("b_g")),
         ("orientation" | "tracking_split", "accel") => specific_force(pa("S_a"), u, pa("beta_a")),
         ("full", "accel") => specific_force(st("s_a"), st("a"), st("beta_a")),

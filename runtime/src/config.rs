@@ -14,10 +14,13 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use crate::filter::{select_rows, select_states, DynFilter, Range};
+use crate::imu::ImuMode;
 use crate::lockout::DEFAULT_GATE_TIMEOUT;
 use crate::plausible::default_bound;
 use crate::run::{Timing, DEFAULT_MAX_GAP, MAX_GAP_LIMIT};
+use crate::spec::{Compass, SpecInfo};
 use crate::text::num;
+use estimator_spec::limits::MAX_DELAY;
 
 /// The largest run config file read [bytes].
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
@@ -153,9 +156,40 @@ pub struct RunConfig {
     pub bound: BTreeMap<String, f64>,
     #[serde(default)]
     pub schedule: BTreeMap<String, Every>,
+    /// How a fast IMU keeps the spec's tuning ([`crate::imu`]; default `scale`).
+    #[serde(default)]
+    pub imu: Option<ImuMode>,
+    /// The period the IMU variances are per sample of [s] (default: the spec's `period`).
+    #[serde(default)]
+    pub imu_period: Option<f64>,
+    /// The IMU sensors (default [`DEFAULT_IMU`] and the tick sensor).
+    #[serde(default)]
+    pub imu_sensors: Option<Vec<String>>,
+    /// Per measurement: how late its samples arrive [s], overriding the spec's `delay`.
+    #[serde(default)]
+    pub delay: BTreeMap<String, f64>,
+    /// Per measurement: the log sensor that feeds it (default: the sensor of its name).
+    #[serde(default)]
+    pub feed: BTreeMap<String, String>,
     /// Where each key was in the TOML text (empty for a config built in code).
     #[serde(skip)]
     positions: Positions,
+}
+
+/// The IMU sensors by default, when the log has them.
+pub const DEFAULT_IMU: [&str; 2] = ["gyro", "accel"];
+
+/// The longest `imu_period` a config may set [s].
+pub const MAX_IMU_PERIOD: f64 = 1.0;
+
+/// How the run loop treats the IMU sensors ([`crate::imu`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Imu {
+    /// `Scale` or `Average` (`PerSample` is `Plan::imu = None`).
+    pub mode: ImuMode,
+    /// The period the spec's IMU variances are per sample of [s].
+    pub period: f64,
+    pub sensors: Vec<String>,
 }
 
 /// What the run loop needs besides the filter's own settings ([`RunConfig::apply`]).
@@ -173,12 +207,42 @@ pub struct Plan {
     /// The sensor whose samples are the IMU ticks (default `gyro`, else `accel`).
     pub tick: Option<String>,
     pub timing: Timing,
+    /// Per measurement: how late its samples arrive [s] (0: fused at arrival).
+    pub delays: Vec<f64>,
+    /// Per measurement: the reference field and attitude input of a `compass` one.
+    pub compass: Vec<Option<Compass>>,
+    /// The IMU's rate handling (`None`: every sample fused with the spec's variance).
+    pub imu: Option<Imu>,
+    /// Per measurement: the log sensor feeding it (`None`: the sensor of its name).
+    pub feed: Vec<Option<String>>,
 }
 
 impl Plan {
-    /// The plan of a run without overrides.
+    /// The plan of a run without overrides, for a filter of `crate::filter::by_name`
+    /// (its shipped spec's period, delays and compass references).
     pub fn defaults(f: &dyn DynFilter) -> Self {
+        Self::for_spec(f, &SpecInfo::for_filter(f))
+    }
+
+    /// The plan of a run without overrides of `f`, built from a spec with `info`.
+    pub fn for_spec(f: &dyn DynFilter, info: &SpecInfo) -> Self {
+        let meas = f.measurements();
+        let of = |name: &str| info.measurement(name);
         Plan {
+            feed: vec![None; meas.len()],
+            delays: meas
+                .iter()
+                .map(|m| of(&m.name).map_or(0.0, |i| i.delay))
+                .collect(),
+            compass: meas
+                .iter()
+                .map(|m| of(&m.name).and_then(|i| i.compass.clone()))
+                .collect(),
+            imu: info.period.map(|period| Imu {
+                mode: ImuMode::Scale,
+                period,
+                sensors: DEFAULT_IMU.map(str::to_owned).to_vec(),
+            }),
             schedule: vec![Every { every: 1, phase: 0 }; f.row_names().len()],
             // The spec's own bound where it has one, else the default for the name.
             bounds: f
@@ -502,8 +566,17 @@ impl RunConfig {
         }
     }
 
-    /// Applies the overrides to `f`, checked, and returns the run's [`Plan`].
+    /// Applies the overrides to `f`, a filter of `crate::filter::by_name` (its shipped
+    /// spec's period, delays and compass references: [`SpecInfo::for_filter`]), checked,
+    /// and returns the run's [`Plan`].
     pub fn apply(&self, f: &mut dyn DynFilter) -> Result<Plan, ConfigError> {
+        let info = SpecInfo::for_filter(f);
+        self.apply_with(f, &info)
+    }
+
+    /// Applies the overrides to `f`, built from a spec with `info`, checked, and returns
+    /// the run's [`Plan`].
+    pub fn apply_with(&self, f: &mut dyn DynFilter, info: &SpecInfo) -> Result<Plan, ConfigError> {
         self.apply_params(f)?;
         self.apply_init(f)?;
         self.apply_init_var(f)?;
@@ -517,7 +590,7 @@ impl RunConfig {
                 f.set_inhibited(i, true);
             }
         }
-        let mut plan = Plan::defaults(f);
+        let mut plan = Plan::for_spec(f, info);
         plan.tick = self.tick.clone();
         plan.timing = self.timing;
         if let Some(g) = self.max_gap {
@@ -532,7 +605,146 @@ impl RunConfig {
         }
         self.apply_bounds(f, &mut plan)?;
         self.apply_schedule(f, &mut plan)?;
+        self.apply_imu(f, &mut plan)?;
+        self.apply_delays(f, &mut plan)?;
+        self.apply_feed(f, &mut plan)?;
         Ok(plan)
+    }
+
+    /// `imu`, `imu_period`, `imu_sensors`.
+    fn apply_imu(&self, f: &dyn DynFilter, plan: &mut Plan) -> Result<(), ConfigError> {
+        if let Some(p) = self.imu_period {
+            let ok = p > 0.0 && p <= MAX_IMU_PERIOD;
+            check(p, ok, &format!("a period in (0, {MAX_IMU_PERIOD}] s"))
+                .map_err(|e| self.error("imu_period".into(), e))?;
+        }
+        let tick = self.tick.as_deref();
+        if let Some(list) = &self.imu_sensors {
+            let known = |s: &str| {
+                DEFAULT_IMU.contains(&s)
+                    || tick == Some(s)
+                    || f.measurements().iter().any(|m| m.name == s)
+                    || f.inputs().iter().any(|i| i.name == s)
+            };
+            if let Some((i, s)) = list.iter().enumerate().find(|(_, s)| !known(s)) {
+                return Err(self.name_error(
+                    format!("imu_sensors[{i}]"),
+                    format!(
+                        "`{s}` is neither a measurement nor an input of `{}`, nor the tick \
+                         sensor",
+                        f.name()
+                    ),
+                ));
+            }
+        }
+        let period = self.imu_period.or(plan.imu.as_ref().map(|a| a.period));
+        let mode = self.imu.unwrap_or(ImuMode::Scale);
+        plan.imu = match (mode, period) {
+            (ImuMode::PerSample, _) => None,
+            (_, None) if self.imu.is_some() => {
+                return Err(self.error(
+                    "imu".into(),
+                    "the spec's period is unknown for this filter: give `imu_period`",
+                ))
+            }
+            (_, None) => None,
+            (mode, Some(period)) => {
+                let mut sensors = self
+                    .imu_sensors
+                    .clone()
+                    .unwrap_or_else(|| DEFAULT_IMU.map(str::to_owned).to_vec());
+                if let (Some(t), None) = (tick, &self.imu_sensors) {
+                    if !sensors.iter().any(|s| s == t) {
+                        sensors.push(t.to_owned());
+                    }
+                }
+                Some(Imu {
+                    mode,
+                    period,
+                    sensors,
+                })
+            }
+        };
+        Ok(())
+    }
+
+    /// `[feed]`: per measurement, the log sensor that feeds it.
+    fn apply_feed(&self, f: &dyn DynFilter, plan: &mut Plan) -> Result<(), ConfigError> {
+        let meas = f.measurements();
+        for (m, sensor) in &self.feed {
+            let key = format!("feed.{m}");
+            let k = meas.iter().position(|r| r.name == *m).ok_or_else(|| {
+                let names: Vec<&str> = meas.iter().map(|r| r.name.as_str()).collect();
+                self.name_error(
+                    key.clone(),
+                    format!(
+                        "`{}` has no measurement `{m}` (known: {})",
+                        f.name(),
+                        names.join(", ")
+                    ),
+                )
+            })?;
+            if sensor.trim().is_empty() {
+                return Err(self.error(key, "an empty name: expected a sensor of the log"));
+            }
+            if let Some(slot) = plan.feed.get_mut(k) {
+                *slot = Some(sensor.clone());
+            }
+        }
+        Ok(())
+    }
+
+    /// `[delay]`: per measurement, seconds in [0, MAX_DELAY]; a delayed measurement is
+    /// neither averaged nor the tick sensor.
+    fn apply_delays(&self, f: &dyn DynFilter, plan: &mut Plan) -> Result<(), ConfigError> {
+        let meas = f.measurements();
+        for (m, &d) in &self.delay {
+            let key = format!("delay.{m}");
+            check(
+                d,
+                (0.0..=MAX_DELAY).contains(&d),
+                &format!("a delay in [0, {MAX_DELAY}] s"),
+            )
+            .map_err(|e| self.error(key.clone(), e))?;
+            let k = meas.iter().position(|r| r.name == *m).ok_or_else(|| {
+                let names: Vec<&str> = meas.iter().map(|r| r.name.as_str()).collect();
+                self.name_error(
+                    key.clone(),
+                    format!(
+                        "`{}` has no measurement `{m}` (known: {})",
+                        f.name(),
+                        names.join(", ")
+                    ),
+                )
+            })?;
+            if let Some(slot) = plan.delays.get_mut(k) {
+                *slot = d;
+            }
+        }
+        for (m, &d) in meas.iter().zip(&plan.delays) {
+            let averaged = plan
+                .imu
+                .as_ref()
+                .is_some_and(|a| a.mode == ImuMode::Average && a.sensors.contains(&m.name));
+            let tick = self.tick.as_deref() == Some(m.name.as_str());
+            if d > 0.0 && (averaged || tick) {
+                let what = if tick {
+                    "the tick sensor"
+                } else {
+                    "averaged to the period"
+                };
+                return Err(self.error(
+                    format!("delay.{}", m.name),
+                    format!(
+                        "`{}` is {what}: a delayed measurement is fused at its own time, \
+                         one sample at a time (remove it from `imu_sensors`, or set its \
+                         delay to 0)",
+                        m.name
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn apply_params(&self, f: &mut dyn DynFilter) -> Result<(), ConfigError> {
@@ -823,6 +1035,58 @@ mod tests {
                 "params.nope",
                 "no such parameter",
             ),
+            (
+                "[delay]\ngps_pos = -1",
+                2,
+                11,
+                "delay.gps_pos",
+                "a delay in [0, 5] s",
+            ),
+            (
+                "[delay]\ngps_pos = 6",
+                2,
+                11,
+                "delay.gps_pos",
+                "a delay in [0, 5] s",
+            ),
+            (
+                "[delay]\nsonar = 0.1",
+                2,
+                1,
+                "delay.sonar",
+                "no measurement",
+            ),
+            (
+                "imu = \"average\"\n[delay]\naccel = 0.1",
+                3,
+                9,
+                "delay.accel",
+                "averaged to the period",
+            ),
+            (
+                "tick = \"gyro\"\n[delay]\ngyro = 0.1",
+                3,
+                8,
+                "delay.gyro",
+                "the tick sensor",
+            ),
+            ("imu = \"fast\"", 1, 7, "imu", "unknown variant"),
+            ("imu_period = 0", 1, 14, "imu_period", "(0, 1]"),
+            (
+                "imu_sensors = [\"gyro\", \"sonar\"]",
+                1,
+                24,
+                "imu_sensors[1]",
+                "neither a measurement",
+            ),
+            (
+                "[feed]\nsonar = \"gps\"",
+                2,
+                1,
+                "feed.sonar",
+                "no measurement",
+            ),
+            ("[feed]\ngps_pos = \" \"", 2, 11, "feed.gps_pos", "empty"),
         ];
         for &(text, line, column, key, reason) in cases {
             let e = outcome(text).expect_err(text);

@@ -7,6 +7,7 @@ use crate::filter::{by_name, interpreted, DynFilter};
 use crate::run::{run, RunConfig, RunResult};
 use crate::score::{score, Score};
 use crate::sim::{box_profile, simulate, Motion, Sensors, Simulation};
+use crate::spec::SpecInfo;
 
 /// One experiment.
 #[derive(Clone, Debug)]
@@ -40,14 +41,16 @@ pub struct Outcome {
 /// Simulates, runs and scores `s` with its built-in filter.
 pub fn run_scenario(s: &Scenario) -> Result<Outcome, String> {
     let f = by_name(s.filter).ok_or_else(|| format!("no built-in filter `{}`", s.filter))?;
-    run_scenario_with(s, f)
+    let info = SpecInfo::for_filter(&*f);
+    run_scenario_with(s, f, &info)
 }
 
-/// Simulates, runs and scores `s` with the filter `f` (a user's spec in place of the
-/// scenario's built-in filter).
+/// Simulates, runs and scores `s` with the filter `f` of a spec with `info` (a user's
+/// spec in place of the scenario's built-in filter).
 pub fn run_scenario_with(
     s: &Scenario,
     mut f: Box<dyn DynFilter + Send>,
+    info: &SpecInfo,
 ) -> Result<Outcome, String> {
     let sim = simulate(&s.profile, &s.sensors, s.seed)?;
     let mut config = s.config.clone();
@@ -64,7 +67,7 @@ pub fn run_scenario_with(
             .map_err(|e| format!("accelerometer sphere fit: {e}"))?;
         config.params.extend(fit.params_for(&*f));
     }
-    let plan = config.apply(&mut *f)?;
+    let plan = config.apply_with(&mut *f, info)?;
     let result = run(&mut *f, &sim.log, &plan, &mut |_, _| {})?;
     let score = score(&result.estimates, &sim.truth, s.score_from)?;
     Ok(Outcome { sim, result, score })
@@ -246,7 +249,7 @@ pub fn report(
     };
     for (slug, s) in scenarios {
         let o = match user {
-            Some(spec) => run_scenario_with(&s, interpreted(spec))?,
+            Some(spec) => run_scenario_with(&s, interpreted(spec), &SpecInfo::of(spec))?,
             None => run_scenario(&s)?,
         };
         let sc = &o.score;

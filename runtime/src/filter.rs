@@ -147,7 +147,7 @@ mod tests {
     #[test]
     fn every_filter_is_reachable_by_name_and_consistent_with_its_tables() {
         let names = names();
-        assert_eq!(names.len(), 7);
+        assert_eq!(names.len(), 8);
         for n in names {
             let f = by_name(n).expect("built-in");
             assert_eq!(f.name(), n);

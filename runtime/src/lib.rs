@@ -1,7 +1,8 @@
 //! Runs the generated filters on sensor data: sensor, truth and estimate files ([`log`],
 //! read through the streaming, bounded [`lines`]), the artificial data generator
 //! ([`sim`]), every generated filter behind one trait ([`filter`]), the run loop of the
-//! report's Figure 6 ([`run`]) with its checked config ([`config`]), plausibility
+//! report's Figure 6 ([`run`]: fast IMUs with the spec's tuning, [`imu`]; delayed
+//! measurements fused at their own time) with its checked config ([`config`]), plausibility
 //! bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
 //! the report's experiments ([`experiments`]), PX4 flight logs imported ([`ulog`], GPS
 //! through [`geodesy`]) and estimates compared with a reference ([`compare`]). Every output is written whole or not at all
@@ -14,6 +15,7 @@ pub mod config;
 pub mod experiments;
 pub mod filter;
 pub mod geodesy;
+pub mod imu;
 pub mod lines;
 pub mod lockout;
 pub mod log;

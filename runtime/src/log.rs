@@ -21,7 +21,7 @@ pub const MAX_SENSORS: usize = 64;
 pub const LOG_HEADER: &str = "t,sensor,x,y,z";
 
 /// One sensor sample.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
     /// Time of arrival [s].
     pub t: f64,

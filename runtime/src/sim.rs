@@ -2,7 +2,9 @@
 //! profiles, the truth integrated at a fine internal step with the exact quaternion
 //! exponential (not the filters' Euler step), and sensors with gain/misalignment matrices,
 //! biases, random-walk bias drift and white noise, at the report's rates (gyro and
-//! accelerometer every 40 ms, magnetometer every 140 ms ± 5 ms, GPS at 1 Hz with a delay).
+//! accelerometer every 40 ms, magnetometer every 140 ms ± 5 ms, GPS at 1 Hz with a delay),
+//! or an IMU up to 1 kHz with the same noise density ([`Sensors::at_imu_rate`]), and a
+//! magnetic disturbance fixed in the world ([`Disturbance`]).
 //! Seeded: the same profile, sensors and seed give the same files.
 
 use rand::rngs::StdRng;
@@ -180,6 +182,28 @@ impl Triad {
     }
 }
 
+/// A magnetic disturbance fixed in the world (a steel structure, a magnet on the bench):
+/// `field` (NED, in units of the calibrated field) added to the Earth's between `from`
+/// and `to` seconds, ramped in and out over [`Disturbance::RAMP`] seconds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Disturbance {
+    pub field: V3,
+    pub from: f64,
+    pub to: f64,
+}
+
+impl Disturbance {
+    /// Seconds over which the disturbance comes and goes.
+    pub const RAMP: f64 = 2.0;
+
+    /// The field added at `t`.
+    pub fn at(&self, t: f64) -> V3 {
+        let up = ((t - self.from) / Self::RAMP).clamp(0.0, 1.0);
+        let down = ((self.to - t) / Self::RAMP).clamp(0.0, 1.0);
+        scale(self.field, up.min(down))
+    }
+}
+
 /// The sensors and the world: what the generator writes and how.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sensors {
@@ -202,6 +226,57 @@ pub struct Sensors {
     pub m_ned: V3,
     /// Internal truth step [s]; the IMU period must be a whole number of them.
     pub fine_step: f64,
+    /// A field added to the Earth's in the world frame, seen by the magnetometer only.
+    pub mag_disturbance: Option<Disturbance>,
+}
+
+/// The reference IMU rate of the default sensors [Hz] (the report's 40 ms).
+pub const REFERENCE_IMU_RATE: f64 = 25.0;
+
+/// The highest IMU rate the generator samples at [Hz] (one sample per fine step).
+pub const MAX_IMU_RATE: f64 = 1000.0;
+
+impl Sensors {
+    /// The same sensors sampled at `hz`: the gyro and accelerometer keep their noise
+    /// density, so their white noise per sample grows as `√(hz / old rate)` (a sensor
+    /// sampled ten times faster, its bandwidth widened in proportion, is √10 times noisier
+    /// per sample; the mean of its ten samples over 40 ms is the 25 Hz sample again). The
+    /// rate must divide [`MAX_IMU_RATE`] (the IMU period a whole number of 1 ms steps).
+    pub fn at_imu_rate(mut self, hz: f64) -> Result<Self, String> {
+        let steps = (1.0 / (hz * self.fine_step)).round();
+        let ok = hz.is_finite()
+            && hz > 0.0
+            && steps >= 1.0
+            && (steps * self.fine_step * hz - 1.0).abs() < 1e-9;
+        if !ok {
+            return Err(format!(
+                "an IMU rate of {} Hz: expected {} Hz divided by a whole number (1000, 500, \
+                 250, 200, 125, 100, 50, 40, 25, …)",
+                crate::text::num(hz),
+                crate::text::num(MAX_IMU_RATE)
+            ));
+        }
+        let period = steps * self.fine_step;
+        let grow = (self.imu_period / period).sqrt();
+        self.gyro.noise *= grow;
+        self.accel.noise *= grow;
+        self.imu_period = period;
+        Ok(self)
+    }
+
+    /// The default sensors with a magnetic disturbance (`estc simulate --sensors
+    /// disturbed`): half the Earth's field, east and up, from 30 s to 60 s — it turns the
+    /// field's direction by 30° (its heading by 41°, its dip from 63° to 44°).
+    pub fn disturbed() -> Self {
+        Sensors {
+            mag_disturbance: Some(Disturbance {
+                field: [0.0, 0.4, -0.3],
+                from: 30.0,
+                to: 60.0,
+            }),
+            ..Sensors::default()
+        }
+    }
 }
 
 impl Default for Sensors {
@@ -228,6 +303,7 @@ impl Default for Sensors {
             g0: 9.81,
             m_ned: [dip.cos(), 0.0, dip.sin()],
             fine_step: 0.001,
+            mag_disturbance: None,
         }
     }
 }
@@ -475,7 +551,11 @@ pub fn simulate(profile: &[Motion], sensors: &Sensors, seed: u64) -> Result<Simu
             b_m = add(b_m, noise3(&mut rng, sensors.mag.bias_walk * dt.sqrt()));
         }
         if t >= next_mag - h / 2.0 {
-            let m = mat_vec(&dcm(q), sensors.m_ned);
+            let field = match &sensors.mag_disturbance {
+                Some(d) => add(sensors.m_ned, d.at(t)),
+                None => sensors.m_ned,
+            };
+            let m = mat_vec(&dcm(q), field);
             let y = add(
                 add(mat_vec(&sensors.mag.s, m), b_m),
                 noise3(&mut rng, sensors.mag.noise),

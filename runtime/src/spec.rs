@@ -4,7 +4,73 @@
 
 use std::path::Path;
 
+pub use estimator_spec::model::Compass;
+use estimator_spec::model::Estimator;
+
 use crate::filter::{builtin_source, by_name, interpreted, DynFilter};
+
+/// What the run loop reads of a spec besides its filter: the nominal `period` (the IMU
+/// is averaged to it, [`crate::average`]) and per measurement its `delay` and `compass`
+/// reference.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpecInfo {
+    /// The spec's period [s]; `None` when unknown (no averaging unless the run config
+    /// gives `average_period`).
+    pub period: Option<f64>,
+    pub measurements: Vec<MeasurementInfo>,
+}
+
+/// A measurement's `delay = …;` (0 when not given) and `compass = p;` (the reference
+/// parameter and the attitude input).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeasurementInfo {
+    pub name: String,
+    pub delay: f64,
+    pub compass: Option<Compass>,
+}
+
+impl SpecInfo {
+    /// The info of a checked spec.
+    pub fn of(spec: &Estimator) -> Self {
+        SpecInfo {
+            period: Some(spec.period.default),
+            measurements: spec
+                .measurements
+                .iter()
+                .map(|m| MeasurementInfo {
+                    name: m.name.clone(),
+                    delay: m.delay,
+                    compass: m.compass.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The info of the shipped spec `name`, if there is one.
+    pub fn builtin(name: &str) -> Option<Self> {
+        let source = builtin_source(name)?;
+        let spec = estimator_spec::parse_str(&format!("{name}.est"), source).ok()?;
+        Some(Self::of(&spec))
+    }
+
+    /// The info of `f`'s shipped spec (a filter of `crate::filter::by_name`), or none
+    /// (no period, no delay, no compass) for a filter of another name.
+    pub fn for_filter(f: &dyn DynFilter) -> Self {
+        Self::builtin(f.name()).unwrap_or_default()
+    }
+
+    /// Measurement `name`'s info.
+    pub fn measurement(&self, name: &str) -> Option<&MeasurementInfo> {
+        self.measurements.iter().find(|m| m.name == name)
+    }
+}
+
+/// A spec file loaded: its filter, how it runs, and its [`SpecInfo`].
+pub struct Loaded {
+    pub filter: Box<dyn DynFilter + Send>,
+    pub engine: Engine,
+    pub info: SpecInfo,
+}
 
 /// Why a spec file gives no filter: its diagnostics as `estc check` renders them (each
 /// already headed `error`, with file, line and column), to print as they are.
@@ -30,7 +96,7 @@ pub enum Engine {
 
 /// The checked model's `Debug` text without spans and doc comments (the parts that do
 /// not change what the filter computes).
-fn normalized(spec: &estimator_spec::model::Estimator) -> String {
+fn normalized(spec: &Estimator) -> String {
     let text = format!("{spec:?}");
     let mut out = String::with_capacity(text.len());
     let mut rest = text.as_str();
@@ -72,17 +138,31 @@ pub fn filter_for_file(
     file: &Path,
     prefer: Engine,
 ) -> Result<(Box<dyn DynFilter + Send>, Engine), SpecError> {
+    load(file, prefer).map(|l| (l.filter, l.engine))
+}
+
+/// [`filter_for_file`] with the spec's [`SpecInfo`].
+pub fn load(file: &Path, prefer: Engine) -> Result<Loaded, SpecError> {
     let spec = estimator_spec::load_file(file).map_err(|d| SpecError(d.render(false)))?;
+    let info = SpecInfo::of(&spec);
     if prefer == Engine::Compiled && is_builtin(&spec) {
-        if let Some(f) = by_name(&spec.name) {
-            return Ok((f, Engine::Compiled));
+        if let Some(filter) = by_name(&spec.name) {
+            return Ok(Loaded {
+                filter,
+                engine: Engine::Compiled,
+                info,
+            });
         }
     }
-    Ok((interpreted(&spec), Engine::Interpreted))
+    Ok(Loaded {
+        filter: interpreted(&spec),
+        engine: Engine::Interpreted,
+        info,
+    })
 }
 
 /// Whether `spec` is the built-in spec of its name (comments and layout aside).
-pub fn is_builtin(spec: &estimator_spec::model::Estimator) -> bool {
+pub fn is_builtin(spec: &Estimator) -> bool {
     let Some(source) = builtin_source(&spec.name) else {
         return false;
     };

@@ -15,8 +15,10 @@
 
 use estimator_runtime::experiments::{demo, run_scenario, Outcome};
 use estimator_runtime::filter::by_name;
+use estimator_runtime::log::{SensorLog, Table};
 use estimator_runtime::run::{run, RunConfig, RunResult};
-use estimator_runtime::sim::{parse_profile, simulate, Sensors};
+use estimator_runtime::score::score;
+use estimator_runtime::sim::{box_profile, parse_profile, simulate, Sensors};
 
 fn outcome(profile: &str, config: &str) -> Outcome {
     let mut s = demo(1);
@@ -219,4 +221,239 @@ fn a_gate_lock_out_is_recovered_after_the_timeout() {
     assert!(row.reopened > 0, "{row:?}");
     assert!(row.gated <= 10, "gated for more than the timeout: {row:?}");
     assert!(error.abs() < 5.0, "{error:.1} m from the receiver");
+}
+
+// ---- issue 14: fast IMUs, late GPS, a disturbed magnetometer ----
+
+/// A run of the shipped filter `name` on `log` with the run config `config`.
+fn run_on(name: &str, log: &SensorLog, config: &str) -> RunResult {
+    let mut f = by_name(name).expect("filter");
+    let plan = RunConfig::from_toml(config)
+        .expect("config")
+        .apply(&mut *f)
+        .expect("plan");
+    run(&mut *f, log, &plan, &mut |_, _| {}).expect("runs")
+}
+
+/// The tracking filter's attitude RMS after 20 s on `profile` simulated with its IMU at
+/// `hz` (the same noise density at any rate), under `config`: the mean over seeds 1–4.
+fn attitude_at_rate(profile: &str, hz: f64, config: &str) -> f64 {
+    let sensors = Sensors::default().at_imu_rate(hz).expect("rate");
+    let mut sum = 0.0;
+    for seed in 1..=4 {
+        let p = parse_profile(profile, seed).expect("profile");
+        let sim = simulate(&p, &sensors, seed).expect("sim");
+        let r = run_on("tracking", &sim.log, config);
+        sum += score(&r.estimates, &sim.truth, 20.0)
+            .expect("score")
+            .attitude_rms_deg;
+    }
+    sum / 4.0
+}
+
+/// The tracking filter tuned at 25 Hz on the same motion sampled at 25 and 250 Hz (the
+/// 250 Hz IMU √10 times noisier per sample, the same density). Attitude RMS after 20 s,
+/// mean over seeds 1–4 [°] (a single 100 s window at rest varies by ±25% from seed to
+/// seed: the yaw wanders slowly between magnetometer corrections):
+///
+/// | IMU | rest 120 s | box ×2 |
+/// |---|---|---|
+/// | 25 Hz | 0.793 | 0.832 |
+/// | 250 Hz, `imu = "scale"` (default) | 0.677 | 0.566 |
+/// | 250 Hz, `imu = "average"` | 0.790 | 0.830 |
+/// | 250 Hz, `imu = "per_sample"` (before issue 14) | 10.4 | 3.11 |
+///
+/// Averaged, the 250 Hz filter is the 25 Hz one within 0.5%, at rest and in motion.
+/// Scaled, within 20% at rest (−15%) and better in motion (−32%): its attitude is
+/// integrated at 4 ms, not 40 ms (the Euler step's lag is the 25 Hz run's floor while
+/// turning), so its bound in motion is "no worse than 25 Hz". Fusing every sample with
+/// the 25 Hz variance trusts the IMU ten times too much: 13 times the error at rest.
+/// Bounds: within 20% (the issue's), per sample more than 1.2 times worse.
+#[test]
+fn a_filter_tuned_at_25_hz_keeps_its_tuning_on_a_250_hz_imu() {
+    let within = |a: f64, b: f64| (a / b - 1.0).abs() < 0.2;
+    for (profile, scale_in_motion) in [("rest:120", false), ("box:2", true)] {
+        let slow = attitude_at_rate(profile, 25.0, "");
+        let scaled = attitude_at_rate(profile, 250.0, "");
+        let averaged = attitude_at_rate(profile, 250.0, "imu = \"average\"");
+        let raw = attitude_at_rate(profile, 250.0, "imu = \"per_sample\"");
+        eprintln!("{profile}: 25 Hz {slow:.3}°, 250 Hz scaled {scaled:.3}°, averaged {averaged:.3}°, per sample {raw:.3}°");
+        assert!(
+            within(averaged, slow),
+            "{profile}: averaged {averaged}° vs {slow}°"
+        );
+        if scale_in_motion {
+            assert!(scaled <= slow, "{profile}: scaled {scaled}° vs {slow}°");
+        } else {
+            assert!(
+                within(scaled, slow),
+                "{profile}: scaled {scaled}° vs {slow}°"
+            );
+        }
+        assert!(raw > 1.2 * slow, "{profile}: per sample {raw}° vs {slow}°");
+    }
+}
+
+/// RMS of the position and velocity error of `est` against `truth` after 20 s.
+fn position_velocity_rms(est: &Table, truth: &Table) -> (f64, f64) {
+    let rms = |block: &str| {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (row, &t) in est.rows.iter().zip(&est.t).filter(|(_, &t)| t >= 20.0) {
+            for i in 0..3 {
+                let name = format!("{block}_{i}");
+                let (c, tc) = (
+                    est.column(&name).expect("est"),
+                    truth.column(&name).expect("truth"),
+                );
+                let e = row[c] - truth.at(tc, t).expect("truth at t");
+                sum += e * e;
+            }
+            n += 1;
+        }
+        (sum / n as f64).sqrt()
+    };
+    (rms("r"), rms("v"))
+}
+
+/// The simulator delivers each GPS fix 0.2 s after its time. Over two random 60 s flights
+/// (seeds 1–6), the tracking filter fusing the fixes as current, and at their own time
+/// (`[delay]`, the fusion horizon), position and velocity RMS after 20 s, mean over the
+/// seeds [m, m/s]:
+///
+/// | GPS (σ position, velocity) | as current | at their time | ratio |
+/// |---|---|---|---|
+/// | the simulator's (2 m, 0.2 m/s) | 1.22, 0.262 | 1.03, 0.226 | 0.85, 0.86 |
+/// | EKF2-like (0.5 m, 0.1 m/s) | 0.77, 0.225 | 0.38, 0.159 | 0.50, 0.71 |
+///
+/// Per seed the noisy GPS's ratios are 0.67–0.93 (position) and 0.67–1.04 (velocity: one
+/// seed 4% worse), the better GPS's 0.32–0.69 and 0.53–0.94. Bounds: the mean ratio below
+/// 0.93 / 0.95 for the noisy GPS (about two standard errors of the seeds' scatter above
+/// the measured means), below 0.65 / 0.85 for the better one, and every seed of the better
+/// GPS improved in both.
+#[test]
+fn a_late_gps_fused_at_its_own_time_beats_fusing_it_as_current() {
+    let late = "[delay]\ngps_pos = 0.2\ngps_vel = 0.2";
+    for (pos, vel, bound_r, bound_v) in [(2.0, 0.2, 0.93, 0.95), (0.5, 0.1, 0.65, 0.85)] {
+        let mut sensors = Sensors::default();
+        (sensors.gps_pos_noise, sensors.gps_vel_noise) = (pos, vel);
+        let tuning = format!(
+            "[params]\nr_gps_pos = {}\nr_gps_vel = {}\n",
+            pos * pos,
+            vel * vel
+        );
+        let (mut ratio_r, mut ratio_v) = (0.0, 0.0);
+        for seed in 1..=6 {
+            let profile = parse_profile("rest:5+flight:60+flight:60", seed).expect("profile");
+            let sim = simulate(&profile, &sensors, seed).expect("sim");
+            let now = run_on("tracking", &sim.log, &tuning);
+            let then = run_on("tracking", &sim.log, &format!("{tuning}{late}"));
+            let (r0, v0) = position_velocity_rms(&now.estimates, &sim.truth);
+            let (r1, v1) = position_velocity_rms(&then.estimates, &sim.truth);
+            eprintln!("GPS σ {pos} m, {vel} m/s, seed {seed}: as current {r0:.3} m {v0:.3} m/s, at its time {r1:.3} m {v1:.3} m/s");
+            let fixes = sim
+                .log
+                .samples
+                .iter()
+                .filter(|s| sim.log.sensors[s.sensor].starts_with("gps"))
+                .count();
+            assert_eq!(
+                then.late_fused as usize, fixes,
+                "every fix fused at its time"
+            );
+            if pos < 1.0 {
+                assert!(
+                    r1 < r0 && v1 < v0,
+                    "seed {seed}: {r1} vs {r0} m, {v1} vs {v0} m/s"
+                );
+            }
+            ratio_r += r1 / r0 / 6.0;
+            ratio_v += v1 / v0 / 6.0;
+        }
+        eprintln!("GPS σ {pos} m: mean ratios {ratio_r:.3} (position), {ratio_v:.3} (velocity)");
+        assert!(
+            ratio_r < bound_r && ratio_v < bound_v,
+            "{ratio_r} {ratio_v}"
+        );
+    }
+}
+
+/// The AHRS spec with its magnetometer replaced by the 3-axis model (the tracking
+/// filters' `dcm(q) * m_ned`, variance 1e-3), run by the interpreter, and its info.
+fn three_axis_ahrs() -> (
+    Box<dyn estimator_runtime::filter::DynFilter + Send>,
+    estimator_runtime::spec::SpecInfo,
+) {
+    let source = estimator_runtime::filter::builtin_source("ahrs").expect("ahrs");
+    let start = source.find("measurement mag:").expect("the mag block");
+    let three_axis = "measurement mag: vec3 {\n    model = dcm(q) * m_ned;\n    variance = 1e-3;\n    gate = 25;\n}\n";
+    let text = format!("{}{three_axis}", &source[..start]);
+    let spec = estimator_spec::parse_str("ahrs3.est", &text).expect("checks");
+    let info = estimator_runtime::spec::SpecInfo::of(&spec);
+    (estimator_runtime::filter::interpreted(&spec), info)
+}
+
+/// The tilt error of `est` against `truth` [°] (RMS, max) over `from..=to`: the angle
+/// between the estimated and the true vertical in body axes (roll and pitch, whatever the
+/// heading — the Euler roll and pitch of the error rotation mix in the heading error when
+/// the body is pitched, as in the box's turns about y).
+fn tilt_error(est: &Table, truth: &Table, from: f64, to: f64) -> (f64, f64) {
+    let q = |t: &Table| -> Vec<usize> {
+        (0..4)
+            .map(|i| t.column(&format!("q_{i}")).expect("q"))
+            .collect()
+    };
+    let down = |q: [f64; 4]| {
+        let [a, b, c, d] = q;
+        let n = a * a + b * b + c * c + d * d;
+        [
+            2.0 * (b * d - a * c) / n,
+            2.0 * (c * d + a * b) / n,
+            (a * a - b * b - c * c + d * d) / n,
+        ]
+    };
+    let (qe, qt) = (q(est), q(truth));
+    let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
+    for (row, &t) in est.rows.iter().zip(&est.t) {
+        if !(from..=to).contains(&t) {
+            continue;
+        }
+        let e = down([0, 1, 2, 3].map(|i| row[qe[i]]));
+        let g = down([0, 1, 2, 3].map(|i| truth.at(qt[i], t).expect("truth")));
+        let c: f64 = e.iter().zip(&g).map(|(x, y)| x * y).sum();
+        let angle = c.clamp(-1.0, 1.0).acos().to_degrees();
+        (sum, max, n) = (sum + angle * angle, max.max(angle), n + 1);
+    }
+    ((sum / n as f64).sqrt(), max)
+}
+
+/// A magnetic disturbance of half the Earth's field (east and up, 30–60 s: the field
+/// turned by 30°) on the box profile, the AHRS with its heading-only magnetometer and the
+/// same AHRS with the 3-axis one. Tilt error RMS (max) [°], measured at seed 1:
+///
+/// | AHRS magnetometer | before (20–30 s) | during (30–62 s) | after (65–87 s) |
+/// |---|---|---|---|
+/// | heading only (shipped) | 0.19 (0.49) | 0.20 (0.50) | 0.35 (0.79) |
+/// | 3-axis `dcm(q) * m_ned` | 0.18 (0.42) | 1.19 (1.93) | 0.60 (1.21) |
+///
+/// (The heading itself is pulled by the disturbance either way: 33° RMS during it for the
+/// heading-only filter.) Bounds: heading only, the tilt during the disturbance within
+/// 0.1° of its tilt before (measured +0.01°: the disturbance does not reach it); the
+/// 3-axis filter's more than three times the heading-only one's (measured six times).
+#[test]
+fn a_heading_only_magnetometer_keeps_roll_and_pitch_through_a_disturbance() {
+    let sim = simulate(&box_profile(1), &Sensors::disturbed(), 1).expect("sim");
+    let heading = run_on("ahrs", &sim.log, "");
+    let (mut f, info) = three_axis_ahrs();
+    let plan = RunConfig::default()
+        .apply_with(&mut *f, &info)
+        .expect("plan");
+    let three = run(&mut *f, &sim.log, &plan, &mut |_, _| {}).expect("runs");
+    let windows = [(20.0, 30.0), (30.0, 62.0), (65.0, 87.0)];
+    let tilts = |r: &RunResult| windows.map(|(a, b)| tilt_error(&r.estimates, &sim.truth, a, b));
+    let (h, t) = (tilts(&heading), tilts(&three));
+    eprintln!(
+        "tilt RMS, max [°] before, during, after the disturbance: heading only {h:?}, 3-axis {t:?}"
+    );
+    assert!(h[1].0 < h[0].0 + 0.1, "heading only: {h:?}");
+    assert!(t[1].0 > 3.0 * h[1].0, "3-axis {t:?} vs heading only {h:?}");
 }

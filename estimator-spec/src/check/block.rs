@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use crate::ast::{self, Body, ExprKind as A, Name, Stmt};
 use crate::diag::Diagnostic;
 use crate::limits::{MAX_DELAY, MAX_LETS};
-use crate::model::{Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
+use crate::model::{Compass, Expr, ExprKind, Let, Measurement, Process, Span, Transition, Type};
 
 use super::generated_names::check_identifier;
 use super::names::{check_free, describe_type, duplicate, suggest, Global, Names};
@@ -285,9 +285,19 @@ pub fn measurement(
         }
     }
     let ty = ty?;
-    if let Some((_, span)) = &compass {
-        ok &= compass_fits(ty, *span, names, diags);
-    }
+    let compass = match compass {
+        Some((reference, span)) => match compass_attitude(ty, span, names, diags) {
+            Some(attitude) => Some(Compass {
+                reference,
+                attitude,
+            }),
+            None => {
+                ok = false;
+                None
+            }
+        },
+        None => None,
+    };
     let rows = match rows {
         Some((rows, span)) if rows.len() != ty.len() => {
             diags.push(
@@ -321,7 +331,7 @@ pub fn measurement(
         gate,
         bound,
         delay: delay.unwrap_or(0.0),
-        compass: compass.map(|(c, _)| c),
+        compass,
         span: name.span,
     })
 }
@@ -377,35 +387,59 @@ fn compass_reference(
     None
 }
 
-/// A `compass` measurement is a `vec2` (the heading `[cos ψ, sin ψ]`) in an estimator
-/// with exactly one quaternion state (the attitude the field is levelled with).
-fn compass_fits(ty: Type, span: Span, names: &Names, diags: &mut Vec<Diagnostic>) -> bool {
-    let mut quats: Vec<&str> = names
-        .all()
-        .filter(|n| matches!(names.get(n), Some((Global::State(_, Type::Quat), _))))
-        .collect();
-    quats.sort_unstable();
-    let problem = if ty != Type::Vector(2) {
+/// `a, b` or `none`.
+fn listed(names: &[&str]) -> String {
+    if names.is_empty() {
+        "none".to_owned()
+    } else {
+        names.join(", ")
+    }
+}
+
+/// A `compass` measurement is a scalar (the yaw error) in an estimator with exactly one
+/// quaternion state (the attitude) and one `quat` input (the attitude the field is
+/// levelled with, which the run loop sets); that input's name.
+fn compass_attitude(
+    ty: Type,
+    span: Span,
+    names: &Names,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<String> {
+    let of = |want: fn(Global) -> bool| {
+        let mut v: Vec<&str> = names
+            .all()
+            .filter(|n| names.get(n).is_some_and(|(g, _)| want(g)))
+            .collect();
+        v.sort_unstable();
+        v
+    };
+    let quats = of(|g| matches!(g, Global::State(_, Type::Quat)));
+    let inputs = of(|g| matches!(g, Global::Input(_, Type::Quat)));
+    let problem = if ty != Type::Scalar {
         format!(
-            "the measurement is a {}, expected a vec2: the heading [cos ψ, sin ψ]",
+            "the measurement is a {}, expected a scalar: the yaw error",
             describe_type(ty)
         )
     } else if quats.len() != 1 {
         format!(
-            "the estimator has {} quaternion states ({}), expected one: the attitude the \
-             field is levelled with",
-            quats.len(),
-            quats.join(", ")
+            "quaternion states: {}; expected one, the attitude",
+            listed(&quats)
+        )
+    } else if inputs.len() != 1 {
+        format!(
+            "quat inputs: {}; expected one, the attitude the field is levelled with \
+             (`input q_hat: quat;`), which the run loop sets",
+            listed(&inputs)
         )
     } else {
-        return true;
+        return inputs.first().map(|s| (*s).to_owned());
     };
     diags.push(
-        Diagnostic::new(span, "a compass measurement needs a vec2 and one attitude")
+        Diagnostic::new(span, "a compass measurement needs a scalar, one attitude and one quat input")
             .label(problem)
-            .note("see `estimator_core::compass`: the model is the heading of the attitude, `[c[0, 0] / n, c[0, 1] / n]` with `c = dcm(q)`, `n = sqrt(c[0, 0]^2 + c[0, 1]^2)`"),
+            .note("see `estimator_core::compass`: `input q_hat: quat;` and the model `(r[1, 0] - r[0, 1]) / 2` with `r = transpose(dcm(q)) * dcm(q_hat)`"),
     );
-    false
+    None
 }
 
 /// Checks a measurement model's shape and that it depends on the state.

@@ -28,12 +28,31 @@
 //! gyro = 35.0                      # (defaults in [`crate::plausible`])
 //! [schedule]                       # decimation: fused when (tick + phase) % every == 0
 //! accel_x = { every = 3, phase = 0 }
+//! [delay]                          # seconds a measurement's samples arrive after their
+//! gps_pos = 0.2                    # time (overrides the spec's `delay`): fused at their
+//! gps_vel = 0.2                    # own time ([`late`]), 0 fuses at arrival
+//! [feed]                           # a measurement fed by another log sensor than its
+//! gps_pos_delayed = "gps_pos"      # name's (that sensor then feeds only it)
+//! ```
+//!
+//! and, before any table, the IMU rate handling ([`crate::imu`]):
+//!
+//! ```toml
+//! imu = "scale"                    # or "average" or "per_sample"
+//! imu_period = 0.04                # the period the spec's IMU variances are per sample of
+//! imu_sensors = ["gyro", "accel"]  # the IMU sensors (and the tick sensor)
 //! ```
 //!
 //! Checks, each error naming the config file, line, column and key: every number finite
 //! (`inf` only for a gate or a bound: none), variances (`r_*`) and initial variances > 0,
-//! noise densities (`q_*`) ≥ 0, gates and bounds > 0, `every ≥ 1`, `0 < max_gap ≤ 60`, a
+//! noise densities (`q_*`) ≥ 0, gates and bounds > 0, `every ≥ 1`, `0 < max_gap ≤ 60`,
+//! delays in [0, 5] s (not on an averaged sensor nor the tick), `0 < imu_period ≤ 1`, a
 //! quaternion state non-zero; names must exist in the filter, lists have the block's length.
+//!
+//! A `compass` measurement (heading-only magnetometer, `estimator_core::compass`) takes
+//! the log's 3-axis samples of its name: before each, the loop sets the spec's attitude
+//! input to the current attitude and fuses the yaw error the sample measures (missing
+//! when the field has no horizontal part).
 //!
 //! Limits of a run (it never loops without end, nor ends with exit 0 on a broken state):
 //! - a span of `dt` between the filter's time and the next tick (or measurement fused at
@@ -52,18 +71,62 @@
 //!   the rows so fused are counted "reopened").
 //!
 //! Samples are taken in time order (the file order kept for equal times), so a log need
-//! not be sorted: a sample out of order is fused at its time.
+//! not be sorted: a sample out of order is fused at its time. A delayed measurement's
+//! sample is taken when it arrives and fused at its own time ([`late`]).
 
 use std::fmt;
 use std::path::Path;
 
 use serde::Deserialize;
 
+use crate::config::Imu;
 pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
 use crate::filter::{DynFilter, Innovation, Reject};
+use crate::imu::{
+    average_sensor, median_interval, variance_scale, Averaged, ImuMode, SensorAverage,
+};
 use crate::lockout::{GateOutcome, GateWatch};
 use crate::log::{estimate_columns, FileError, Sample, SensorLog, Table};
+use crate::spec::Compass;
 use crate::text::num;
+
+mod late;
+
+/// One IMU sensor of a run ([`crate::imu`]): its median rate, the factor its variance
+/// was scaled by (`scale`; 1 otherwise) and what averaging did (`average`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImuSensor {
+    pub name: String,
+    pub mode: ImuMode,
+    /// The spec's period [s].
+    pub period: f64,
+    /// Samples per second (median interval), `NaN` with fewer than two samples.
+    pub rate: f64,
+    pub scale: f64,
+    pub average: Option<SensorAverage>,
+}
+
+impl fmt::Display for ImuSensor {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let rate = crate::text::sig(self.rate, 4);
+        let period = num(self.period);
+        match &self.average {
+            Some(a) => write!(
+                f,
+                "`{}` at {rate} Hz averaged over the spec's period of {period} s: {} samples \
+                 into {}",
+                self.name, a.samples, a.averages
+            ),
+            None => write!(
+                f,
+                "`{}` at {rate} Hz, the spec's period {period} s: its variance ×{} (the \
+                 spec's is per sample of the period)",
+                self.name,
+                crate::text::sig(self.scale, 4)
+            ),
+        }
+    }
+}
 
 /// What happened to one measurement row over a run.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -83,6 +146,8 @@ pub struct RowStats {
     /// ([`crate::lockout`]; also counted in `accepted`).
     pub reopened: u64,
     pub disabled: u64,
+    /// Delayed samples older than the fusion horizon ([`late`]): not fused.
+    pub late: u64,
     /// Sum of `ν²/s` over the accepted samples.
     pub nis_sum: f64,
 }
@@ -124,8 +189,14 @@ pub struct RunResult {
     pub ignored: Vec<(String, u64)>,
     pub ticks: u64,
     /// Calls of the filter's `predict` (each span is split in steps of at most
-    /// [`MAX_STEP`]).
+    /// [`MAX_STEP`]; re-predictions after a late sample included).
     pub predictions: u64,
+    /// What the run did with each IMU sensor of the log ([`crate::imu`]).
+    pub imu: Vec<ImuSensor>,
+    /// Delayed samples fused at their own time, and the samples fused again after them
+    /// to bring the estimate back to the present ([`late`]).
+    pub late_fused: u64,
+    pub replayed: u64,
 }
 
 impl fmt::Display for RunResult {
@@ -164,6 +235,27 @@ impl fmt::Display for RunResult {
             writeln!(
                 f,
                 "ignored: {n} samples of `{s}` (no such measurement or input)"
+            )?;
+        }
+        for i in &self.imu {
+            let changed =
+                i.scale > 1.0 || i.average.as_ref().is_some_and(|a| a.averages < a.samples);
+            if changed {
+                writeln!(f, "imu: {i}")?;
+            }
+        }
+        if self.late_fused > 0 {
+            writeln!(
+                f,
+                "delayed: {} samples fused at their own time, {} samples fused again after them",
+                self.late_fused, self.replayed
+            )?;
+        }
+        for r in self.rows.iter().filter(|r| r.late > 0) {
+            writeln!(
+                f,
+                "late: {} samples of `{}` older than the fusion horizon, not fused",
+                r.late, r.name
             )?;
         }
         Ok(())
@@ -308,13 +400,25 @@ fn tick_sensor(log: &SensorLog, tick: Option<&str>) -> Result<usize, RunError> {
     found.map_err(|reason| RunError { at: None, reason })
 }
 
-/// Where each log sensor goes in `f`.
-fn routes(f: &dyn DynFilter, log: &SensorLog) -> Result<Vec<Route>, RunError> {
+/// Where each log sensor goes in `f`: the measurement it feeds (`[feed]`), else the
+/// measurement of its name unless another sensor feeds that one, else the input of its
+/// name.
+fn routes(
+    f: &dyn DynFilter,
+    log: &SensorLog,
+    feed: &[Option<String>],
+) -> Result<Vec<Route>, RunError> {
     let meas = f.measurements();
     let inputs = f.inputs();
+    let fed_by = |k: usize| feed.get(k).and_then(Option::as_deref);
     let mut out = Vec::with_capacity(log.sensors.len());
     for s in &log.sensors {
-        let r = if let Some(k) = meas.iter().position(|m| m.name == *s) {
+        let fed = (0..meas.len()).find(|&k| fed_by(k) == Some(s.as_str()));
+        let named = meas
+            .iter()
+            .position(|m| m.name == *s)
+            .filter(|&k| fed_by(k).is_none());
+        let r = if let Some(k) = fed.or(named) {
             Route::Rows {
                 meas: k,
                 first: meas[k].offset,
@@ -366,6 +470,13 @@ struct Loop<'a> {
     /// A vector update's verdicts (reused).
     verdicts: Vec<Result<Innovation, Reject>>,
     sink: Sink<'a>,
+    /// Whether the row statistics count the sample being fused (not while samples are
+    /// fused again after a late one).
+    counting: bool,
+    /// Fusing again after a late sample: no estimate rows are written.
+    replaying: bool,
+    /// The fusion horizon, when a measurement is delayed.
+    horizon: Option<Box<late::Horizon>>,
 }
 
 /// Receives each tick's estimate: the time, then the state and the diagonal of P (the
@@ -374,6 +485,9 @@ pub type Sink<'a> = &'a mut dyn FnMut(f64, &[f64]) -> std::io::Result<()>;
 
 impl Loop<'_> {
     fn emit(&mut self, t: f64) -> Result<(), RunError> {
+        if self.replaying {
+            return Ok(());
+        }
         let n = self.names.len();
         self.row.clear();
         self.row.extend_from_slice(self.f.state());
@@ -452,6 +566,15 @@ impl Loop<'_> {
     /// Fuses the rows of measurement `k` from sample `s`, with its gate reopened while
     /// one of its rows is locked out ([`crate::lockout`]).
     fn fuse(&mut self, s: &Sample, k: usize, first: usize, len: usize) {
+        let plan = self.plan;
+        let levelled;
+        let s = match plan.compass.get(k).and_then(Option::as_ref) {
+            Some(compass) => {
+                levelled = self.levelled(s, compass);
+                &levelled
+            }
+            None => s,
+        };
         let gamma = self.gate(k);
         let timeout = self.plan.gate_timeout;
         let open = gamma.is_finite()
@@ -467,6 +590,38 @@ impl Loop<'_> {
         self.fuse_rows(s, k, first, len, gamma, open);
         if open {
             self.set_gate(k, gamma);
+        }
+    }
+
+    /// A magnetometer sample as the yaw error it measures for the current attitude
+    /// (`estimator_core::compass::heading_error`), against the reference field (a
+    /// parameter), the attitude input set to the current attitude; missing (`NaN`) when
+    /// there is no heading.
+    fn levelled(&mut self, s: &Sample, compass: &Compass) -> Sample {
+        let f = &*self.f;
+        let q = f
+            .quaternion_blocks()
+            .first()
+            .and_then(|&(o, n)| f.state().get(o..o + n));
+        let input = (0..)
+            .map_while(|k| f.input(k))
+            .find(|i| i.name == compass.attitude)
+            .map(|i| i.offset);
+        let (z, q) = match (q, f.param(&compass.reference)) {
+            (Some(&[a, b, c, d]), Some(&[x, y, z])) => (
+                estimator_core::compass::heading_error([a, b, c, d], s.v, [x, y, z]),
+                Some([a, b, c, d]),
+            ),
+            _ => (None, None),
+        };
+        if let (Some(q), Some(o)) = (q, input) {
+            for (slot, v) in self.u.iter_mut().skip(o).zip(q) {
+                *slot = v;
+            }
+        }
+        Sample {
+            v: [z.unwrap_or(f64::NAN), f64::NAN, f64::NAN],
+            ..*s
         }
     }
 
@@ -523,13 +678,14 @@ impl Loop<'_> {
         for (j, &y) in ys.iter().enumerate() {
             let row = first + j;
             let due = self.due(row);
+            let counting = u64::from(self.counting);
             let Some(st) = self.result.rows.get_mut(row) else {
                 continue;
             };
             if !due {
-                st.not_due += 1;
+                st.not_due += counting;
             } else if y.is_nan() {
-                st.missing += 1;
+                st.missing += counting;
             } else {
                 let verdict = self.f.update_row(row, y, &self.u);
                 self.count(row, s.t, verdict, gamma, open);
@@ -554,30 +710,76 @@ impl Loop<'_> {
         match verdict {
             Ok(i) if i.nu * i.nu <= gamma * i.s => outcome.fitted = true,
             Ok(_) if open => {
-                st.reopened += 1;
+                st.reopened += u64::from(self.counting);
                 outcome.outside = true;
             }
             Err(Reject::Gate) => outcome.outside = true,
             _ => {}
         }
-        st.count(verdict);
+        if self.counting {
+            st.count(verdict);
+        }
         if let Some(w) = self.watch.get_mut(row) {
             w.record(t, outcome);
         }
     }
 
-    fn sample(&mut self, s: &Sample) -> Result<(), RunError> {
+    /// Adds the raw values averaging left out as beyond the bound to the rows of the
+    /// averaged measurements (`range`); an average with no value on an axis is counted
+    /// `missing` when it is fused.
+    fn count_averaging(&mut self, imu: &[ImuSensor], log: &SensorLog) {
+        for i in imu {
+            let Some(a) = &i.average else {
+                continue;
+            };
+            let k = log.sensors.iter().position(|s| *s == i.name);
+            if let Some(Route::Rows { first, len, .. }) =
+                k.and_then(|k| self.routes.get(k)).copied()
+            {
+                for (j, &n) in a.out_of_range.iter().enumerate().take(len) {
+                    if let Some(st) = self.result.rows.get_mut(first + j) {
+                        st.out_of_range += n;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes the last tick's estimate once time moves past it.
+    fn emit_due(&mut self, t: f64) -> Result<(), RunError> {
         if let Some(tt) = self.t_tick {
-            if s.t > tt && !self.emitted {
+            if t > tt && !self.emitted {
                 self.emit(tt)?;
                 self.emitted = true;
             }
+        }
+        Ok(())
+    }
+
+    /// A sample as it arrives: a delayed measurement's through the fusion horizon.
+    fn arrive(&mut self, s: &Sample) -> Result<(), RunError> {
+        let delay = match self.routes.get(s.sensor) {
+            Some(Route::Rows { meas, .. }) => self.plan.delays.get(*meas).copied().unwrap_or(0.0),
+            _ => 0.0,
+        };
+        if delay > 0.0 {
+            self.late(s, delay)
+        } else {
+            self.sample(s)
+        }
+    }
+
+    /// Fuses sample `s` at its time (a new tick predicts first), then checks the filter.
+    fn sample(&mut self, s: &Sample) -> Result<(), RunError> {
+        self.emit_due(s.t)?;
+        if s.sensor == self.tick_id && self.t_tick.is_none_or(|tt| s.t > tt) {
+            self.snapshot(s.t);
         }
         let route = self.routes.get(s.sensor).copied().unwrap_or(Route::Ignored);
         self.clock(s, route)?;
         match route {
             Route::Ignored => {
-                if let Some(c) = self.ignored.get_mut(s.sensor) {
+                if let (Some(c), true) = (self.ignored.get_mut(s.sensor), self.counting) {
                     *c += 1;
                 }
             }
@@ -591,6 +793,7 @@ impl Loop<'_> {
             }
             Route::Rows { meas, first, len } => self.fuse(s, meas, first, len),
         }
+        self.record(s);
         health(&*self.f).map_err(|e| {
             let filter = self.f.name();
             RunError {
@@ -630,6 +833,142 @@ pub fn run(
     Ok(result)
 }
 
+/// The log's IMU sensors under the plan ([`crate::imu`]): with `scale`, the variance of
+/// each IMU measurement multiplied (`r_<m>`, the values before returned to restore
+/// after the run); with `average`, the averages in time order (file order for equal
+/// times).
+struct ImuPlan {
+    sensors: Vec<ImuSensor>,
+    averaged: Vec<Averaged>,
+    /// Per log sensor: replaced by its averages.
+    is_averaged: Vec<bool>,
+    restore: Vec<(String, Vec<f64>)>,
+}
+
+impl ImuPlan {
+    fn new(
+        f: &mut dyn DynFilter,
+        log: &SensorLog,
+        order: &[usize],
+        routes: &[Route],
+        plan: &Plan,
+    ) -> Self {
+        let mut p = ImuPlan {
+            sensors: Vec::new(),
+            averaged: Vec::new(),
+            is_averaged: vec![false; log.sensors.len()],
+            restore: Vec::new(),
+        };
+        let Some(imu) = &plan.imu else {
+            return p;
+        };
+        for (k, name) in log.sensors.iter().enumerate() {
+            if imu.sensors.contains(name) {
+                p.sensor(f, log, order, routes, plan, imu, k);
+            }
+        }
+        p.averaged.sort_by(|a, b| {
+            a.sample
+                .t
+                .total_cmp(&b.sample.t)
+                .then(a.index.cmp(&b.index))
+        });
+        p
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn sensor(
+        &mut self,
+        f: &mut dyn DynFilter,
+        log: &SensorLog,
+        order: &[usize],
+        routes: &[Route],
+        plan: &Plan,
+        imu: &Imu,
+        k: usize,
+    ) {
+        let dt = median_interval(&log.samples, order, k);
+        let meas = match routes.get(k) {
+            Some(Route::Rows { meas, .. }) => Some(*meas),
+            _ => None,
+        };
+        let mut s = ImuSensor {
+            name: log.sensors[k].clone(),
+            mode: imu.mode,
+            period: imu.period,
+            rate: dt.map_or(f64::NAN, |d| 1.0 / d),
+            scale: 1.0,
+            average: None,
+        };
+        match imu.mode {
+            ImuMode::Average => {
+                let bound = meas.and_then(|m| plan.bounds.get(m).copied());
+                let (out, st) = average_sensor(
+                    &log.samples,
+                    order,
+                    k,
+                    imu.period,
+                    bound.unwrap_or(f64::INFINITY),
+                );
+                self.averaged.extend(out);
+                self.is_averaged[k] = true;
+                s.average = Some(st);
+            }
+            _ => {
+                s.scale = dt.map_or(1.0, |d| variance_scale(imu.period, d));
+                if let (Some(m), true) = (meas, s.scale > 1.0) {
+                    self.scale(f, m, s.scale);
+                }
+            }
+        }
+        self.sensors.push(s);
+    }
+
+    /// Multiplies measurement `m`'s variance `r_<m>` by `k`, keeping the old value.
+    fn scale(&mut self, f: &mut dyn DynFilter, m: usize, k: f64) {
+        let Some(name) = f.measurements().get(m).map(|r| format!("r_{}", r.name)) else {
+            return;
+        };
+        if let Some(r) = f.param_mut(&name) {
+            self.restore.push((name, r.to_vec()));
+            r.iter_mut().for_each(|v| *v *= k);
+        }
+    }
+
+    /// Puts the scaled variances back.
+    fn restore(&self, f: &mut dyn DynFilter) {
+        for (name, v) in &self.restore {
+            if let Some(r) = f.param_mut(name) {
+                r.copy_from_slice(v);
+            }
+        }
+    }
+}
+
+/// A delayed measurement cannot be the filter's clock.
+fn refuse_a_delayed_tick(
+    log: &SensorLog,
+    routes: &[Route],
+    tick_id: usize,
+    plan: &Plan,
+) -> Result<(), RunError> {
+    let Some(Route::Rows { meas, .. }) = routes.get(tick_id) else {
+        return Ok(());
+    };
+    match plan.delays.get(*meas) {
+        Some(&d) if d > 0.0 => Err(RunError {
+            at: None,
+            reason: format!(
+                "the tick sensor `{}` is delayed by {} s: the filter's clock must be on time \
+                 (name another tick sensor with `tick = \"…\"`, or set its delay to 0)",
+                log.sensors.get(tick_id).map_or("?", String::as_str),
+                num(d)
+            ),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// Gives every measurement of `f` the plan's plausibility bound (`bound_<m>`).
 fn install_bounds(f: &mut dyn DynFilter, plan: &Plan) {
     for (m, &bound) in f.measurements().iter().zip(&plan.bounds) {
@@ -650,10 +989,12 @@ pub fn run_into(
     sink: Sink<'_>,
 ) -> Result<RunResult, RunError> {
     let tick_id = tick_sensor(log, plan.tick.as_deref())?;
-    let routes = routes(&*f, log)?;
+    let routes = routes(&*f, log, &plan.feed)?;
+    refuse_a_delayed_tick(log, &routes, tick_id, plan)?;
     install_bounds(f, plan);
     let mut order: Vec<usize> = (0..log.samples.len()).collect();
     order.sort_by(|&a, &b| log.samples[a].t.total_cmp(&log.samples[b].t));
+    let imu = ImuPlan::new(f, log, &order, &routes, plan);
     let names: Vec<String> = f.state_names().into_iter().map(str::to_owned).collect();
     let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let result = RunResult {
@@ -693,19 +1034,38 @@ pub fn run_into(
         gate_params,
         verdicts: Vec::new(),
         sink,
+        counting: true,
+        replaying: false,
+        horizon: None,
     };
+    l.horizon = late::Horizon::for_plan(&*l.f, plan, n_rows);
     let total = order.len();
+    let mut next_average = imu.averaged.iter().peekable();
     for (k, &si) in order.iter().enumerate() {
         if k % 4096 == 0 {
             progress(k, total);
         }
-        l.sample(&log.samples[si])?;
+        let Some(s) = log.samples.get(si) else {
+            continue;
+        };
+        while let Some(a) = next_average.next_if(|a| (a.sample.t, a.index) < (s.t, si)) {
+            l.arrive(&a.sample)?;
+        }
+        if !imu.is_averaged.get(s.sensor).copied().unwrap_or(false) {
+            l.arrive(s)?;
+        }
     }
+    for a in next_average {
+        l.arrive(&a.sample)?;
+    }
+    l.count_averaging(&imu.sensors, log);
+    imu.restore(&mut *l.f);
     if let (Some(tt), false) = (l.t_tick, l.emitted) {
         l.emit(tt)?;
     }
     progress(total, total);
     let mut result = l.result;
+    result.imu = imu.sensors;
     result.ticks = l.tick + u64::from(l.t_tick.is_some());
     result.ignored = log
         .sensors
@@ -883,6 +1243,36 @@ mod tests {
         let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
         assert_eq!(r.rows[0].out_of_range, 1);
         assert_eq!(r.rows[1].accepted, 2);
+    }
+
+    /// The AHRS's heading-only `mag`: 3-axis samples of a body at yaw 30°, levelled with
+    /// the estimate (the attitude input set to it), bring the yaw from 0° to 30° and leave
+    /// it level; a vertical field has no heading (missing).
+    #[test]
+    fn a_compass_measurement_takes_the_levelled_heading_of_the_field() {
+        let yaw = 30f64.to_radians();
+        let dip = 63f64.to_radians();
+        // C(q) m_ned for a yaw ψ: the field's horizontal part turned by −ψ in body axes.
+        let m = [dip.cos() * yaw.cos(), -dip.cos() * yaw.sin(), dip.sin()];
+        let mut log = SensorLog::default();
+        for k in 0..500 {
+            let t = f64::from(k) * 0.04;
+            log.push(t, "gyro", [0.0; 3]);
+            log.push(t, "accel", [0.0, 0.0, -9.81]);
+            if k % 4 == 1 {
+                log.push(t + 0.01, "mag", m);
+            }
+        }
+        log.push(19.0, "mag", [0.0, 0.0, 1.0]);
+        log.sort_by_time();
+        let r = run_default("ahrs", &log).expect("runs");
+        let by = |n: &str| r.rows.iter().find(|s| s.name == n).expect("row");
+        assert_eq!((by("mag").accepted, by("mag").missing), (125, 1));
+        let last = r.estimates.rows.last().expect("rows");
+        let q = [last[0], last[1], last[2], last[3]];
+        let [roll, pitch, psi, _] = crate::compare::attitude_error(q, [1.0, 0.0, 0.0, 0.0]);
+        assert!((psi - 30.0).abs() < 0.5, "yaw {psi}°");
+        assert!(roll.abs() < 1e-6 && pitch.abs() < 1e-6, "{roll}° {pitch}°");
     }
 
     #[test]

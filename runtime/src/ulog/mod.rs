@@ -250,10 +250,11 @@ fn add_gps(
 /// initial variance 1e-6): with nothing observing position or velocity, the tracking
 /// filters' acceleration (a random walk) trades against the tilt — the accelerometer
 /// reads `C(q)(a − g)`, which a tilt and a horizontal acceleration explain alike — and
-/// the attitude wanders along that unobservable direction (on the bench log, 133° RMS
-/// after 20 s with the spec's own `a` tuning; 0.4° pinned). Pinned, the filter is an
+/// the attitude wanders along that unobservable direction (on the bench log, 140° RMS
+/// after 20 s with the spec's own `a` tuning; 0.13° pinned). Pinned, the filter is an
 /// AHRS: the accelerometer is the gravity reference, motion's accelerations are noise
-/// that the innovation gates reject when large.
+/// that the innovation gates reject when large. (The shipped AHRS spec is that filter
+/// without the position states; [`ahrs_config`] is its config.)
 pub fn run_config(field: Option<&Field>, gps: bool) -> String {
     let mut out = String::from("# estc run config written by `estc import ulog` for this log\n");
     let mut params = Vec::new();
@@ -282,36 +283,59 @@ pub fn run_config(field: Option<&Field>, gps: bool) -> String {
     out
 }
 
+/// The run config for the AHRS spec (`estimator-spec/specs/ahrs.est`) the import writes
+/// beside `run.toml` for a log without GPS (`ahrs.toml`): the field direction only —
+/// the AHRS has no acceleration state to pin.
+pub fn ahrs_config(field: Option<&Field>) -> String {
+    let mut out = String::from(
+        "# estc run config written by `estc import ulog` for this log, for the AHRS spec\n",
+    );
+    match field {
+        Some(f) => out.push_str(&format!(
+            "[params]\n# the field direction from {} ({} samples at rest)\n{}\n",
+            f.source,
+            f.rest_samples,
+            m_ned_line(f)
+        )),
+        None => out.push_str("# no magnetometer: the spec's m_ned is kept\n"),
+    }
+    out
+}
+
 /// `m_ned = [x, y, z]`, as a run config takes it.
 pub fn m_ned_line(f: &Field) -> String {
     let v: Vec<String> = f.m_ned.iter().map(|x| sig(*x, 6)).collect();
     format!("m_ned = [{}]", v.join(", "))
 }
 
-/// Writes `log.csv`, `reference.csv` (when the log has an onboard attitude) and
-/// `run.toml` into `dir`, each whole or not at all, none over `input`. The paths.
+/// Writes `log.csv`, `reference.csv` (when the log has an onboard attitude), `run.toml`
+/// and, without GPS, `ahrs.toml` into `dir`, each whole or not at all, none over
+/// `input`. The paths.
 pub fn write(import: &Import, dir: &Path, input: &Path) -> Result<Vec<PathBuf>, String> {
     let files = [
         dir.join("log.csv"),
         dir.join("reference.csv"),
         dir.join("run.toml"),
+        dir.join("ahrs.toml"),
     ];
     for f in &files {
         crate::atomic::refuse_overwriting_inputs(f, &[("the ULog file", input)])?;
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let [log, reference, config] = files;
+    let [log, reference, config, ahrs] = files;
     crate::log::write_log(&log, &import.log)?;
     let mut written = vec![log];
     if let Some(r) = &import.reference {
         crate::log::write_table(&reference, r)?;
         written.push(reference);
     }
-    crate::atomic::write_bytes(
-        &config,
-        run_config(import.field.as_ref(), import.summary.origin.is_some()).as_bytes(),
-    )?;
+    let gps = import.summary.origin.is_some();
+    crate::atomic::write_bytes(&config, run_config(import.field.as_ref(), gps).as_bytes())?;
     written.push(config);
+    if !gps {
+        crate::atomic::write_bytes(&ahrs, ahrs_config(import.field.as_ref()).as_bytes())?;
+        written.push(ahrs);
+    }
     Ok(written)
 }
 
