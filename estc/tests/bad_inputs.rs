@@ -154,6 +154,33 @@ fn cases() -> Vec<Case> {
             &["sim/log.csv"],
         ),
         c(
+            "simulate at an IMU rate that is not 1 kHz over a whole number",
+            vec![],
+            "simulate --profile rest:1 --imu-rate 300 -o {d}/sim",
+            1,
+            "--imu-rate: an IMU rate of 300 Hz: expected 1000 Hz divided by a whole number",
+            &["sim/log.csv"],
+        ),
+        c(
+            "a delay beyond the limit",
+            vec![
+                ("log.csv", log()),
+                ("run.toml", text("[delay]\ngps_pos = 60")),
+            ],
+            RUN_CFG,
+            1,
+            "run.toml:2:11: delay.gps_pos: 60 is not a delay in [0, 5] s",
+            &["est.csv"],
+        ),
+        c(
+            "an unknown IMU mode",
+            vec![("log.csv", log()), ("run.toml", text("imu = \"fast\""))],
+            RUN_CFG,
+            1,
+            "run.toml:1:7: imu: unknown variant `fast`",
+            &["est.csv"],
+        ),
+        c(
             "plot of a column whose range overflows",
             vec![(
                 "est.csv",

@@ -241,13 +241,36 @@ fn the_real_bench_log_imported_and_run_agrees_with_its_onboard_estimate() {
     let cfg = std::fs::read_to_string(d.join("run.toml")).expect("run.toml");
     assert!(cfg.contains(line) && cfg.contains("q_a = 0.0"), "{cfg}");
     // The targets, met with the import's run.toml (m_ned found at rest through
-    // the onboard attitude; no GPS, so the acceleration pinned): measured 0.43° RMS
-    // after 20 s (yaw 0.42°, roll and pitch below 0.06°) and 1.16° during the handled
-    // motion (2–8 s), against PX4's attitude_estimator_q in `vehicle_attitude`.
+    // the onboard attitude; no GPS, so the acceleration pinned) and the 248 Hz IMU's
+    // variances scaled to the spec's 25 Hz (`imu = "scale"`): measured 0.13° RMS after
+    // 20 s (yaw 0.13°, roll and pitch 0.03°) and 0.93° during the handled motion
+    // (2–8 s), against PX4's attitude_estimator_q in `vehicle_attitude`.
     let (after, _) = errors(&est, &d, 20.0, None);
     let (moving, _) = errors(&est, &d, 2.0, Some(8.0));
     assert!(after < 1.0, "{after}° RMS after 20 s");
     assert!(moving < 3.0, "{moving}° RMS during 2–8 s");
+    // The AHRS spec with the import's ahrs.toml (m_ned alone): measured 0.14° and 0.93°.
+    let ahrs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs/ahrs.est");
+    let ahrs_est = d.join("ahrs.csv");
+    let o = estc(&[
+        "run",
+        s(&ahrs),
+        "--log",
+        s(&d.join("log.csv")),
+        "--config",
+        s(&d.join("ahrs.toml")),
+        "-o",
+        s(&ahrs_est),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains("ahrs.toml"),
+        "the import suggests the AHRS: {out}"
+    );
+    let (after, _) = errors(&ahrs_est, &d, 20.0, None);
+    let (moving, _) = errors(&ahrs_est, &d, 2.0, Some(8.0));
+    assert!(after < 1.0, "AHRS: {after}° RMS after 20 s");
+    assert!(moving < 3.0, "AHRS: {moving}° RMS during 2–8 s");
     // The same through the command, with its figure.
     let png = d.join("compare.png");
     let table = stdout(&estc(&[
@@ -282,9 +305,10 @@ fn the_sitl_log_with_gps_runs_and_compares_in_attitude_and_position() {
         !cfg.contains("q_a"),
         "with GPS the spec's tuning is kept: {cfg}"
     );
-    // Simulated sensors, against EKF2's estimate: measured 0.24° RMS after 10 s (GPS
-    // from 9.2 s) and 0.12 m of position RMS, mostly height (EKF2 also fuses the
-    // barometer). Bounds: about twice the measured values, which are far below the
+    assert!(!d.join("ahrs.toml").exists(), "with GPS no AHRS config");
+    // Simulated sensors, against EKF2's estimate: measured 0.26° RMS after 10 s (GPS
+    // from 9.2 s) and 0.15 m of position RMS, mostly height (EKF2 also fuses the
+    // barometer); 0.24° and 0.12 m with every 250 Hz sample at the 25 Hz variance. Bounds: about twice the measured values, which are far below the
     // spec's own GPS noise (σ = 2 m): a broken transform or frame would be metres off.
     let (attitude, position) = errors(&est, &d, 10.0, None);
     assert!(attitude < 0.5, "{attitude}° RMS after 10 s");
@@ -426,5 +450,51 @@ fn calibrate_prints_significant_digits_in_any_unit_and_warns_on_a_small_rotation
         );
         assert!(!out.contains("0.00000"), "{out}");
     }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `estc simulate --imu-rate 250`: the IMU at 250 Hz, √10 times its 25 Hz noise per
+/// sample; `estc run` scales the IMU variances to the spec's period and says so, and a
+/// GPS delay in the run config is fused at its own time.
+#[test]
+fn a_250_hz_simulation_runs_with_the_25_hz_tuning_and_a_late_gps() {
+    let d = std::env::temp_dir().join(format!("estc_rates_{}", std::process::id()));
+    let sim = d.join("sim");
+    let out = stdout(&estc(&[
+        "simulate",
+        "--profile",
+        "rest:3",
+        "--imu-rate",
+        "250",
+        "--sensors",
+        "disturbed",
+        "-o",
+        s(&sim),
+    ]));
+    assert!(out.contains("751 ticks"), "{out}");
+    let config = d.join("late.toml");
+    std::fs::write(&config, "[delay]\ngps_pos = 0.2\ngps_vel = 0.2\n").expect("config");
+    let est = d.join("est.csv");
+    let o = estc(&[
+        "run",
+        s(&tracking_spec()),
+        "--log",
+        s(&sim.join("log.csv")),
+        "--config",
+        s(&config),
+        "-o",
+        s(&est),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("imu: `gyro` at 250 Hz, the spec's period 0.04 s: its variance ×10"),
+        "{err}"
+    );
+    assert!(
+        err.contains("delayed: 6 samples fused at their own time"),
+        "{err}"
+    );
+    assert!(err.contains("751 ticks"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -147,8 +147,13 @@ mod tests {
             assert_eq!(heading_error(q, y, r), None, "{q:?} {y:?} {r:?}");
         }
         // Nose straight up: the field still has a heading (no gimbal lock).
-        let up = euler(0.3, 1.5707963, 0.0);
-        let z = heading_error(euler(0.0, 1.5707963, 0.0), to_body(up, m), m).expect("a heading");
+        let up = euler(0.3, core::f64::consts::FRAC_PI_2, 0.0);
+        let z = heading_error(
+            euler(0.0, core::f64::consts::FRAC_PI_2, 0.0),
+            to_body(up, m),
+            m,
+        )
+        .expect("a heading");
         assert!((z - 0.3f64.sin()).abs() < 1e-6, "{z}");
     }
 }

@@ -106,7 +106,7 @@ impl Averager {
         for (k, &v) in s.v.iter().enumerate() {
             if v.is_nan() {
                 self.stats.missing[k] += 1;
-            } else if !(v.abs() <= self.bound) {
+            } else if v.abs() > self.bound {
                 self.stats.out_of_range[k] += 1;
             } else {
                 g.sum[k] = Some(g.sum[k].map_or(v, |acc| acc + v));

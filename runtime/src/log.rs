@@ -481,7 +481,7 @@ mod tests {
         // Read back with its line in the file (the header is line 1).
         let first = Sample {
             line: 2,
-            ..log.samples[0].clone()
+            ..log.samples[0]
         };
         assert_eq!(back.samples[0], first);
         assert_eq!(back.samples[1].v[1], 1.0 / 3.0);

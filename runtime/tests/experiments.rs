@@ -457,3 +457,50 @@ fn a_heading_only_magnetometer_keeps_roll_and_pitch_through_a_disturbance() {
     assert!(h[1].0 < h[0].0 + 0.1, "heading only: {h:?}");
     assert!(t[1].0 > 3.0 * h[1].0, "3-axis {t:?} vs heading only {h:?}");
 }
+
+/// The localisation spec's delay rows (the report's eq. 27/28: the late fix expressed in
+/// the present state, `r − T v + T²/2 a`, `v − T a`) fed with the simulator's late GPS
+/// (`[feed]`), against its plain rows fused as current and at their own time (the
+/// fusion horizon). Mean over seeds 1–6 of two 60 s flights, position and velocity RMS
+/// after 20 s [m, m/s]:
+///
+/// | GPS (σ) | plain rows as current | delay rows | plain rows at their time |
+/// |---|---|---|---|
+/// | the simulator's (2 m, 0.2 m/s) | 1.27, 0.628 | 1.09, 0.675 | 1.09, 0.689 |
+/// | EKF2-like (0.5 m, 0.1 m/s) | 0.78, 0.411 | 0.43, 0.411 | 0.42, 0.425 |
+///
+/// For this linear filter with no IMU the delay rows and the horizon agree within 3% in
+/// position (the delay rows are the horizon's re-prediction written into the model, less
+/// the process noise over T); neither helps its velocity, which between fixes is the
+/// random walk's. Bounds: the two within 5% of each other in position, both at least 10%
+/// (noisy GPS; measured 14%) and 40% (better GPS; measured 45%) below the plain rows.
+#[test]
+fn the_localisation_delay_rows_fed_the_late_gps_do_what_the_horizon_does() {
+    for (pos, vel, gain) in [(2.0, 0.2, 0.9), (0.5, 0.1, 0.6)] {
+        let mut sensors = Sensors::default();
+        (sensors.gps_pos_noise, sensors.gps_vel_noise) = (pos, vel);
+        let (p2, v2) = (pos * pos, vel * vel);
+        let configs = [
+            format!("[params]\nr_gps_pos = {p2}\nr_gps_vel = {v2}"),
+            format!("[params]\nr_gps_pos_delayed = {p2}\nr_gps_vel_delayed = {v2}\n[feed]\ngps_pos_delayed = \"gps_pos\"\ngps_vel_delayed = \"gps_vel\""),
+            format!("[params]\nr_gps_pos = {p2}\nr_gps_vel = {v2}\n[delay]\ngps_pos = 0.2\ngps_vel = 0.2"),
+        ];
+        let mut mean = [(0.0, 0.0); 3];
+        for seed in 1..=6 {
+            let profile = parse_profile("rest:5+flight:60+flight:60", seed).expect("profile");
+            let sim = simulate(&profile, &sensors, seed).expect("sim");
+            for (m, config) in mean.iter_mut().zip(&configs) {
+                let r = run_on("localisation", &sim.log, config);
+                let (er, ev) = position_velocity_rms(&r.estimates, &sim.truth);
+                (m.0, m.1) = (m.0 + er / 6.0, m.1 + ev / 6.0);
+            }
+        }
+        eprintln!("localisation, GPS σ {pos} m: as current, delay rows, at their time {mean:?}");
+        let [now, rows, horizon] = mean;
+        assert!((rows.0 / horizon.0 - 1.0).abs() < 0.05, "{mean:?}");
+        assert!(
+            rows.0 < gain * now.0 && horizon.0 < gain * now.0,
+            "{mean:?}"
+        );
+    }
+}

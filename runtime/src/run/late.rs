@@ -79,7 +79,7 @@ impl Horizon {
     /// A horizon for `f` when the plan delays a measurement, else `None`.
     pub(super) fn for_plan(f: &dyn DynFilter, plan: &Plan, n_rows: usize) -> Option<Box<Self>> {
         let longest = plan.delays.iter().copied().fold(0.0, f64::max);
-        if !(longest > 0.0) {
+        if longest.is_nan() || longest <= 0.0 {
             return None;
         }
         let fill = Snapshot {

@@ -570,7 +570,8 @@ impl Loop<'_> {
         let levelled;
         let s = match plan.compass.get(k).and_then(Option::as_ref) {
             Some(compass) => {
-                levelled = self.levelled(s, compass);
+                let bound = plan.bounds.get(k).copied().unwrap_or(f64::INFINITY);
+                levelled = self.levelled(s, compass, bound);
                 &levelled
             }
             None => s,
@@ -596,8 +597,9 @@ impl Loop<'_> {
     /// A magnetometer sample as the yaw error it measures for the current attitude
     /// (`estimator_core::compass::heading_error`), against the reference field (a
     /// parameter), the attitude input set to the current attitude; missing (`NaN`) when
-    /// there is no heading.
-    fn levelled(&mut self, s: &Sample, compass: &Compass) -> Sample {
+    /// there is no heading, infinite (out of range for the filter) when an axis of the
+    /// field is beyond the measurement's bound.
+    fn levelled(&mut self, s: &Sample, compass: &Compass, bound: f64) -> Sample {
         let f = &*self.f;
         let q = f
             .quaternion_blocks()
@@ -619,8 +621,13 @@ impl Loop<'_> {
                 *slot = v;
             }
         }
+        let z = if s.v.iter().any(|v| v.abs() > bound) {
+            f64::INFINITY
+        } else {
+            z.unwrap_or(f64::NAN)
+        };
         Sample {
-            v: [z.unwrap_or(f64::NAN), f64::NAN, f64::NAN],
+            v: [z, f64::NAN, f64::NAN],
             ..*s
         }
     }
@@ -1264,15 +1271,36 @@ mod tests {
             }
         }
         log.push(19.0, "mag", [0.0, 0.0, 1.0]);
+        log.push(19.1, "mag", [1e154, 0.0, 0.0]);
         log.sort_by_time();
         let r = run_default("ahrs", &log).expect("runs");
         let by = |n: &str| r.rows.iter().find(|s| s.name == n).expect("row");
+        assert_eq!(by("mag").out_of_range, 1, "an absurd field is out of range");
         assert_eq!((by("mag").accepted, by("mag").missing), (125, 1));
         let last = r.estimates.rows.last().expect("rows");
         let q = [last[0], last[1], last[2], last[3]];
         let [roll, pitch, psi, _] = crate::compare::attitude_error(q, [1.0, 0.0, 0.0, 0.0]);
         assert!((psi - 30.0).abs() < 0.5, "yaw {psi}°");
         assert!(roll.abs() < 1e-6 && pitch.abs() < 1e-6, "{roll}° {pitch}°");
+    }
+
+    /// `[feed]`: the localisation's delay rows take the log's `gps_pos`, which then feeds
+    /// only them.
+    #[test]
+    fn a_measurement_is_fed_by_the_sensor_the_config_names() {
+        let mut log = ticks(&[0.0, 0.04, 1.0]);
+        log.push(1.0, "gps_pos", [1.0, 2.0, 3.0]);
+        let mut f = by_name("localisation").expect("filter");
+        let plan = RunConfig::from_toml("[feed]\ngps_pos_delayed = \"gps_pos\"")
+            .expect("config")
+            .apply(&mut *f)
+            .expect("plan");
+        let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
+        let by = |n: &str| r.rows.iter().find(|s| s.name == n).expect("row");
+        assert_eq!(
+            (by("gps_pos_delayed_x").accepted, by("gps_pos_x").accepted),
+            (1, 0)
+        );
     }
 
     #[test]

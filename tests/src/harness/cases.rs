@@ -165,7 +165,11 @@ impl RowRef {
         }
         for (name, r) in names.iter().zip(&rows) {
             let m = &model.measurements[r.meas];
-            let want = format!("{}_{}", m.name, m.rows[r.row]);
+            // A scalar measurement's one row is named after it (its row name is empty).
+            let want = match m.rows[r.row].as_str() {
+                "" => m.name.clone(),
+                row => format!("{}_{row}", m.name),
+            };
             if *name != want {
                 return Err(format!("filter row {name} where the spec has {want}"));
             }

@@ -64,6 +64,21 @@ fn realistic<S: Scalar, F: Filter<Scalar = S> + Clone>(
     }
 }
 
+/// Sets every `quat` input (four elements) to the filter's attitude, as the run loop sets
+/// a `compass` measurement's attitude input before each sample (a random quaternion
+/// there is no state the filter is ever in: its model is the turn from it to the state).
+fn attitude_inputs<S: Scalar, F: Filter<Scalar = S>>(f: &F, inputs: &mut [S]) {
+    let Some(&(offset, 4)) = f.quaternion_blocks().first() else {
+        return;
+    };
+    let q: Vec<S> = f.state().iter().skip(offset).take(4).copied().collect();
+    for span in (0..).map_while(|k| f.input(k)).filter(|s| s.len == 4) {
+        for (slot, v) in inputs.iter_mut().skip(span.offset).zip(&q) {
+            *slot = *v;
+        }
+    }
+}
+
 /// What the sequence exercised: accepted rows, and rejections by reason.
 #[derive(Default)]
 struct Tally {
@@ -99,9 +114,10 @@ where
     );
     let dt = S::from_f64(0.04);
     for step in 0..STEPS {
-        let inputs: Vec<S> = (0..a.input_len())
+        let mut inputs: Vec<S> = (0..a.input_len())
             .map(|_| S::from_f64(rng.random_range(-1.0..1.0)))
             .collect();
+        attitude_inputs(&a, &mut inputs);
         let what = format!("{name} {} step {step}", S::NAME);
         match rng.random_range(0..10) {
             0..=2 => {
