@@ -597,8 +597,8 @@ impl Loop<'_> {
     /// A magnetometer sample as the yaw error it measures for the current attitude
     /// (`estimator_core::compass::heading_error`), against the reference field (a
     /// parameter), the attitude input set to the current attitude; missing (`NaN`) when
-    /// there is no heading, infinite (out of range for the filter) when an axis of the
-    /// field is beyond the measurement's bound.
+    /// there is no heading, the largest finite number (out of range for the filter) when
+    /// an axis of the field is beyond the measurement's bound.
     fn levelled(&mut self, s: &Sample, compass: &Compass, bound: f64) -> Sample {
         let f = &*self.f;
         let q = f
@@ -622,7 +622,7 @@ impl Loop<'_> {
             }
         }
         let z = if s.v.iter().any(|v| v.abs() > bound) {
-            f64::INFINITY
+            f64::MAX
         } else {
             z.unwrap_or(f64::NAN)
         };
