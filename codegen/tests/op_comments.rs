@@ -46,11 +46,12 @@ fn count(body: &str) -> BTreeMap<&'static str, usize> {
             .map(|u| {
                 code.match_indices(u)
                     .filter(|(i, _)| {
-                        // `-x` of a name, not a negative literal such as `(-0.5)`.
+                        // `-x` of a name or `-(…)` of an expression (the AHRS's
+                        // accelerometer), not a negative literal such as `(-0.5)`.
                         code[i + u.len()..]
                             .chars()
                             .next()
-                            .is_some_and(|ch| ch.is_ascii_alphabetic() || ch == '_')
+                            .is_some_and(|ch| ch.is_ascii_alphabetic() || "_(".contains(ch))
                     })
                     .count()
             })

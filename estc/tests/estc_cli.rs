@@ -230,7 +230,11 @@ fn ops_prints_a_line_per_generated_function() {
         let mut functions = vec!["predict".to_owned()];
         for m in &spec.measurements {
             for row in &m.rows {
-                functions.push(format!("update_{}_{row}", m.name));
+                // A scalar measurement's one row is named after it.
+                functions.push(match row.as_str() {
+                    "" => format!("update_{}", m.name),
+                    _ => format!("update_{}_{row}", m.name),
+                });
             }
         }
         for f in &functions {

@@ -9,8 +9,9 @@
 //! - [`correct`]: the covariance correction that inhibited states (and the looped, smaller
 //!   flash form of a row) go through, and quaternion renormalisation;
 //! - [`horizon::Ring`]: the fixed-capacity buffer of a fusion horizon (measurements that
-//!   arrive late, fused at their own time), and [`compass::heading`]: a magnetometer
-//!   sample as the heading it measures (heading-only fusion, `compass = …;` in a spec);
+//!   arrive late, fused at their own time), and [`compass::heading_error`]: a
+//!   magnetometer sample as the yaw error it measures (heading-only fusion, `compass =
+//!   …;` in a spec);
 //! - [`Filter`]: the object-safe view of any filter — a generated module or the
 //!   interpreter — by names and indices;
 //! - [`include_filter!`]: a module a build script generated into `OUT_DIR` (`estc-build`),

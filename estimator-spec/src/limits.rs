@@ -44,7 +44,7 @@ pub const MAX_TYPE_LEN: usize = 1024;
 /// Most scalar states (the largest shipped spec has 40).
 pub const MAX_STATES: usize = 64;
 
-/// Longest measurement delay (`delay = …;`) [s]. A GPS fix is 0.1–0.3 s old; the run
+/// Longest measurement delay (`delay = …;`) (seconds). A GPS fix is 0.1–0.3 s old; the run
 /// loop keeps this much of the past (and more) to fuse a late sample at its own time.
 pub const MAX_DELAY: f64 = 5.0;
 

@@ -325,7 +325,7 @@ pub struct Measurement {
     /// Default absolute plausibility bound: a row whose measured value has `|y|` above it
     /// is rejected as out of range (`None`: no bound by default).
     pub bound: Option<f64>,
-    /// How late a sample arrives after the time it measures [s] (`delay = …;`, 0 when
+    /// How late a sample arrives after the time it measures, in seconds (`delay = …;`, 0 when
     /// not given): the run loop fuses it against the state of that time.
     pub delay: f64,
     /// `compass = p;`: the measurement is the yaw error a magnetometer sample measures,
