@@ -263,6 +263,15 @@ mod tests {
         // per_sample: the spec's variance on every sample, nothing reported.
         let (r, _) = fast_run("imu = \"per_sample\"");
         assert_eq!((r.ticks, r.imu.len()), (501, 0));
+        // A run that stops (a 10 s gap) leaves the variances as they were too.
+        let mut log = SensorLog::default();
+        for t in [0.0, 0.004, 0.008, 10.0] {
+            log.push(t, "gyro", [0.0; 3]);
+        }
+        let mut f = by_name("tracking").expect("tracking");
+        let plan = RunConfig::default().apply(&mut *f).expect("plan");
+        assert!(run::run(&mut *f, &log, &plan, &mut |_, _| {}).is_err());
+        assert_eq!(f.param("r_gyro"), Some(&[1e-4; 3][..]));
         // Another reference period, and only the gyro.
         let (r, _) = fast_run("imu_period = 0.02\nimu_sensors = [\"gyro\"]");
         let scales: Vec<(&str, f64)> = r.imu.iter().map(|i| (i.name.as_str(), i.scale)).collect();

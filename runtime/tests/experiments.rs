@@ -322,14 +322,15 @@ fn position_velocity_rms(est: &Table, truth: &Table) -> (f64, f64) {
 ///
 /// | GPS (σ position, velocity) | as current | at their time | ratio |
 /// |---|---|---|---|
-/// | the simulator's (2 m, 0.2 m/s) | 1.22, 0.262 | 1.03, 0.226 | 0.85, 0.86 |
-/// | EKF2-like (0.5 m, 0.1 m/s) | 0.77, 0.225 | 0.38, 0.159 | 0.50, 0.71 |
+/// | the simulator's (2 m, 0.2 m/s) | 1.22, 0.262 | 1.03, 0.226 | 0.85, 0.88 |
+/// | EKF2-like (0.5 m, 0.1 m/s) | 0.77, 0.225 | 0.38, 0.159 | 0.53, 0.74 |
 ///
-/// Per seed the noisy GPS's ratios are 0.67–0.93 (position) and 0.67–1.04 (velocity: one
-/// seed 4% worse), the better GPS's 0.32–0.69 and 0.53–0.94. Bounds: the mean ratio below
-/// 0.93 / 0.95 for the noisy GPS (about two standard errors of the seeds' scatter above
-/// the measured means), below 0.65 / 0.85 for the better one, and every seed of the better
-/// GPS improved in both.
+/// Per seed the noisy GPS's ratios are 0.67–0.94 (position) and 0.67–1.04 (velocity: one
+/// seed 4% worse, the lag of 0.2 s at 1–2 m/s being small beside σ = 2 m), the better
+/// GPS's 0.32–0.69 and 0.53–0.94; the seeds' scatter gives the means a standard error of
+/// about 0.05. Bounds: the mean ratios below 0.93 and 0.95 for the noisy GPS, 0.65 and
+/// 0.85 for the better one (the measured means plus 1.5–2 standard errors, each more
+/// than two standard errors below 1), and every seed of the better GPS improved in both.
 #[test]
 fn a_late_gps_fused_at_its_own_time_beats_fusing_it_as_current() {
     let late = "[delay]\ngps_pos = 0.2\ngps_vel = 0.2";

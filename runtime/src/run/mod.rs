@@ -952,6 +952,34 @@ impl ImuPlan {
     }
 }
 
+/// Every sample of `log` to the loop in time order (`order`), the averaged sensors'
+/// averages in their place.
+fn feed(
+    l: &mut Loop<'_>,
+    log: &SensorLog,
+    order: &[usize],
+    imu: &ImuPlan,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(), RunError> {
+    let total = order.len();
+    let mut next_average = imu.averaged.iter().peekable();
+    for (k, &si) in order.iter().enumerate() {
+        if k % 4096 == 0 {
+            progress(k, total);
+        }
+        let Some(s) = log.samples.get(si) else {
+            continue;
+        };
+        while let Some(a) = next_average.next_if(|a| (a.sample.t, a.index) < (s.t, si)) {
+            l.arrive(&a.sample)?;
+        }
+        if !imu.is_averaged.get(s.sensor).copied().unwrap_or(false) {
+            l.arrive(s)?;
+        }
+    }
+    next_average.try_for_each(|a| l.arrive(&a.sample))
+}
+
 /// A delayed measurement cannot be the filter's clock.
 fn refuse_a_delayed_tick(
     log: &SensorLog,
@@ -1046,31 +1074,15 @@ pub fn run_into(
         horizon: None,
     };
     l.horizon = late::Horizon::for_plan(&*l.f, plan, n_rows);
-    let total = order.len();
-    let mut next_average = imu.averaged.iter().peekable();
-    for (k, &si) in order.iter().enumerate() {
-        if k % 4096 == 0 {
-            progress(k, total);
-        }
-        let Some(s) = log.samples.get(si) else {
-            continue;
-        };
-        while let Some(a) = next_average.next_if(|a| (a.sample.t, a.index) < (s.t, si)) {
-            l.arrive(&a.sample)?;
-        }
-        if !imu.is_averaged.get(s.sensor).copied().unwrap_or(false) {
-            l.arrive(s)?;
-        }
-    }
-    for a in next_average {
-        l.arrive(&a.sample)?;
-    }
-    l.count_averaging(&imu.sensors, log);
+    let fed = feed(&mut l, log, &order, &imu, progress);
+    // The IMU variances back as they were, whether the run went through or not.
     imu.restore(&mut *l.f);
+    fed?;
+    l.count_averaging(&imu.sensors, log);
     if let (Some(tt), false) = (l.t_tick, l.emitted) {
         l.emit(tt)?;
     }
-    progress(total, total);
+    progress(order.len(), order.len());
     let mut result = l.result;
     result.imu = imu.sensors;
     result.ticks = l.tick + u64::from(l.t_tick.is_some());
