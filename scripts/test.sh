@@ -10,18 +10,20 @@ rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
 # The firmware tests: QEMU (runs the Cortex-M4F image), the ARM binutils (nm, objdump,
 # size read its ELF) and arm-none-eabi-gcc (the C filter's firmware builds); the C backend's
-# tests: gcc (and cmake for examples/c-tracking). Installed once, quietly, only when
-# missing; they fail, not skip, in CI.
+# tests: gcc (and cmake for examples/c-tracking); the replay page's browser test
+# (scripts/view-check.sh): chromium. Installed once, quietly, only when missing; they
+# fail, not skip, in CI.
 if ! command -v qemu-system-arm >/dev/null || ! command -v arm-none-eabi-objdump >/dev/null \
   || ! command -v arm-none-eabi-gcc >/dev/null || ! command -v gcc >/dev/null \
-  || ! command -v cmake >/dev/null; then
+  || ! command -v cmake >/dev/null || ! command -v chromium >/dev/null; then
   if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
     apt-get update -qq >/dev/null
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      qemu-system-arm binutils-arm-none-eabi gcc-arm-none-eabi gcc libc6-dev cmake make >/dev/null
+      qemu-system-arm binutils-arm-none-eabi gcc-arm-none-eabi gcc libc6-dev cmake make \
+      chromium >/dev/null
   else
-    echo "warning: install qemu-system-arm, gcc-arm-none-eabi, gcc and cmake for the firmware" \
-      "and C tests" >&2
+    echo "warning: install qemu-system-arm, gcc-arm-none-eabi, gcc, cmake and chromium for" \
+      "the firmware, C and browser tests" >&2
   fi
 fi
 
@@ -44,6 +46,9 @@ cmake -S examples/c-tracking -B "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking" \
   -DESTC="$estc_bin" >/dev/null
 cmake --build "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking" >/dev/null
 "${CARGO_TARGET_DIR:-$PWD/target}/c-tracking/c_tracking"
+
+echo "== the replay page (estc view) in headless chromium"
+bash scripts/view-check.sh
 
 echo "== no_std builds for thumbv7em-none-eabihf"
 cargo build -p estc-generated --target thumbv7em-none-eabihf --quiet

@@ -9,6 +9,8 @@
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
+//! - `estc view EST [--truth TRUTH] -o view.html`: a self-contained HTML page replaying
+//!   the attitude history on a 3-D airframe.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
@@ -189,6 +191,16 @@ enum Command {
     /// PNG figures of an estimate CSV (attitude, rates, gyro drifts, variances; gains
     /// and misalignments for calibration filters), against the truth if given.
     Plot {
+        estimate: PathBuf,
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// A self-contained HTML page replaying the attitude history of an estimate CSV on a
+    /// 3-D airframe (the truth as a ghost if given): play/pause, time slider, speed, the
+    /// roll/pitch/yaw and the attitude standard deviations.
+    View {
         estimate: PathBuf,
         #[arg(long)]
         truth: Option<PathBuf>,
@@ -389,6 +401,11 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::plot_cmd(&estimate, truth.as_deref(), &output)?,
+        Command::View {
+            estimate,
+            truth,
+            output,
+        } => runtime_cmds::view_cmd(&estimate, truth.as_deref(), &output)?,
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }

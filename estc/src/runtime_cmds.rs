@@ -1,4 +1,5 @@
-//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`, `experiments`, `demo`.
+//! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`,
+//! `view`, `experiments`, `demo`.
 
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -16,6 +17,7 @@ use estimator_runtime::plot::{figure_files, plot_run, plottable};
 use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 use estimator_runtime::spec::{filter_for_file, Engine, SpecError};
+use estimator_runtime::view::write_page;
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// Prints `error: msg` (the one place that adds the prefix) and gives exit status 1.
@@ -206,10 +208,19 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
         s.rate_rms[2].to_degrees()
     );
     let figures = plot_run(&o.result.estimates, Some(&o.sim.truth), out).map_err(fail)?;
-    let figures: Vec<String> = figures
+    let mut figures: Vec<String> = figures
         .iter()
         .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
         .collect();
+    let names = ("estimate.csv", Some("truth.csv"));
+    write_page(
+        &o.result.estimates,
+        Some(&o.sim.truth),
+        names,
+        &out.join("view.html"),
+    )
+    .map_err(fail)?;
+    figures.push("view.html".into());
     println!(
         "files in {}: log.csv, truth.csv, estimate.csv, {} ({:.2} s)",
         out.display(),
@@ -294,6 +305,13 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
     for f in plot_run(&est, truth.as_ref(), out).map_err(fail)? {
         println!("{}", f.display());
     }
+    Ok(())
+}
+
+/// `estc view EST [--truth TRUTH] -o view.html`: the attitude replay page.
+pub fn view_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
+    let summary = estimator_runtime::view::write_view(estimate, truth, out).map_err(fail)?;
+    println!("{}: {summary}", out.display());
     Ok(())
 }
 

@@ -183,5 +183,51 @@ fn any_spec_runs_and_the_interpreter_writes_the_compiled_estimates() {
     }
     // The noise on v and q is in the model: its variances differ from the shipped run's.
     assert_ne!(text.as_bytes(), a.as_slice());
+    view_of_an_own_spec_run(&d, &estimates, &sim.join("truth.csv"), rows.len());
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `estc view` of the run of a spec of one's own, against the simulated truth; and its
+/// errors: an output over an input, a log given as an estimate, no quaternion.
+fn view_of_an_own_spec_run(d: &Path, estimates: &Path, truth: &Path, rows: usize) {
+    let page = d.join("view.html");
+    let out = stdout(&estc(&[
+        "view",
+        s(estimates),
+        "--truth",
+        s(truth),
+        "-o",
+        s(&page),
+    ]));
+    assert!(
+        out.contains(&format!("of {rows} rows (attitude `q`, truth ghost, σ")),
+        "{out}"
+    );
+    let html = std::fs::read_to_string(&page).expect("page");
+    assert!(html.starts_with("<!DOCTYPE html>") && html.contains("\"block\":\"q\""));
+    let log = d.join("sim/log.csv");
+    let no_q = d.join("rates.csv");
+    std::fs::write(&no_q, "t,w_0,w_1,w_2\n0,0,0,0\n").expect("write");
+    for (args, want) in [
+        (
+            vec![s(estimates), "-o", s(estimates)],
+            "refusing to overwrite",
+        ),
+        (
+            vec![s(estimates), "--truth", s(truth), "-o", s(truth)],
+            "the truth",
+        ),
+        (vec![s(&log), "-o", s(&page)], "log.csv:2: sensor: `"),
+        (
+            vec![s(&no_q), "-o", s(&page)],
+            "rates.csv: no attitude quaternion",
+        ),
+    ] {
+        let o = estc(&[&["view"], args.as_slice()].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.starts_with("error: ") && err.contains(want), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert_eq!(std::fs::read_to_string(&page).expect("page"), html);
 }

@@ -205,8 +205,9 @@ pub fn report_scenarios() -> Result<Vec<(&'static str, Scenario)>, String> {
     ])
 }
 
-/// `estc experiments`: runs [`report_scenarios`], writes each one's figures into
-/// `dir/<slug>/` and returns the Markdown report. With `user`, only the experiments of
+/// `estc experiments`: runs [`report_scenarios`], writes each one's figures and its 3-D
+/// replay page (`view.html`, [`crate::view`]) into `dir/<slug>/` and returns the Markdown
+/// report, which links them. With `user`, only the experiments of
 /// the built-in filter of the same estimator name run, with the user's spec in its place
 /// (interpreted): the experiments that make sense for an edited copy of a shipped spec.
 pub fn report(
@@ -273,6 +274,9 @@ pub fn report(
         let sub = dir.join(slug);
         let files = crate::plot::plot_run(&o.result.estimates, Some(&o.sim.truth), &sub)?;
         let _ = writeln!(figures, "\n## {}\n", s.name);
+        if replay_page(&o, &s.name, &sub)? {
+            let _ = writeln!(figures, "[3-D attitude replay]({slug}/view.html)\n");
+        }
         for f in files {
             if let Some(n) = f.file_name() {
                 let n = n.to_string_lossy();
@@ -291,6 +295,18 @@ pub fn report(
     }
     md.push_str(&figures);
     Ok(md)
+}
+
+/// Writes `dir/view.html`, the run's 3-D attitude replay against the simulated truth;
+/// `false` (nothing written) when the filter has no attitude quaternion.
+fn replay_page(o: &Outcome, name: &str, dir: &std::path::Path) -> Result<bool, String> {
+    let est = &o.result.estimates;
+    if crate::view::find_quaternion(est).is_err() {
+        return Ok(false);
+    }
+    let names = (name, Some("the simulated truth"));
+    crate::view::write_page(est, Some(&o.sim.truth), names, &dir.join("view.html"))?;
+    Ok(true)
 }
 
 fn dedup(mut v: Vec<&str>) -> Vec<&str> {

@@ -2,9 +2,10 @@
 //! read through the streaming, bounded [`lines`]), the artificial data generator
 //! ([`sim`]), every generated filter behind one trait ([`filter`]), the run loop of the
 //! report's Figure 6 ([`run`]) with its checked config ([`config`]), plausibility
-//! bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
-//! the report's experiments ([`experiments`]). Every output is written whole or not at all
-//! ([`atomic`]); input echoed in messages is bounded ([`text`]).
+//! bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]), sphere-fit
+//! calibration ([`calib`]), PNG figures ([`plot`]), the 3-D attitude replay page
+//! ([`view`]) and the report's experiments ([`experiments`]). Every output is written
+//! whole or not at all ([`atomic`]); input echoed in messages is bounded ([`text`]).
 
 pub mod atomic;
 pub mod calib;
@@ -22,3 +23,4 @@ pub mod score;
 pub mod sim;
 pub mod spec;
 pub mod text;
+pub mod view;
