@@ -201,9 +201,13 @@ enum Command {
     /// 3-D airframe (the truth as a ghost if given): play/pause, time slider, speed, the
     /// roll/pitch/yaw and the attitude standard deviations.
     View {
+        /// The estimate CSV (`estc run`, `estc demo`): `t`, the state (with a quaternion
+        /// block, `q_0..q_3`), `var_…`.
         estimate: PathBuf,
+        /// The truth CSV (`estc simulate`), drawn as a translucent ghost.
         #[arg(long)]
         truth: Option<PathBuf>,
+        /// The HTML page to write (never one of the inputs).
         #[arg(short, long)]
         output: PathBuf,
     },

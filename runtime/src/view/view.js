@@ -501,8 +501,9 @@
         row.insertCell().id = "sd-" + i;
       }
       $("sd-note").textContent = `σ: the square roots of ${data.sdColumns.join(", ")} (the diagonal ` +
-        "of P). The attitude bound 2√(Σ var) holds for the RMS rotation error, whatever the " +
-        "correlations the file does not keep; roll/pitch/yaw σ would need them.";
+        "of P). The attitude bound 2√(Σ var) holds, to first order, for the RMS rotation " +
+        "error whatever the correlations the file does not keep; roll/pitch/yaw σ would " +
+        "need them.";
     }
     $("frames-note").textContent = N < data.rows
       ? `${N} frames of the estimate's ${data.rows} rows (evenly spread, first and last kept).`
