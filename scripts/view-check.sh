@@ -5,7 +5,7 @@
 # screenshots at two times of different attitudes differ while two times of the same
 # attitude give the same pixels, the truth ghost is drawn, the slider moves the
 # airframe (the URL fragment `slider=K` sets it and fires its `input` event), playing
-# advances the time, and `estc demo`'s page loads too.
+# advances the time at the chosen speed, and `estc demo`'s page loads too.
 # Usage: bash scripts/view-check.sh   (run by scripts/test.sh; needs chromium: it fails
 # without it). VIEW_CHECK_KEEP=1 keeps the screenshots and pages (kept on failure too).
 set -euo pipefail
@@ -120,10 +120,14 @@ same slider125 slider400 && fail "slider: moving it from frame 125 to 400 does n
 same slider125 t5 || fail "slider: frame 125 is not drawn as t = 5 s"
 same slider400 t16 || fail "slider: frame 400 is not drawn as t = 16 s"
 
-# Playing: from 1 s at 2× for 1.5 s of virtual time.
-browse play "t=1&speed=2" "$work/view.html" 1500
-[ "$(attr play playing)" = true ] || fail "play: not playing"
-awk -v t="$(attr play t)" 'BEGIN { exit !(t > 2) }' || fail "play: t = $(attr play t), expected > 2"
+# Playing from 1 s for 1 s of virtual time, at 1× and 4× (where the first frame falls
+# varies by a tenth of a second: the bounds are loose).
+browse play1 "t=1&speed=1" "$work/view.html" 1000
+browse play4 "t=1&speed=4" "$work/view.html" 1000
+[ "$(attr play1 playing),$(attr play4 playing)" = true,true ] || fail "play: not playing"
+awk -v a="$(attr play1 t)" -v b="$(attr play4 t)" 'BEGIN {
+  exit !(a - 1 > 0.3 && a - 1 < 2 && (b - 1) / (a - 1) > 2.5 && (b - 1) / (a - 1) < 6.5)
+}' || fail "play: t = $(attr play1 t) at 1×, $(attr play4 t) at 4× after 1 s from 1 s"
 
 # estc demo's page (a real 19-state run, with its truth).
 "$estc" demo -o "$work/demo" >/dev/null

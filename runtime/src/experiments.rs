@@ -304,7 +304,7 @@ fn replay_page(o: &Outcome, name: &str, dir: &std::path::Path) -> Result<bool, S
     if crate::view::find_quaternion(est).is_err() {
         return Ok(false);
     }
-    let names = (name, Some("the simulated truth"));
+    let names = (name, Some("simulated"));
     crate::view::write_page(est, Some(&o.sim.truth), names, &dir.join("view.html"))?;
     Ok(true)
 }

@@ -83,13 +83,11 @@ fn fill(template: &str, parts: &[(&str, &str)]) -> String {
     let mut out = String::with_capacity(template.len() + extra);
     let mut rest = template;
     for (marker, value) in parts {
-        match rest.split_once(marker) {
-            Some((before, after)) => {
-                out.push_str(before);
-                out.push_str(value);
-                rest = after;
-            }
-            None => {} // the tests check that the template has every marker
+        // A missing marker fills nothing (the tests check the template has each once).
+        if let Some((before, after)) = rest.split_once(marker) {
+            out.push_str(before);
+            out.push_str(value);
+            rest = after;
         }
     }
     out.push_str(rest);

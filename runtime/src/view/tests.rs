@@ -79,7 +79,11 @@ fn the_page_embeds_the_decimated_attitude_and_the_variances() {
     // The first and last rows are frames (exactly), embedded to the micro-second.
     assert_eq!((f.t[0], f.t[MAX_FRAMES - 1]), (est.t[0], est.t[9999]));
     assert_eq!(t[0], 0.0);
-    assert!((t[MAX_FRAMES - 1] - est.t[9999]).abs() < 1e-6, "{}", t[MAX_FRAMES - 1]);
+    assert!(
+        (t[MAX_FRAMES - 1] - est.t[9999]).abs() < 1e-6,
+        "{}",
+        t[MAX_FRAMES - 1]
+    );
     // The last frame is the last row's attitude: yaw 99.99°, to the embedded precision.
     let last = yaw(99.99);
     for i in 0..4 {

@@ -187,12 +187,17 @@
   // With `probe` the pixels are read back after every draw: say so to the browser.
   const ctx = canvas.getContext("2d", { willReadFrequently: /(^#|&)probe(&|$)/.test(location.hash) });
 
+  // The canvas's size in CSS pixels; its backing store follows the layout and the
+  // device pixel ratio (reallocated only when they change).
   function resize() {
     const dpr = window.devicePixelRatio || 1;
     const w = Math.max(1, canvas.clientWidth);
     const h = Math.max(1, canvas.clientHeight);
-    canvas.width = Math.round(w * dpr);
-    canvas.height = Math.round(h * dpr);
+    const [bw, bh] = [Math.round(w * dpr), Math.round(h * dpr)];
+    if (canvas.width !== bw || canvas.height !== bh) {
+      canvas.width = bw;
+      canvas.height = bh;
+    }
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     return [w, h];
   }
@@ -407,8 +412,11 @@
     wireOrbit();
   }
 
+  // Space plays or pauses, the arrows step a frame; a focused select keeps its keys, and
+  // a focused button or checkbox its space.
   function onKey(e) {
     if (e.target.tagName === "SELECT") return;
+    if (e.key === " " && (e.target.tagName === "BUTTON" || e.target.type === "checkbox")) return;
     const k = frameAt(state.t);
     if (e.key === " ") setPlaying(!state.playing);
     else if (e.key === "ArrowRight") setTime(data.t[Math.min(N - 1, k + 1)], "key");
