@@ -11,6 +11,8 @@
 //! - `estc run SPEC --log LOG [--config run.toml] [--every N] -o est.csv`: a filter on a log.
 //! - `estc import ulog FILE.ulg -o DIR`: a PX4 log to DIR/log.csv, reference.csv, run.toml.
 //! - `estc compare EST REF [--from S] [--to S] [--plot PNG]`: attitude and position errors.
+//! - `estc view EST [--truth TRUTH] -o view.html`: a self-contained HTML page replaying
+//!   the attitude history on a 3-D airframe.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
@@ -220,6 +222,20 @@ enum Command {
         estimate: PathBuf,
         #[arg(long)]
         truth: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// A self-contained HTML page replaying the attitude history of an estimate CSV on a
+    /// 3-D airframe (the truth as a ghost if given): play/pause, time slider, speed, the
+    /// roll/pitch/yaw and the attitude standard deviations.
+    View {
+        /// The estimate CSV (`estc run`, `estc demo`): `t`, the state (with a quaternion
+        /// block, `q_0..q_3`), `var_…`.
+        estimate: PathBuf,
+        /// The truth CSV (`estc simulate`), drawn as a translucent ghost.
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        /// The HTML page to write (never one of the inputs).
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -451,6 +467,11 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::plot_cmd(&estimate, truth.as_deref(), &output)?,
+        Command::View {
+            estimate,
+            truth,
+            output,
+        } => runtime_cmds::view_cmd(&estimate, truth.as_deref(), &output)?,
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }
