@@ -18,11 +18,12 @@ mod check;
 
 use std::path::Path;
 
-/// Parses and checks the spec `source` (named `file_name` in diagnostics).
+/// Parses and checks the spec source `raw` (named `file_name` in diagnostics); the model's
+/// [`model::SourceHash`] is the sha256 of `raw`'s bytes as given.
 ///
 /// A leading byte-order mark is skipped and CR-only line ends count as line ends; a file larger than [`limits::MAX_SOURCE_LEN`] is refused unread.
-pub fn parse_str(file_name: &str, source: &str) -> Result<model::Estimator, Diagnostics> {
-    let source = source::normalize(source);
+pub fn parse_str(file_name: &str, raw: &str) -> Result<model::Estimator, Diagnostics> {
+    let source = source::normalize(raw);
     if source.len() > limits::MAX_SOURCE_LEN {
         return Err(too_large(file_name, &source));
     }
@@ -33,7 +34,10 @@ pub fn parse_str(file_name: &str, source: &str) -> Result<model::Estimator, Diag
     }
     let checked = check::check(&file, &mut diags);
     match checked {
-        Some(estimator) if diags.is_empty() => Ok(estimator),
+        Some(estimator) if diags.is_empty() => Ok(model::Estimator {
+            source_hash: model::SourceHash::of(raw.as_bytes()),
+            ..estimator
+        }),
         _ => Err(Diagnostics::new(file_name, &source, diags)),
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! This is the contract between the spec language and everything downstream (the
 //! symbolic layer in `codegen`, the numeric evaluator, the dense reference EKF). It holds
-//! no syntax and no source text, only byte spans for diagnostics raised later.
+//! no syntax and no source text, only byte spans for diagnostics raised later and the
+//! sha256 of the source it was checked from ([`SourceHash`], printed in generated files).
 
 use std::fmt;
 
@@ -12,6 +13,37 @@ use std::fmt;
 pub struct Span {
     pub start: usize,
     pub end: usize,
+}
+
+/// The sha256 of a spec's source bytes as given to the parser (a file's bytes exactly,
+/// byte-order mark and line endings included); all zeros for a model not parsed from
+/// source. Generated files print its first 16 hex digits, so a file says which source it
+/// came from.
+#[derive(Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct SourceHash(pub [u8; 32]);
+
+impl SourceHash {
+    /// The sha256 of `source`.
+    pub fn of(source: &[u8]) -> Self {
+        use sha2::Digest as _;
+        SourceHash(sha2::Sha256::digest(source).into())
+    }
+
+    /// All 64 lower-case hex digits.
+    pub fn hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// The first 16 hex digits (64 bits), what generated files print.
+    pub fn short(&self) -> String {
+        self.hex()[..16].to_owned()
+    }
+}
+
+impl fmt::Debug for SourceHash {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "SourceHash({})", self.hex())
+    }
 }
 
 /// Floating-point precision of the generated code.
@@ -340,6 +372,8 @@ pub struct Estimator {
     pub inputs: Vec<Input>,
     pub process: Process,
     pub measurements: Vec<Measurement>,
+    /// The sha256 of the source the spec was parsed from.
+    pub source_hash: SourceHash,
 }
 
 impl Estimator {
@@ -422,4 +456,19 @@ fn offsets(lens: impl Iterator<Item = usize>) -> Vec<usize> {
         o
     })
     .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SourceHash;
+
+    /// The FIPS 180-2 test vector, and the short form generated files print.
+    #[test]
+    fn the_source_hash_is_sha256() {
+        let h = SourceHash::of(b"abc");
+        let want = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+        assert_eq!(h.hex(), want);
+        assert_eq!(h.short(), &want[..16]);
+        assert_eq!(format!("{h:?}"), format!("SourceHash({want})"));
+    }
 }

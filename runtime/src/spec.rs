@@ -28,9 +28,13 @@ pub enum Engine {
     Interpreted,
 }
 
-/// The checked model's `Debug` text without spans and doc comments (the parts that do
-/// not change what the filter computes).
+/// The checked model's `Debug` text without spans, doc comments and the source's hash (the
+/// parts that do not change what the filter computes).
 fn normalized(spec: &estimator_spec::model::Estimator) -> String {
+    let spec = estimator_spec::model::Estimator {
+        source_hash: Default::default(),
+        ..spec.clone()
+    };
     let text = format!("{spec:?}");
     let mut out = String::with_capacity(text.len());
     let mut rest = text.as_str();

@@ -7,6 +7,8 @@
 //!   vector update, with rows switched off and states inhibited), the same reject codes;
 //! - **warning-free C99**: every header and source compiled with
 //!   `gcc -std=c99 -Wall -Wextra -Wpedantic -Werror -c` (and clang when installed);
+//! - **the spec's hash** in every generated file's header (C and Rust): the first 16 hex
+//!   digits of the sha256 of the spec file, as `sha2` computes it here;
 //! - **snapshots** of the printed files (insta, as `generated_snapshots.rs` does for the
 //!   Rust modules), generated deterministically, and what the files may use: only
 //!   `<stdint.h>`, `<stdbool.h>`, `<math.h>`, no allocation, no mutable file-scope state.
@@ -249,5 +251,83 @@ fn c_output_needs_three_headers_and_keeps_no_global_state() {
                 assert!(function || table, "{what}: line {}: `{line}`", k + 1);
             }
         }
+    }
+}
+
+/// The first 16 hex digits of the sha256 of `bytes`, computed here independently of the
+/// compiler.
+fn short_sha256(bytes: &[u8]) -> String {
+    use sha2::Digest as _;
+    let digest = sha2::Sha256::digest(bytes);
+    digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+/// The hash named in the first lines of a generated file.
+fn printed_hash(text: &str) -> Option<&str> {
+    let marker = "sha256 of the spec source: ";
+    let line = text.lines().take(6).find(|l| l.contains(marker))?;
+    let at = line.find(marker)? + marker.len();
+    line.get(at..at + 16)
+}
+
+/// Every header (the C header and source, the Rust module) names the sha256 of the spec
+/// file it was generated from.
+#[test]
+fn every_generated_file_names_the_sha256_of_its_spec_source() {
+    for (path, spec) in specs() {
+        let bytes = std::fs::read(&path).expect("the spec reads");
+        let want = short_sha256(&bytes);
+        let files = generate(&spec, &path, Precision::F32);
+        let rust = codegen::emit::rust_module(
+            &spec,
+            Precision::F32,
+            &file_name(&path),
+            RankOneStyle::DEFAULT,
+        )
+        .expect("emits");
+        for (what, text) in [
+            ("header", &files.header),
+            ("source", &files.source),
+            ("Rust module", &rust),
+        ] {
+            assert_eq!(
+                printed_hash(text),
+                Some(want.as_str()),
+                "{} {what}:\n{}",
+                path.display(),
+                text.lines().take(6).collect::<Vec<_>>().join("\n")
+            );
+        }
+    }
+}
+
+/// Editing the spec's text — a comment only, which changes nothing else of the output —
+/// changes the printed hash to the sha256 of the new text.
+#[test]
+fn the_printed_hash_follows_the_spec_source() {
+    let (path, _) = specs()
+        .into_iter()
+        .find(|(p, _)| file_name(p) == "tracking.est")
+        .expect("the tracking spec ships");
+    let source = std::fs::read_to_string(&path).expect("the spec reads");
+    let edited = format!("{source}\n// one more comment\n");
+    let parse = |text: &str| {
+        estimator_spec::parse_str("tracking.est", text)
+            .unwrap_or_else(|d| panic!("{}", d.render(false)))
+    };
+    let (before, after) = (
+        generate(&parse(&source), &path, Precision::F32),
+        generate(&parse(&edited), &path, Precision::F32),
+    );
+    let (old, new) = (printed_hash(&before.header), printed_hash(&after.header));
+    assert_eq!(old, Some(short_sha256(source.as_bytes()).as_str()));
+    assert_eq!(new, Some(short_sha256(edited.as_bytes()).as_str()));
+    let (old, new) = (old.expect("printed"), new.expect("printed"));
+    assert_ne!(old, new);
+    for (a, b) in [
+        (&before.header, &after.header),
+        (&before.source, &after.source),
+    ] {
+        assert_eq!(&a.replace(old, new), b, "only the hash differs");
     }
 }

@@ -1,9 +1,9 @@
 //! Printers: a filter's IR written out as source code, one printer per language: Rust
 //! ([`rust`]) and C99 ([`c`]), reading the same IR.
 //!
-//! [`generate`] is the whole pipeline with every option a user chooses (`estc gen`,
-//! `estc_build::Config`); [`check_file`] compares a file on disk with what it would be now
-//! (`estc gen --check`, the build API's check mode).
+//! [`generate`] (Rust) and [`generate_c`] (C) are the whole pipeline with every option a
+//! user chooses (`estc gen`, `estc_build::Config`); [`check_file`] compares a file on disk
+//! with what it would be now (`estc gen --check`, the build API's check mode).
 
 pub mod c;
 pub mod rust;
@@ -84,6 +84,34 @@ pub fn generate(
         source_name: source_name.to_owned(),
     };
     emit_rust(&lf, &ir, &rust).map_err(GenError::Emit)
+}
+
+/// A checked spec's C header and source with `options` (prefix: the spec's name);
+/// `source_name` as for [`generate`]. `estc gen --lang c` and `estc_build`'s C target
+/// both call this, so the same options give the same bytes.
+pub fn generate_c(
+    spec: &Estimator,
+    source_name: &str,
+    options: &GenOptions,
+) -> Result<CFiles, GenError> {
+    let lf = LoweredFilter::with_options(spec, &options.lower).map_err(GenError::Options)?;
+    let ir = program::build(&lf, options.rank_one);
+    let c = COptions {
+        precision: options.precision.unwrap_or(spec.precision),
+        source_name: source_name.to_owned(),
+        prefix: None,
+    };
+    emit_c(&lf, &ir, &c).map_err(GenError::Emit)
+}
+
+/// The header line of every generated file that names the spec's source by its hash:
+/// `sha256 of the spec source: <first 16 hex digits> (…)`, so a file says which text of
+/// the spec it came from (the file name alone does not).
+pub fn source_hash_line(spec: &Estimator) -> String {
+    format!(
+        "sha256 of the spec source: {} (first 16 of 64 hex digits).",
+        spec.source_hash.short()
+    )
 }
 
 /// The name a spec file goes by in a generated module's header: its file name, so the

@@ -12,7 +12,9 @@ mod values;
 
 use crate::ast::{self, Body, ItemKind, Name};
 use crate::diag::Diagnostic;
-use crate::model::{Estimator, Input, Param, Period, Precision, Span, StateBlock, Type};
+use crate::model::{
+    Estimator, Input, Param, Period, Precision, SourceHash, Span, StateBlock, Type,
+};
 
 use names::{Global, Names};
 use values::{constant, exact, fit_precision, positive_scalar};
@@ -203,6 +205,7 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         inputs,
         process,
         measurements,
+        source_hash: SourceHash::default(),
     };
     generated_names::check_clashes(&estimator, diags);
     elaborated::check(&estimator, diags);

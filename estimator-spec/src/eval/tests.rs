@@ -54,6 +54,7 @@ fn model() -> Estimator {
     Estimator {
         name: "t".into(),
         doc: String::new(),
+        source_hash: Default::default(),
         precision: Precision::F64,
         period: Period {
             name: "dt".into(),

@@ -136,6 +136,7 @@ impl<'a> Api<'a> {
                 env!("CARGO_PKG_VERSION"),
                 self.opts.source_name
             ),
+            super::super::source_hash_line(&lf.spec),
             format!(
                 "Estimator `{}`: {} states, {} stored covariance entries, {} measurement rows, scalar {}.",
                 lf.spec.name,

@@ -134,6 +134,7 @@ pub fn emit(lf: &LoweredFilter, ir: &FilterIr, opts: &RustOptions) -> Result<Str
         env!("CARGO_PKG_VERSION"),
         opts.source_name
     ));
+    out.push_str(&format!("// {}\n", super::source_hash_line(&lf.spec)));
     out.push_str(&format!(
         "// Estimator `{}`: {} states, {} stored covariance entries, {} measurement rows, scalar {}.\n",
         lf.spec.name,
