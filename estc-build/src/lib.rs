@@ -1,5 +1,6 @@
 //! Compile estimator specs from a build script: each `*.est` file becomes a `no_std`,
-//! allocation-free Rust module in `OUT_DIR`, the same module `estc gen` prints.
+//! allocation-free Rust module in `OUT_DIR`, the same module `estc gen` prints (or, with
+//! [`Lang::C`], the C99 header and source `estc gen --lang c` prints).
 //!
 //! ```toml
 //! [dependencies]
@@ -22,6 +23,26 @@
 //! ```
 //!
 //! or, with every option at its default, `estc_build::compile(&["filters/tracking.est"])`.
+//!
+//! The same filter as C99 for a C or mixed project, [`Lang::C`]: `OUT_DIR/tracking.h` and
+//! `OUT_DIR/tracking.c` (what `estc gen --lang c` writes), to compile with the `cc` crate
+//! or your own build:
+//!
+//! ```no_run
+//! // build.rs
+//! fn main() -> Result<(), estc_build::Error> {
+//!     estc_build::Config::new()
+//!         .lang(estc_build::Lang::C)
+//!         .precision(estc_build::Precision::F32)
+//!         .compile(&["filters/tracking.est"])?;
+//!     // then, e.g. with `cc`: cc::Build::new()
+//!     //     .file(Path::new(&env::var("OUT_DIR")?).join("tracking.c"))
+//!     //     .flag("-ffp-contract=off")   // the Rust module's bits: no fused multiply-add
+//!     //     .compile("tracking");
+//!     Ok(())
+//! }
+//! ```
+//!
 //! The spec declaring `estimator tracking;` is written to `OUT_DIR/tracking.rs`; include it
 //! with `estimator_core::include_filter!` (the run-time crate's, as `estc-build` is only a
 //! build-dependency), which declares the module:
@@ -46,10 +67,11 @@
 //!   and only then;
 //! - a spec error fails the build with the diagnostics `estc check` prints (file, line,
 //!   column, the source line, what was expected), for every spec at once;
-//! - the module is written only when its text changed, so an unchanged spec recompiles
-//!   nothing;
-//! - with [`Config::check`], nothing is written: a committed module that differs from what
-//!   the spec generates now fails the build with a short summary of the differences.
+//! - the module (C: each of the two files) is written only when its text changed, so an
+//!   unchanged spec recompiles nothing;
+//! - with [`Config::check`], nothing is written: a committed module (or C file) that differs
+//!   from what the spec generates now fails the build with a short summary of the
+//!   differences.
 //!
 //! The options are `estc gen`'s, through the same call
 //! ([`codegen::emit::generate`]): the same spec and options give the same bytes.
@@ -107,10 +129,23 @@ pub enum Predict {
     Expanded,
 }
 
+/// The language of the generated code (`estc gen --lang`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Lang {
+    /// A `no_std` Rust module, `<out dir>/<estimator name>.rs`.
+    #[default]
+    Rust,
+    /// A C99 header and source, `<out dir>/<estimator name>.h` and `.c`, every file-scope
+    /// name prefixed with the estimator's name; compile the source with
+    /// `-ffp-contract=off` (and without `-ffast-math`) for the Rust module's bits.
+    C,
+}
+
 /// The build of one or more specs: options, where the modules go, write or check.
 #[derive(Clone, Debug, Default)]
 pub struct Config {
     options: GenOptions,
+    lang: Lang,
     out_dir: Option<PathBuf>,
     check: bool,
 }
@@ -170,6 +205,13 @@ impl Config {
         self
     }
 
+    /// The language of the generated files: a Rust module (the default) or a C header
+    /// and source ([`Lang::C`]), each written (or checked) as a module is.
+    pub fn lang(mut self, lang: Lang) -> Self {
+        self.lang = lang;
+        self
+    }
+
     /// Where the modules go instead of `OUT_DIR` (relative: to the crate), e.g. a
     /// directory of your sources whose generated files you commit; created if missing.
     pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
@@ -190,8 +232,9 @@ impl Config {
         self
     }
 
-    /// Compiles every spec, writing (or checking) `<out dir>/<estimator name>.rs`. Every
-    /// spec is compiled even when an earlier one fails; the error holds every failure.
+    /// Compiles every spec, writing (or checking) `<out dir>/<estimator name>.rs` (with
+    /// [`Lang::C`]: `.h` and `.c`). Every spec is compiled even when an earlier one fails;
+    /// the error holds every failure.
     pub fn compile(&self, specs: &[impl AsRef<Path>]) -> Result<(), Error> {
         let crate_dir = env::var_os("CARGO_MANIFEST_DIR").map(PathBuf::from);
         let out_dir = self.resolve_out_dir(crate_dir.as_deref())?;
@@ -239,41 +282,83 @@ impl Config {
         let model = estimator_spec::load_file_as(&path, &shown.to_string())
             .map_err(|diags| format!("could not compile `{shown}`:\n{}", diags.render(false)))?;
         if let Some(first) = names.insert(model.name.clone(), spec.to_owned()) {
+            let ext = match self.lang {
+                Lang::Rust => "rs",
+                Lang::C => "{h,c}",
+            };
             return Err(format!(
                 "`{}` and `{shown}` both declare `estimator {};`: both would be written to \
-                 `{}.rs` (rename one estimator, or compile them into different directories)",
+                 `{}.{ext}` (rename one estimator, or compile them into different directories)",
                 first.display(),
                 model.name,
                 model.name
             ));
         }
         let source_name = codegen::emit::source_name(spec);
-        let text = codegen::emit::generate(&model, &source_name, &self.options)
+        let files = self
+            .generate(&model, &source_name)
             .map_err(|e| format!("could not compile `{shown}`: {e}"))?;
-        let file = format!("{}.rs", model.name);
-        let target = out_dir.join(&file);
-        if self.check {
-            rerun_if_changed(&target);
-            // The command names the output as the build script does (relative: to the crate).
-            let shown_target = self
-                .out_dir
-                .as_ref()
-                .map_or(target.clone(), |d| d.join(&file));
-            codegen::emit::check_file(&target, &text).map_err(|summary| {
-                format!(
-                    "{summary}\n  regenerate it: {}",
-                    self.estc_gen_command(spec, &shown_target)
-                )
+        // Every file is checked (or written), each failure reported.
+        let failures: Vec<String> = files
+            .iter()
+            .filter_map(|(file, text)| {
+                let target = out_dir.join(file);
+                if self.check {
+                    self.check_one(spec, &target, file, text).err()
+                } else {
+                    write_if_changed(&target, text).err()
+                }
             })
+            .collect();
+        if failures.is_empty() {
+            Ok(())
         } else {
-            write_if_changed(&target, &text)
+            Err(failures.join("\n"))
         }
+    }
+
+    /// The files `model` generates in this configuration: (file name, text).
+    fn generate(
+        &self,
+        model: &estimator_spec::model::Estimator,
+        source_name: &str,
+    ) -> Result<Vec<(String, String)>, codegen::emit::GenError> {
+        Ok(match self.lang {
+            Lang::Rust => {
+                let text = codegen::emit::generate(model, source_name, &self.options)?;
+                vec![(format!("{}.rs", model.name), text)]
+            }
+            Lang::C => {
+                let files = codegen::emit::generate_c(model, source_name, &self.options)?;
+                let (h, c) = (files.header_name(), files.source_name());
+                vec![(h, files.header), (c, files.source)]
+            }
+        })
+    }
+
+    /// Check mode for one file: `target` must hold `text` (and reruns when it changes).
+    fn check_one(&self, spec: &Path, target: &Path, file: &str, text: &str) -> Result<(), String> {
+        rerun_if_changed(target);
+        // The command names the output as the build script does (relative: to the crate).
+        let shown_target = self
+            .out_dir
+            .as_ref()
+            .map_or(target.to_owned(), |d| d.join(file));
+        codegen::emit::check_file(target, text).map_err(|summary| {
+            format!(
+                "{summary}\n  regenerate it: {}",
+                self.estc_gen_command(spec, &shown_target)
+            )
+        })
     }
 
     /// The `estc gen` command line that writes what this configuration generates.
     fn estc_gen_command(&self, spec: &Path, target: &Path) -> String {
         let options = &self.options;
         let mut command = format!("estc gen {}", spec.display());
+        if self.lang == Lang::C {
+            command.push_str(" --lang c");
+        }
         if let Some(precision) = options.precision {
             let _ = write!(command, " --precision {}", precision.as_str());
         }
@@ -298,7 +383,12 @@ impl Config {
         if let Some(strategy) = predict {
             let _ = write!(command, " --predict {strategy}");
         }
-        let _ = write!(command, " -o {}", target.display());
+        // C: the files' directory.
+        let output = match self.lang {
+            Lang::Rust => target,
+            Lang::C => target.parent().unwrap_or(Path::new(".")),
+        };
+        let _ = write!(command, " -o {}", output.display());
         command
     }
 }
@@ -373,5 +463,11 @@ mod tests {
         for (config, want) in cases {
             assert_eq!(config.estc_gen_command(spec, out), want);
         }
+        // C: the directory of the two files.
+        let c = Config::new().lang(Lang::C).precision(Precision::F32);
+        assert_eq!(
+            c.estc_gen_command(spec, Path::new("src/generated/t.h")),
+            "estc gen t.est --lang c --precision f32 -o src/generated"
+        );
     }
 }

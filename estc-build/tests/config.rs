@@ -1,11 +1,12 @@
 //! `estc_build::Config` called in process, into temporary directories: what it writes
 //! (one file per estimator, only when changed), what each option changes in the module,
-//! check mode on fresh, stale and missing files, and every failure's message.
+//! check mode on fresh, stale and missing files, the C target (`Lang::C`), and every
+//! failure's message.
 
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
-use estc_build::{Config, Precision, Predict, RankOne};
+use estc_build::{Config, Lang, Precision, Predict, RankOne};
 
 fn specs_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs")
@@ -282,4 +283,81 @@ fn other_failures_name_their_cause() {
         let message = result.expect_err(what).to_string();
         assert!(message.contains(part), "{what}: no `{part}` in\n{message}");
     }
+}
+
+/// `Lang::C`: the header and source `estc gen --lang c` writes (the library's
+/// `generate_c`, byte for byte, options included), each rewritten only when it changes,
+/// and check mode over both files.
+#[test]
+fn the_c_target_writes_and_checks_the_header_and_the_source() {
+    let dir = temp_dir("c");
+    let config = Config::new()
+        .lang(Lang::C)
+        .precision(Precision::F32)
+        .out_dir(&dir);
+    config.compile(&[tracking()]).expect("compiles");
+    let model = estimator_spec::load_file(&tracking()).expect("the spec checks");
+    let options = codegen::emit::GenOptions {
+        precision: Some(estimator_spec::model::Precision::F32),
+        ..Default::default()
+    };
+    let want = codegen::emit::generate_c(&model, "tracking.est", &options).expect("emits");
+    let (h, c) = (dir.join("tracking.h"), dir.join("tracking.c"));
+    assert_eq!(read(&h), want.header);
+    assert_eq!(read(&c), want.source);
+    assert!(want.header.contains("typedef float tracking_scalar;"));
+    assert!(!dir.join("tracking.rs").exists(), "no Rust module");
+
+    let first = (modified(&h), modified(&c));
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    config.compile(&[tracking()]).expect("compiles");
+    assert_eq!(
+        (modified(&h), modified(&c)),
+        first,
+        "unchanged files rewritten"
+    );
+    config
+        .clone()
+        .check(true)
+        .compile(&[tracking()])
+        .expect("fresh");
+
+    std::fs::write(&c, want.source.replace("tracking_predict", "old_predict")).expect("edit");
+    std::fs::remove_file(&h).expect("remove");
+    let message = config
+        .clone()
+        .check(true)
+        .compile(&[tracking()])
+        .expect_err("stale")
+        .to_string();
+    for part in [
+        "tracking.h` does not exist",
+        "tracking.c` is stale: ",
+        "regenerate it: estc gen ",
+        " --lang c --precision f32 -o ",
+    ] {
+        assert!(message.contains(part), "no `{part}` in\n{message}");
+    }
+    assert!(!h.exists(), "check mode wrote the header");
+}
+
+/// A spec error through the C target is the same located diagnostic.
+#[test]
+fn the_c_target_reports_spec_errors_located() {
+    let dir = temp_dir("c_broken");
+    let source = read(&tracking());
+    let text = source.replace("model = S_g * w + b_g;", "model = S_g * w + bogus;");
+    let spec = dir.join("bogus.est");
+    std::fs::write(&spec, &text).expect("write spec");
+    let error = Config::new()
+        .lang(Lang::C)
+        .out_dir(dir.join("out"))
+        .compile(&[&spec])
+        .expect_err("broken");
+    let (line, col) = location(&text, "bogus");
+    let at = format!("{}:{line}:{col}", spec.display());
+    let message = error.to_string();
+    assert!(message.contains(&at), "no `{at}` in\n{message}");
+    assert!(message.contains("unknown name `bogus`"), "{message}");
+    assert!(!dir.join("out").exists(), "nothing written");
 }

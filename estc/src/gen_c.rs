@@ -1,23 +1,32 @@
 //! `estc gen FILE --lang c -o DIR`: the C99 header and source of a spec, written to
 //! `DIR/<name>.h` and `DIR/<name>.c` (the directory created when missing), each file whole
-//! or not at all (`estimator_runtime::atomic`), never over the spec itself.
+//! or not at all (`estimator_runtime::atomic`), never over the spec itself; with
+//! `--check`, nothing is written: both files are compared with what the spec generates.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use codegen::emit::{emit_c, COptions};
-use codegen::ir::FilterIr;
-use codegen::lower::LoweredFilter;
-use estimator_spec::model::Precision;
+use codegen::emit::CFiles;
 
-/// Prints the C files of `lowered`/`ir` into `dir` and says where they went.
+fn fail(e: String) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+/// The two files of `files` in `dir`, header first.
+fn outputs<'a>(dir: &Path, files: &'a CFiles) -> [(PathBuf, &'a String); 2] {
+    [
+        (dir.join(files.header_name()), &files.header),
+        (dir.join(files.source_name()), &files.source),
+    ]
+}
+
+/// Writes `files` into `dir` (or, with `check`, compares them) and says where they went.
 pub(crate) fn write(
     spec_file: &Path,
-    lowered: &LoweredFilter,
-    ir: &FilterIr,
-    precision: Precision,
-    source_name: String,
+    files: &CFiles,
     dir: Option<&Path>,
+    check: bool,
 ) -> Result<(), ExitCode> {
     use estimator_runtime::atomic::{refuse_overwriting_inputs, write_bytes};
     let Some(dir) = dir else {
@@ -26,24 +35,11 @@ pub(crate) fn write(
         );
         return Err(ExitCode::from(2));
     };
-    let options = COptions {
-        precision,
-        source_name,
-        prefix: None,
-    };
-    let files = emit_c(lowered, ir, &options).map_err(|e| {
-        eprintln!("error: {}: {e}", spec_file.display());
-        ExitCode::from(2)
-    })?;
-    let fail = |e: String| {
-        eprintln!("error: {e}");
-        ExitCode::from(2)
-    };
+    let outputs = outputs(dir, files);
+    if check {
+        return check_outputs(&outputs);
+    }
     std::fs::create_dir_all(dir).map_err(|e| fail(format!("{}: {e}", dir.display())))?;
-    let outputs = [
-        (dir.join(files.header_name()), &files.header),
-        (dir.join(files.source_name()), &files.source),
-    ];
     for (path, _) in &outputs {
         refuse_overwriting_inputs(path, &[("the spec", spec_file)]).map_err(fail)?;
     }
@@ -56,4 +52,19 @@ pub(crate) fn write(
         outputs[1].0.display()
     );
     Ok(())
+}
+
+/// `--check`: exit 1 with every stale or missing file's summary, writing nothing.
+fn check_outputs(outputs: &[(PathBuf, &String)]) -> Result<(), ExitCode> {
+    let stale: Vec<String> = outputs
+        .iter()
+        .filter_map(|(path, text)| codegen::emit::check_file(path, text).err())
+        .collect();
+    if stale.is_empty() {
+        return Ok(());
+    }
+    for summary in stale {
+        eprintln!("error: {summary}");
+    }
+    Err(ExitCode::from(1))
 }

@@ -5,7 +5,7 @@
 //! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [--fix P,…]
 //!   [--predict …] [-o OUT [--check]]`: print or write the generated Rust module; with
 //!   `--check`, exit 1 with a short summary when OUT is not what it would write now. With `--lang c -o DIR`, write
-//!   the C99 header and source (`DIR/<name>.h`, `DIR/<name>.c`).
+//!   the C99 header and source (`DIR/<name>.h`, `DIR/<name>.c`; `--check` checks both).
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] -o est.csv`: a built-in filter on a log.
@@ -256,18 +256,31 @@ fn lower(
     })
 }
 
-/// `gen`'s module text: an option that does not fit the spec exits 1, a module the
+/// A generation that failed: an option that does not fit the spec exits 1, output the
 /// printer refuses 2.
+fn gen_failed(file: &Path, e: GenError) -> ExitCode {
+    let code = match e {
+        GenError::Options(_) => 1,
+        GenError::Emit(_) => 2,
+    };
+    eprintln!("error: {}: {e}", file.display());
+    ExitCode::from(code)
+}
+
+/// `gen`'s module text.
 fn generate(spec: &Estimator, file: &Path, options: &GenOptions) -> Result<String, ExitCode> {
     let source_name = codegen::emit::source_name(file);
-    codegen::emit::generate(spec, &source_name, options).map_err(|e| {
-        let code = match e {
-            GenError::Options(_) => 1,
-            GenError::Emit(_) => 2,
-        };
-        eprintln!("error: {}: {e}", file.display());
-        ExitCode::from(code)
-    })
+    codegen::emit::generate(spec, &source_name, options).map_err(|e| gen_failed(file, e))
+}
+
+/// `gen --lang c`'s two files.
+fn generate_c(
+    spec: &Estimator,
+    file: &Path,
+    options: &GenOptions,
+) -> Result<codegen::emit::CFiles, ExitCode> {
+    let source_name = codegen::emit::source_name(file);
+    codegen::emit::generate_c(spec, &source_name, options).map_err(|e| gen_failed(file, e))
 }
 
 /// `gen --check`: exit 1 with the summary when `path` is not `text`, writing nothing.
@@ -325,21 +338,8 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 },
             };
             if lang == LangArg::C {
-                let lowered = LoweredFilter::with_options(&spec, &options.lower).map_err(|e| {
-                    eprintln!("error: {}: {e}", file.display());
-                    ExitCode::from(1)
-                })?;
-                let ir = program::build(&lowered, options.rank_one);
-                let precision = options.precision.unwrap_or(spec.precision);
-                let source_name = codegen::emit::source_name(&file);
-                return gen_c::write(
-                    &file,
-                    &lowered,
-                    &ir,
-                    precision,
-                    source_name,
-                    output.as_deref(),
-                );
+                let files = generate_c(&spec, &file, &options)?;
+                return gen_c::write(&file, &files, output.as_deref(), check);
             }
             let text = generate(&spec, &file, &options)?;
             match output {

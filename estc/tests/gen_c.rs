@@ -1,7 +1,7 @@
 //! `estc gen FILE --lang c -o DIR` end to end: the two files it writes are the library's
 //! `emit_c` output byte for byte, the precision option reaches them, a missing directory
-//! is created, and it refuses (exit 2, nothing written) without `-o` and when an output
-//! would overwrite the spec.
+//! is created, it refuses (exit 2, nothing written) without `-o` and when an output
+//! would overwrite the spec, and `--check` compares both files, writing nothing.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -118,5 +118,49 @@ fn gen_lang_c_never_overwrites_the_spec() {
     );
     assert_eq!(std::fs::read_to_string(&own).expect("kept"), text);
     assert!(!dir.join("tracking.h").exists(), "nothing written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--check` with `--lang c`: 0 on the files just written, 1 naming each stale or missing
+/// file, and nothing written either way.
+#[test]
+fn gen_lang_c_check_reports_stale_and_missing_files() {
+    let dir = temp_dir("check");
+    let path = spec("tracking");
+    let gen = |extra: &[&str]| {
+        let mut args = vec!["gen", path_str(&path), "--lang", "c", "-o", path_str(&dir)];
+        args.extend(extra);
+        estc(&args)
+    };
+    let missing = gen(&["--check"]);
+    assert_eq!(missing.status.code(), Some(1), "{}", stderr(&missing));
+    assert!(stderr(&missing).contains("tracking.h` does not exist"));
+    assert!(stderr(&missing).contains("tracking.c` does not exist"));
+    assert_eq!(
+        std::fs::read_dir(&dir).expect("dir").count(),
+        0,
+        "nothing written"
+    );
+
+    assert_eq!(gen(&[]).status.code(), Some(0));
+    let fresh = gen(&["--check"]);
+    assert_eq!(fresh.status.code(), Some(0), "{}", stderr(&fresh));
+
+    let source = dir.join("tracking.c");
+    let text = std::fs::read_to_string(&source).expect("written");
+    let stale_text = text.replacen("tracking_predict", "tracking_predict_old", 1);
+    std::fs::write(&source, &stale_text).expect("edit");
+    let stale = gen(&["--check"]);
+    assert_eq!(stale.status.code(), Some(1));
+    assert!(
+        stderr(&stale).contains("tracking.c` is stale"),
+        "{}",
+        stderr(&stale)
+    );
+    assert!(
+        !stderr(&stale).contains("tracking.h`"),
+        "the header is fresh"
+    );
+    assert_eq!(std::fs::read_to_string(&source).expect("kept"), stale_text);
     let _ = std::fs::remove_dir_all(&dir);
 }
