@@ -1,8 +1,9 @@
 //! Puts `memory.x` where cortex-m-rt's linker script finds it. With feature `c-filter`,
 //! also prints the f32 tracking filter as C99 (`codegen::emit::c`, prefix `tracking`,
 //! the looped correction with `size-first`) and compiles it with `arm-none-eabi-gcc`
-//! through the `cc` crate: `-O2` for the release profile, `-Os` for release-size,
-//! `-ffp-contract=off -fno-math-errno -ffreestanding`, warnings as errors, `c/` first
+//! through the `cc` crate: `-O2` for the release profile (with the `SPEED_FLAGS` that keep
+//! gcc's live ranges short), `-Os` for release-size, `-ffp-contract=off -fno-math-errno
+//! -ffreestanding`, warnings as errors, `c/` first
 //! on the include path (its `math.h`: the toolchain ships no C library). Writes
 //! `c_layout.rs` (the C struct's array lengths) and sets `cfg(c_filter)` for `replay.rs`.
 use std::{env, fs, path::PathBuf};
@@ -27,6 +28,22 @@ mod c_filter {
     use codegen::lower::program::{self, RankOneStyle};
     use codegen::lower::LoweredFilter;
     use estimator_spec::model::Precision;
+
+    /// gcc flags of the speed-first (`-O2`) build, each measured on the IMU step under
+    /// QEMU (README, "The generated C in the same firmware"): `-fno-tree-sink` (gcc would
+    /// sink each row's products past its checks, away from their loads, and spill the
+    /// loaded covariance entries), `-fno-tree-pre -fno-gcse -fno-schedule-insns` (the same
+    /// for partial redundancy elimination and pre-allocation scheduling), and
+    /// `-mtune=cortex-r5`, under which gcc selects the non-fused `vmla`/`vmls` (the
+    /// multiply and the add each rounded, as LLVM does for the Rust build) that its
+    /// Cortex-M4 tuning never selects. None changes a bit of the output.
+    const SPEED_FLAGS: [&str; 5] = [
+        "-fno-tree-sink",
+        "-fno-tree-pre",
+        "-fno-gcse",
+        "-fno-schedule-insns",
+        "-mtune=cortex-r5",
+    ];
 
     pub fn build(out: &Path) {
         println!("cargo:rustc-cfg=c_filter");
@@ -63,7 +80,13 @@ mod c_filter {
             Ok("s" | "z") => "s",
             _ => "2",
         };
-        cc::Build::new()
+        let mut build = cc::Build::new();
+        if opt == "2" {
+            for flag in SPEED_FLAGS {
+                build.flag(flag);
+            }
+        }
+        build
             .compiler("arm-none-eabi-gcc")
             .archiver("arm-none-eabi-ar")
             .file(c_dir.join(files.source_name()))

@@ -1,7 +1,8 @@
 //! Prints every spec of `estimator-spec/specs/` as C99 in f64 and f32 (prefixes
-//! `<name>_f64`, `<name>_f32`, so all of them link into one program), writes a small
+//! `<name>_f64`, `<name>_f32`, so all of them link into one program; the looped rank-one
+//! correction with feature `size-first`, as the `generated` crate), writes a small
 //! test shim per filter (its `sizeof`, the state and covariance arrays, flat inputs), and
-//! compiles them with the `cc` crate as C99 with `-ffp-contract=off -fno-fast-math`
+//! compiles them with the `cc` crate as C99 at `-O2` at most with `-ffp-contract=off -fno-fast-math`
 //! (every warning of `-Wall -Wextra -Wpedantic` an error). Also writes `filters.rs`: one
 //! module per filter declaring its functions and their `Api` table.
 
@@ -41,7 +42,7 @@ fn main() {
         println!("cargo:rerun-if-changed={}", path.display());
         let spec = estimator_spec::load_file(path).unwrap_or_else(|d| fail(&d.render(false)));
         let lowered = LoweredFilter::new(&spec);
-        let ir = program::build(&lowered, RankOneStyle::DEFAULT);
+        let ir = program::build(&lowered, rank_one());
         for precision in [Precision::F64, Precision::F32] {
             let prefix = format!("{}_{}", spec.name, precision.as_str());
             let options = COptions {
@@ -69,6 +70,27 @@ fn main() {
     write(&out.join("filters.rs"), &index(&modules));
 }
 
+/// The rank-one style of every filter: feature `size-first` (the `generated` crate's
+/// feature of the same name) prints the looped correction.
+fn rank_one() -> RankOneStyle {
+    if env::var_os("CARGO_FEATURE_SIZE_FIRST").is_some() {
+        RankOneStyle::Looped
+    } else {
+        RankOneStyle::DEFAULT
+    }
+}
+
+/// `-O2` at most: the profile's level below it (tests: opt-level 1), and `-O2` rather than
+/// the release profile's 3, the level the README and the C example recommend (the
+/// benchmarks time the C at `-O2` against the Rust at opt-level 3).
+fn opt_level() -> u32 {
+    match env::var("OPT_LEVEL").as_deref() {
+        Ok("0") => 0,
+        Ok("1") => 1,
+        _ => 2,
+    }
+}
+
 /// Compiles the files into static libraries, on two threads (the two halves of the list).
 fn compile(sources: &[PathBuf], include: &Path) {
     let half = sources.len().div_ceil(2);
@@ -80,6 +102,7 @@ fn compile(sources: &[PathBuf], include: &Path) {
                     .files(part)
                     .include(include)
                     .std("c99")
+                    .opt_level(opt_level())
                     .warnings(true)
                     .extra_warnings(true)
                     .flag("-Wpedantic")
@@ -177,7 +200,11 @@ fn rust_module(p: &str, precision: Precision) -> String {
 
 /// `filters.rs`: the modules `f64::<name>`, `f32::<name>` and `for_each_filter!`.
 fn index(modules: &[(Precision, String, String)]) -> String {
-    let mut out = String::new();
+    let mut out = format!(
+        "/// Whether every row's covariance correction is the shared loop (feature `size-first`).\n\
+         pub const RANK_ONE_LOOPED: bool = {};\n",
+        rank_one() == RankOneStyle::Looped
+    );
     for precision in [Precision::F64, Precision::F32] {
         let p = precision.as_str();
         let _ = writeln!(out, "/// Every C filter in `{p}`.\npub mod {p} {{");

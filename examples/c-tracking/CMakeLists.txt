@@ -28,4 +28,12 @@ target_include_directories(c_tracking PRIVATE "${GENERATED}")
 # -ffp-contract=off: the generated code's bits are the Rust module's only without fused
 # multiply-adds (and without -ffast-math).
 target_compile_options(c_tracking PRIVATE -ffp-contract=off -Wall -Wextra -Wpedantic -Werror)
+# gcc, for speed: -O2 and shorter live ranges in the filter's long straight-line functions
+# (fewer spills; measured on a Cortex-M4F, see the README's firmware figures). None of
+# them changes a bit of the results. On a Cortex-M4F also add -mtune=cortex-r5 (gcc then
+# selects the non-fused vmla/vmls, as LLVM does for the Rust build).
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties("${GENERATED}/tracking.c" PROPERTIES COMPILE_OPTIONS
+    "-O2;-fno-tree-sink;-fno-tree-pre;-fno-gcse;-fno-schedule-insns")
+endif()
 target_link_libraries(c_tracking PRIVATE m)

@@ -36,6 +36,9 @@ pub struct CSpan {
 
 type FilterPtr = *mut c_void;
 
+/// Inputs a call pads on the stack (more: on the heap).
+const STACK_INPUTS: usize = 16;
+
 /// The functions of one C filter (see `build.rs` for the shims).
 pub struct Api<S: 'static> {
     pub prefix: &'static str,
@@ -174,14 +177,29 @@ impl<S: Scalar> CFilter<S> {
         self.api.meta()
     }
 
-    /// The flat inputs padded with zeros (or cut) to the filter's input length.
-    fn inputs(&self, inputs: &[S]) -> Vec<S> {
+    /// `call` with the flat inputs padded with zeros (or cut) to the filter's input length:
+    /// `inputs` itself when it is long enough, else a copy, on the stack for up to
+    /// [`STACK_INPUTS`] inputs (so a step of a filter with few inputs allocates nothing,
+    /// as the Rust module does not: the benchmarks time both).
+    fn with_inputs<R>(&self, inputs: &[S], call: impl FnOnce(*const S) -> R) -> R {
         let n = self.input_len();
-        let mut v = vec![S::ZERO; n.max(1)];
-        for (slot, &u) in v.iter_mut().zip(inputs.iter().take(n)) {
-            *slot = u;
+        if n > 0 && inputs.len() >= n {
+            return call(inputs.as_ptr());
         }
-        v
+        let fill = |v: &mut [S]| {
+            for (slot, &u) in v.iter_mut().zip(inputs.iter().take(n)) {
+                *slot = u;
+            }
+        };
+        if n <= STACK_INPUTS {
+            let mut v = [S::ZERO; STACK_INPUTS];
+            fill(&mut v);
+            call(v.as_ptr())
+        } else {
+            let mut v = vec![S::ZERO; n];
+            fill(&mut v);
+            call(v.as_ptr())
+        }
     }
 }
 
@@ -295,9 +313,9 @@ impl<S: Scalar> Filter for CFilter<S> {
         }
     }
     fn predict(&mut self, dt: S, inputs: &[S]) {
-        let u = self.inputs(inputs);
+        let (api, f) = (self.api, self.ptr());
         // SAFETY: `u` holds the filter's inputs.
-        unsafe { (self.api.shim_predict)(self.ptr(), dt, u.as_ptr()) }
+        self.with_inputs(inputs, |u| unsafe { (api.shim_predict)(f, dt, u) })
     }
     fn update_row(&mut self, row: usize, y: S, inputs: &[S]) -> RowResult<S> {
         let Some(row) = u32::try_from(row)
@@ -306,11 +324,12 @@ impl<S: Scalar> Filter for CFilter<S> {
         else {
             return Err(Reject::Disabled);
         };
-        let u = self.inputs(inputs);
+        let (api, f) = (self.api, self.ptr());
         let mut innovation = CInnovation::default();
         // SAFETY: a known row, the inputs and an innovation to write.
-        let code =
-            unsafe { (self.api.shim_update_row)(self.ptr(), row, y, u.as_ptr(), &mut innovation) };
+        let code = self.with_inputs(inputs, |u| unsafe {
+            (api.shim_update_row)(f, row, y, u, &mut innovation)
+        });
         result(code, innovation)
     }
     fn update_measurement(
@@ -326,21 +345,21 @@ impl<S: Scalar> Filter for CFilter<S> {
         if ys.len() != len || out.len() != len {
             return false;
         }
-        let u = self.inputs(inputs);
+        let (api, f) = (self.api, self.ptr());
         let mut codes = vec![0i32; len];
         let mut innovations = vec![CInnovation::default(); len];
         // SAFETY: `len` values, results and innovations; `m` and `len` checked by C too.
-        let ok = unsafe {
-            (self.api.shim_update_measurement)(
-                self.ptr(),
+        let ok = self.with_inputs(inputs, |u| unsafe {
+            (api.shim_update_measurement)(
+                f,
                 m as u32,
                 ys.as_ptr(),
                 len as u32,
-                u.as_ptr(),
+                u,
                 codes.as_mut_ptr(),
                 innovations.as_mut_ptr(),
             )
-        };
+        });
         if ok {
             for ((slot, &code), &innovation) in out.iter_mut().zip(&codes).zip(&innovations) {
                 *slot = result(code, innovation);

@@ -4,7 +4,9 @@
 //! - `predict`: one 40 ms prediction step;
 //! - `update/<row>`: each of the 15 scalar measurement rows;
 //! - `step_40ms`: predict + 3 gyro + 3 accelerometer + 3 magnetometer rows (one IMU period),
-//!   with the f32 filter as a third entry.
+//!   with the f32 filter, the IR interpreter and the generated C (`generated_c::f64`,
+//!   gcc `-O2 -ffp-contract=off`, called through FFI; checked bit-identical first) as
+//!   further entries.
 //!
 //! Both filters start from the same non-trivial state: a random unit quaternion, non-zero
 //! rates and bias, and the dense, converged covariance of a few hundred steps of the
@@ -19,6 +21,7 @@
 
 use generated::f32::tracking as gen32;
 use generated::f64::tracking::{self as gen, Filter, Inputs, Row};
+use generated_c::f64::tracking as cgen;
 
 /// The spec benchmarked (`estimator-spec/specs/<SPEC>.est`).
 const SPEC: &str = "tracking";

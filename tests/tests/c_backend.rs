@@ -331,3 +331,14 @@ fn the_printed_hash_follows_the_spec_source() {
         assert_eq!(&a.replace(old, new), b, "only the hash differs");
     }
 }
+
+/// Both sides of the comparison print one rank-one style: feature `size-first` of
+/// `estimator-tests` turns on the looped correction in `generated` and in `generated-c`.
+#[test]
+fn the_c_and_the_rust_modules_share_the_rank_one_style() {
+    assert_eq!(
+        generated_c::RANK_ONE_LOOPED,
+        generated::RANK_ONE_LOOPED,
+        "turn on size-first in both crates (`--features size-first` of estimator-tests)"
+    );
+}

@@ -1,6 +1,7 @@
 // The body of a filter benchmark, shared by `tracking.rs` and `full.rs` through
 // `include!`: the including file brings `gen` (the f64 module), `gen32` (the f32 module),
-// `Filter`, `Inputs`, `Row` into scope and names the spec in `SPEC`. See `tracking.rs` for
+// `cgen` (the f64 C filter of `generated-c`), `Filter`, `Inputs`, `Row` into scope and names
+// the spec in `SPEC`. See `tracking.rs` for
 // what is measured and how.
 
 use std::hint::black_box;
@@ -171,6 +172,24 @@ fn interpreter_of(f: &Filter) -> Interpreter<f64> {
 
 /// The same period through the interpreter.
 fn step_interpreted(f: &mut Interpreter<f64>, ys: &[f64; gen::N_ROWS]) {
+    CoreFilter::predict(f, DT, &[]);
+    for row in IMU_ROWS {
+        let _ = CoreFilter::update_row(f, row.index(), ys[row.index()], &[]);
+    }
+}
+
+/// The generated C filter of the same spec (f64, through FFI) holding `f`'s state and
+/// covariance.
+fn c_filter_of(f: &Filter) -> generated_c::CFilter<f64> {
+    let mut c = cgen::filter();
+    CoreFilter::state_mut(&mut c).copy_from_slice(&f.state.x);
+    CoreFilter::covariance_mut(&mut c).copy_from_slice(&f.cov.p);
+    c
+}
+
+/// The same period in the C filter: `predict` and the rows by index, as `step_generated`
+/// calls them (one FFI call each, into the C `update_row` dispatcher).
+fn step_c(f: &mut generated_c::CFilter<f64>, ys: &[f64; gen::N_ROWS]) {
     CoreFilter::predict(f, DT, &[]);
     for row in IMU_ROWS {
         let _ = CoreFilter::update_row(f, row.index(), ys[row.index()], &[]);
@@ -384,6 +403,22 @@ fn benches(c: &mut Criterion) {
         b.iter_batched_ref(
             || interp.clone(),
             |f| step_interpreted(f, black_box(&s.ys)),
+            BatchSize::SmallInput,
+        )
+    });
+    let c = c_filter_of(&s.posterior);
+    {
+        // The C filter computes the generated code's bits.
+        let (mut a, mut b) = (s.posterior, c.clone());
+        step_generated(&mut a, &s.ys);
+        step_c(&mut b, &s.ys);
+        assert_eq!(a.state.x.as_slice(), CoreFilter::state(&b));
+        assert_eq!(a.cov.p.as_slice(), CoreFilter::covariance(&b));
+    }
+    g.bench_function("generated_c", |b| {
+        b.iter_batched_ref(
+            || c.clone(),
+            |f| step_c(f, black_box(&s.ys)),
             BatchSize::SmallInput,
         )
     });

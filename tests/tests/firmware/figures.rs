@@ -172,7 +172,8 @@ pub fn budget_text(figures: &[Figures]) -> String {
          # `bash scripts/firmware-figures.sh`. tests/tests/firmware_budget.rs fails when a\n\
          # build exceeds one of them by more than 10%. Flash: code bytes reachable from the\n\
          # filter entry points (predict and the 5 vector updates, which reach the 15 rows);\n\
-         # c-speed, c-size: the generated C filter (arm-none-eabi-gcc -O2, -Os);\n\
+         # c-speed, c-size: the generated C filter (arm-none-eabi-gcc -O2 with the speed\n\
+         # flags of firmware-target/build.rs, -Os);\n\
          # instructions: executed per step under QEMU -icount.\n",
     );
     for f in figures {

@@ -154,6 +154,12 @@ impl<'a> Api<'a> {
                  (with -fno-math-errno a hard-float target's square root is one instruction).",
                 self.names.lower
             ),
+            String::new(),
+            "For speed with gcc: -O2 -fno-tree-sink -fno-tree-pre -fno-gcse \
+             -fno-schedule-insns (shorter live ranges in these long straight-line functions, \
+             fewer spills) and, on a Cortex-M4F, -mtune=cortex-r5 (gcc then selects the \
+             non-fused vmla/vmls, as LLVM does); none of them changes a bit of the results."
+                .to_owned(),
         ];
         let wrapped: Vec<String> = lines.iter().flat_map(|l| wrap(l, 86)).collect();
         comment(out, "", &wrapped);

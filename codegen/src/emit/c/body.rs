@@ -9,8 +9,16 @@
 //! reject code (writing the innovation through the out pointer when accepted) or, in a
 //! vector update's row scope, sets the row's result and the scope's outputs and jumps to
 //! the end of the scope.
+//!
+//! A fused vector update's row outputs (its gains `u` and `k`) are `volatile` arrays, one
+//! per output group, and its single pass over P reads them tile by tile (the IR's order:
+//! column tiles, rows within a tile): a tile's `k` gains into `const` locals at the tile's
+//! start, each row's `u` gains at the row's start. Each value is read from memory once where
+//! the code reads it, so gcc keeps a tile's gains in registers; as plain locals, all 114
+//! gains of a 19-state update are live across the pass, and gcc spills them and reloads one
+//! at every use. No arithmetic changes: the values are the ones stored.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 
 use super::names::CNames;
@@ -59,6 +67,10 @@ pub(super) struct BodyPrinter<'a> {
     /// operations), with the expression's precedence.
     inline: HashMap<Local, (String, u8)>,
     uses: Vec<usize>,
+    /// Row outputs kept in a `volatile` array: (array, index).
+    memory: HashMap<Local, (String, usize)>,
+    /// Row outputs read into a `const` local of their own name in the current block.
+    cached: HashSet<Local>,
     exit_to: Vec<ExitTo>,
     scopes: usize,
     out: String,
@@ -82,6 +94,8 @@ impl<'a> BodyPrinter<'a> {
             locals: names.locals(lf, f),
             inline: HashMap::new(),
             uses: vec![0; f.locals.len()],
+            memory: HashMap::new(),
+            cached: HashSet::new(),
             exit_to: vec![ExitTo::Return],
             scopes: 0,
             out: String::new(),
@@ -137,9 +151,116 @@ impl<'a> BodyPrinter<'a> {
     /// A statement list; `tail` when its last [`Stmt::Exit`] ends the enclosing function or
     /// row scope.
     fn list(&mut self, list: &[Stmt], tail: bool) {
-        for (k, stmt) in list.iter().enumerate() {
+        let mut k = 0;
+        while k < list.len() {
+            let run = self.rank_one_run(&list[k..]);
+            if run > 0 {
+                self.tiled_pass(&list[k..k + run]);
+                k += run;
+                continue;
+            }
             let next = list.get(k + 1);
-            self.stmt(stmt, next, tail && k + 1 == list.len());
+            self.stmt(&list[k], next, tail && k + 1 == list.len());
+            k += 1;
+        }
+    }
+
+    /// The two row outputs a rank-one term of the single pass multiplies (`u`, `k`), when
+    /// `pair` is such a term and the update it is written into.
+    fn rank_one_term(&self, pair: &[Stmt]) -> Option<(Local, Local)> {
+        let [Stmt::Let { dst, rhs, .. }, Stmt::Update { place, value, .. }] = pair else {
+            return None;
+        };
+        let Rhs::Binary(BinOp::Mul, Operand::Local(u), Operand::Local(k)) = rhs else {
+            return None;
+        };
+        let stored = self.memory.contains_key(u) && self.memory.contains_key(k);
+        let into = matches!(place, Place::Cov(_)) && *value == Operand::Local(*dst);
+        (stored && into && self.uses[dst.index()] == 1).then_some((*u, *k))
+    }
+
+    /// The number of statements (term, update, term, update, …) of the single pass that
+    /// start `list`: 0 unless at least two terms.
+    fn rank_one_run(&self, list: &[Stmt]) -> usize {
+        let pairs = list
+            .chunks_exact(2)
+            .take_while(|pair| self.rank_one_term(pair).is_some())
+            .count();
+        if pairs >= 2 {
+            2 * pairs
+        } else {
+            0
+        }
+    }
+
+    /// The single pass, `{ k gains; { u gains; updates } … }` per tile: rows are runs of
+    /// terms whose `u` has one index; a tile ends where that index goes back.
+    fn tiled_pass(&mut self, run: &[Stmt]) {
+        let terms: Vec<(Local, Local)> = run
+            .chunks_exact(2)
+            .filter_map(|pair| self.rank_one_term(pair))
+            .collect();
+        // Tiles of rows, each row a range of term indices.
+        let mut tiles: Vec<Vec<std::ops::Range<usize>>> = Vec::new();
+        for (t, (u, _)) in terms.iter().enumerate() {
+            let at = self.memory[u].1;
+            let prev = t.checked_sub(1).map(|p| self.memory[&terms[p].0].1);
+            match (prev, tiles.last_mut()) {
+                (Some(prev), Some(tile)) if prev == at => {
+                    if let Some(row) = tile.last_mut() {
+                        row.end = t + 1;
+                    }
+                }
+                (Some(prev), Some(tile)) if prev < at => tile.push(t..t + 1),
+                _ => tiles.push(vec![t..t + 1]),
+            }
+        }
+        for tile in tiles {
+            self.nest("", "}", |p| {
+                let ks: Vec<Local> = tile
+                    .iter()
+                    .flat_map(|row| terms[row.clone()].iter().map(|&(_, k)| k))
+                    .collect();
+                p.read_outputs(&ks);
+                for row in &tile {
+                    p.nest("", "}", |p| {
+                        let us: Vec<Local> = terms[row.clone()].iter().map(|&(u, _)| u).collect();
+                        p.read_outputs(&us);
+                        p.list_plain(&run[2 * row.start..2 * row.end]);
+                        p.forget(&us);
+                    });
+                }
+                p.forget(&ks);
+            });
+        }
+    }
+
+    /// `list` one statement after the other (no pass detection).
+    fn list_plain(&mut self, list: &[Stmt]) {
+        for (k, stmt) in list.iter().enumerate() {
+            self.stmt(stmt, list.get(k + 1), false);
+        }
+    }
+
+    /// `const S name = array[index];` once for each of `outputs` (first use order).
+    fn read_outputs(&mut self, outputs: &[Local]) {
+        for l in outputs {
+            if !self.cached.insert(*l) {
+                continue;
+            }
+            let (array, index) = &self.memory[l];
+            let text = format!(
+                "const {} {} = {array}[{index}];",
+                self.names.scalar(),
+                self.locals[l.index()]
+            );
+            self.line(&text);
+        }
+    }
+
+    fn forget(&mut self, outputs: &[Local]) {
+        for l in outputs {
+            self.cached.remove(l);
         }
     }
 
@@ -190,9 +311,10 @@ impl<'a> BodyPrinter<'a> {
             Stmt::RowScope {
                 slot,
                 outputs,
+                groups,
                 body,
                 ..
-            } => self.row_scope(*slot, outputs, body),
+            } => self.row_scope(*slot, outputs, groups, body),
             Stmt::CallRow { slot, row } => self.call_row(*slot, *row),
             Stmt::MaskedCorrection {
                 u,
@@ -354,7 +476,7 @@ impl<'a> BodyPrinter<'a> {
                 }
                 for (l, v) in outputs.iter().zip(values) {
                     let v = self.operand(v);
-                    let line = format!("{} = {v};", self.locals[l.index()]);
+                    let line = format!("{} = {v};", self.output_place(*l));
                     self.line(&line);
                 }
                 if !tail {
@@ -366,10 +488,13 @@ impl<'a> BodyPrinter<'a> {
 
     /// `{ … }` setting `result[slot]` and the scope's outputs (declared before it, visible
     /// after it), with a label after it when an exit inside it is not its last statement.
-    fn row_scope(&mut self, slot: usize, outputs: &[Local], body: &[Stmt]) {
+    fn row_scope(&mut self, slot: usize, outputs: &[Local], groups: &[usize], body: &[Stmt]) {
         self.scopes += 1;
         let label = format!("row{slot}_end{}", self.scopes);
-        if !outputs.is_empty() {
+        let grouped = groups.iter().sum::<usize>() == outputs.len() && !groups.contains(&0);
+        if grouped && !outputs.is_empty() {
+            self.declare_arrays(outputs, groups);
+        } else if !outputs.is_empty() {
             let names: Vec<&str> = outputs
                 .iter()
                 .map(|l| self.locals[l.index()].as_str())
@@ -386,6 +511,46 @@ impl<'a> BodyPrinter<'a> {
         self.exit_to.pop();
         if jumps_out(body) {
             self.line(&format!("{label}:;"));
+        }
+    }
+
+    /// A row scope's outputs as one `volatile` array per group, named after the group's
+    /// first output without its last index (`gain_u0_0` … → `gain_u0[19]`).
+    fn declare_arrays(&mut self, outputs: &[Local], groups: &[usize]) {
+        let taken: HashSet<&str> = self.locals.iter().map(String::as_str).collect();
+        let mut arrays = Vec::new();
+        let mut rest = outputs;
+        for &len in groups {
+            let (group, tail) = rest.split_at(len);
+            rest = tail;
+            let first = &self.locals[group[0].index()];
+            let mut name = first
+                .rsplit_once('_')
+                .map_or_else(|| format!("{first}_out"), |(stem, _)| stem.to_owned());
+            while taken.contains(name.as_str()) || arrays.iter().any(|(n, _)| *n == name) {
+                name.push('_');
+            }
+            arrays.push((name, group));
+        }
+        let mut decls = Vec::new();
+        for (name, group) in arrays {
+            for (k, l) in group.iter().enumerate() {
+                self.memory.insert(*l, (name.clone(), k));
+            }
+            decls.push(format!("{name}[{}]", group.len()));
+        }
+        self.line(&format!(
+            "volatile {} {};",
+            self.names.scalar(),
+            decls.join(", ")
+        ));
+    }
+
+    /// Where an exit writes row output `l`: its array element, or its local.
+    fn output_place(&self, l: Local) -> String {
+        match self.memory.get(&l) {
+            Some((array, index)) => format!("{array}[{index}]"),
+            None => self.locals[l.index()].clone(),
         }
     }
 
@@ -467,6 +632,10 @@ impl<'a> BodyPrinter<'a> {
     /// An operand where only expressions of precedence `min` or more fit unparenthesised.
     fn operand_in(&self, o: &Operand, min: u8) -> String {
         match o {
+            Operand::Local(l) if !self.cached.contains(l) && self.memory.contains_key(l) => {
+                let (array, index) = &self.memory[l];
+                format!("{array}[{index}]")
+            }
             Operand::Local(l) => match self.inline.get(l) {
                 Some((expr, p)) if *p >= min => expr.clone(),
                 Some((expr, _)) => format!("({expr})"),

@@ -127,6 +127,61 @@ mod tests {
         }
     }
 
+    /// The body of function `name` in `source` (from its signature to the closing brace).
+    fn body<'a>(source: &'a str, name: &str) -> &'a str {
+        let start = source.find(&format!("void {name}(")).expect("defined");
+        let len = source[start..].find("\n}\n").expect("closed");
+        &source[start..start + len]
+    }
+
+    /// A fused vector update keeps its gains in `volatile` arrays and its single pass
+    /// reads each `k` gain once (at the start of its tile) and each `u` gain once per tile,
+    /// into `const` locals; the pass itself is the same 3 × 190 corrections.
+    #[test]
+    fn the_single_pass_reads_each_gain_once_per_tile() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../estimator-spec/specs/tracking.est"
+        );
+        let spec = estimator_spec::load_file(path.as_ref()).expect("valid");
+        let lf = LoweredFilter::new(&spec);
+        let ir = crate::lower::program::build(&lf, RankOneStyle::DEFAULT);
+        let opts = COptions {
+            precision: Precision::F32,
+            source_name: "tracking.est".into(),
+            prefix: None,
+        };
+        let c = emit(&lf, &ir, &opts).expect("emits");
+        let gyro = body(&c.source, "tracking_update_gyro");
+        assert!(gyro.contains("volatile tracking_scalar gain_u0[19], gain_k0[19];"));
+        let pass_start = gyro.rfind("row2_end").expect("three row scopes");
+        let pass = &gyro[pass_start..];
+        let corrections = pass.lines().filter(|l| l.contains("f->p[")).count();
+        assert_eq!(corrections, 3 * 190);
+        let mut reads = std::collections::HashMap::<&str, usize>::new();
+        for line in pass.lines().map(str::trim) {
+            if let Some(read) = line.strip_prefix("const tracking_scalar ") {
+                let (_, array) = read.split_once(" = ").expect("a read");
+                *reads.entry(array).or_default() += 1;
+            } else {
+                assert!(
+                    !line.contains("gain_k0[") && !line.contains("gain_u0["),
+                    "{line}"
+                );
+            }
+        }
+        for (array, n) in &reads {
+            let limit = if array.starts_with("gain_k") { 1 } else { 3 };
+            assert!(*n <= limit, "{array} read {n} times");
+        }
+        // 3 rows × 19 k gains, once each; u gains once per tile that holds their row.
+        let k_reads = reads
+            .iter()
+            .filter(|(a, _)| a.starts_with("gain_k"))
+            .count();
+        assert_eq!(k_reads, 3 * 19);
+    }
+
     /// A prefix that is no identifier is refused; a valid one names every symbol.
     #[test]
     fn the_prefix_names_every_file_scope_symbol() {
