@@ -200,33 +200,33 @@ impl<'a> BodyPrinter<'a> {
             .chunks_exact(2)
             .filter_map(|pair| self.rank_one_term(pair))
             .collect();
-        // Tiles of rows, each row a range of term indices.
-        let mut tiles: Vec<Vec<std::ops::Range<usize>>> = Vec::new();
+        // Tiles of rows, each row the range `start..end` of its term indices.
+        let mut tiles: Vec<Vec<(usize, usize)>> = Vec::new();
         for (t, (u, _)) in terms.iter().enumerate() {
             let at = self.memory[u].1;
             let prev = t.checked_sub(1).map(|p| self.memory[&terms[p].0].1);
             match (prev, tiles.last_mut()) {
                 (Some(prev), Some(tile)) if prev == at => {
                     if let Some(row) = tile.last_mut() {
-                        row.end = t + 1;
+                        row.1 = t + 1;
                     }
                 }
-                (Some(prev), Some(tile)) if prev < at => tile.push(t..t + 1),
-                _ => tiles.push(vec![t..t + 1]),
+                (Some(prev), Some(tile)) if prev < at => tile.push((t, t + 1)),
+                _ => tiles.push(vec![(t, t + 1)]),
             }
         }
         for tile in tiles {
             self.nest("", "}", |p| {
                 let ks: Vec<Local> = tile
                     .iter()
-                    .flat_map(|row| terms[row.clone()].iter().map(|&(_, k)| k))
+                    .flat_map(|&(start, end)| terms[start..end].iter().map(|&(_, k)| k))
                     .collect();
                 p.read_outputs(&ks);
-                for row in &tile {
+                for &(start, end) in &tile {
                     p.nest("", "}", |p| {
-                        let us: Vec<Local> = terms[row.clone()].iter().map(|&(u, _)| u).collect();
+                        let us: Vec<Local> = terms[start..end].iter().map(|&(u, _)| u).collect();
                         p.read_outputs(&us);
-                        p.list_plain(&run[2 * row.start..2 * row.end]);
+                        p.list_plain(&run[2 * start..2 * end]);
                         p.forget(&us);
                     });
                 }
