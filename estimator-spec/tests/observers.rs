@@ -152,14 +152,12 @@ fn case(name: &str) -> &'static Case {
 }
 
 #[test]
-fn every_spec_in_the_folder_has_a_case() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|f| f.ends_with(".est"))
+fn every_shipped_spec_has_a_case() {
+    // `shipped`'s own test holds SHIPPED to the files of `specs/`.
+    let files: Vec<&str> = estimator_spec::shipped::SHIPPED
+        .iter()
+        .map(|s| s.file)
         .collect();
-    files.sort();
     let mut expected: Vec<&str> = CASES.iter().map(|c| c.file).collect();
     expected.sort();
     assert_eq!(files, expected);
