@@ -1,4 +1,4 @@
-//! Prints every spec of `estimator-spec/specs/` as C99 in f64 and f32 (prefixes
+//! Prints every shipped spec (`estimator_spec::shipped`) as C99 in f64 and f32 (prefixes
 //! `<name>_f64`, `<name>_f32`, so all of them link into one program; the looped rank-one
 //! correction with feature `size-first`, as the `generated` crate), writes a small
 //! test shim per filter (its `sizeof`, the state and covariance arrays, flat inputs), and
@@ -14,44 +14,35 @@ use codegen::emit::{emit_c, COptions};
 use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
+use estimator_spec::shipped::SHIPPED;
 
 /// The flags every file is compiled with (beyond `-std=c99` and the warnings).
 const FLAGS: [&str; 2] = ["-ffp-contract=off", "-fno-fast-math"];
 
 fn main() {
-    let manifest =
-        PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-    let specs_dir = manifest.join("../estimator-spec/specs");
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let c_dir = out.join("c");
     fs::create_dir_all(&c_dir).unwrap_or_else(|e| fail(&format!("{}: {e}", c_dir.display())));
     println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-changed={}", specs_dir.display());
-    let mut specs: Vec<PathBuf> = fs::read_dir(&specs_dir)
-        .unwrap_or_else(|e| fail(&format!("{}: {e}", specs_dir.display())))
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "est"))
-        .collect();
-    specs.sort();
+    // The shipped specs are compiled into `estimator-spec` (`shipped`): when one changes,
+    // that build-dependency is rebuilt and cargo reruns this script.
 
     let mut sources = Vec::new();
     let mut shims = String::new();
     let mut modules: Vec<(Precision, String, String)> = Vec::new();
-    for path in &specs {
-        println!("cargo:rerun-if-changed={}", path.display());
-        let spec = estimator_spec::load_file(path).unwrap_or_else(|d| fail(&d.render(false)));
+    for shipped in SHIPPED {
+        let spec = shipped.load().unwrap_or_else(|d| fail(&d.render(false)));
         let lowered = LoweredFilter::new(&spec);
         let ir = program::build(&lowered, rank_one());
         for precision in [Precision::F64, Precision::F32] {
             let prefix = format!("{}_{}", spec.name, precision.as_str());
             let options = COptions {
                 precision,
-                source_name: format!("estimator-spec/specs/{}", file_name(path)),
+                source_name: shipped.source_name(),
                 prefix: Some(prefix.clone()),
             };
             let files = emit_c(&lowered, &ir, &options)
-                .unwrap_or_else(|e| fail(&format!("{}: {e}", path.display())));
+                .unwrap_or_else(|e| fail(&format!("{}: {e}", shipped.file)));
             write(&c_dir.join(files.header_name()), &files.header);
             write(&c_dir.join(files.source_name()), &files.source);
             sources.push(c_dir.join(files.source_name()));
@@ -232,11 +223,6 @@ fn index(modules: &[(Precision, String, String)]) -> String {
     }
     let _ = writeln!(out, "    }};\n}}");
     out
-}
-
-fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
 }
 
 /// Writes `text` unless the file already holds it (keeps cc's and rustc's inputs' times).
