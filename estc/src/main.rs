@@ -5,12 +5,14 @@
 //! - `estc gen FILE [--precision f32|f64] [--rank-one unrolled|looped|auto] [--fix P,…]
 //!   [--predict …] [-o OUT [--check]]`: print or write the generated Rust module; with
 //!   `--check`, exit 1 with a short summary when OUT is not what it would write now. With `--lang c -o DIR`, write
-//!   the C99 header and source (`DIR/<name>.h`, `DIR/<name>.c`).
+//!   the C99 header and source (`DIR/<name>.h`, `DIR/<name>.c`; `--check` checks both).
 //! - `estc ops FILE`: op counts of every generated function next to the dense formulation.
 //! - `estc simulate --profile box --seed N -o DIR`: artificial sensor log and truth.
 //! - `estc run SPEC --log LOG [--config run.toml] [--every N] -o est.csv`: a filter on a log.
 //! - `estc import ulog FILE.ulg -o DIR`: a PX4 log to DIR/log.csv, reference.csv, run.toml.
 //! - `estc compare EST REF [--from S] [--to S] [--plot PNG]`: attitude and position errors.
+//! - `estc view EST [--truth TRUTH] -o view.html`: a self-contained HTML page replaying
+//!   the attitude history on a 3-D airframe.
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
@@ -230,6 +232,20 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// A self-contained HTML page replaying the attitude history of an estimate CSV on a
+    /// 3-D airframe (the truth as a ghost if given): play/pause, time slider, speed, the
+    /// roll/pitch/yaw and the attitude standard deviations.
+    View {
+        /// The estimate CSV (`estc run`, `estc demo`): `t`, the state (with a quaternion
+        /// block, `q_0..q_3`), `var_…`.
+        estimate: PathBuf,
+        /// The truth CSV (`estc simulate`), drawn as a translucent ghost.
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        /// The HTML page to write (never one of the inputs).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
     /// the results and the figures of each.
     Experiments {
@@ -306,18 +322,31 @@ fn lower(
     })
 }
 
-/// `gen`'s module text: an option that does not fit the spec exits 1, a module the
+/// A generation that failed: an option that does not fit the spec exits 1, output the
 /// printer refuses 2.
+fn gen_failed(file: &Path, e: GenError) -> ExitCode {
+    let code = match e {
+        GenError::Options(_) => 1,
+        GenError::Emit(_) => 2,
+    };
+    eprintln!("error: {}: {e}", file.display());
+    ExitCode::from(code)
+}
+
+/// `gen`'s module text.
 fn generate(spec: &Estimator, file: &Path, options: &GenOptions) -> Result<String, ExitCode> {
     let source_name = codegen::emit::source_name(file);
-    codegen::emit::generate(spec, &source_name, options).map_err(|e| {
-        let code = match e {
-            GenError::Options(_) => 1,
-            GenError::Emit(_) => 2,
-        };
-        eprintln!("error: {}: {e}", file.display());
-        ExitCode::from(code)
-    })
+    codegen::emit::generate(spec, &source_name, options).map_err(|e| gen_failed(file, e))
+}
+
+/// `gen --lang c`'s two files.
+fn generate_c(
+    spec: &Estimator,
+    file: &Path,
+    options: &GenOptions,
+) -> Result<codegen::emit::CFiles, ExitCode> {
+    let source_name = codegen::emit::source_name(file);
+    codegen::emit::generate_c(spec, &source_name, options).map_err(|e| gen_failed(file, e))
 }
 
 /// `gen --check`: exit 1 with the summary when `path` is not `text`, writing nothing.
@@ -375,21 +404,8 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
                 },
             };
             if lang == LangArg::C {
-                let lowered = LoweredFilter::with_options(&spec, &options.lower).map_err(|e| {
-                    eprintln!("error: {}: {e}", file.display());
-                    ExitCode::from(1)
-                })?;
-                let ir = program::build(&lowered, options.rank_one);
-                let precision = options.precision.unwrap_or(spec.precision);
-                let source_name = codegen::emit::source_name(&file);
-                return gen_c::write(
-                    &file,
-                    &lowered,
-                    &ir,
-                    precision,
-                    source_name,
-                    output.as_deref(),
-                );
+                let files = generate_c(&spec, &file, &options)?;
+                return gen_c::write(&file, &files, output.as_deref(), check);
             }
             let text = generate(&spec, &file, &options)?;
             match output {
@@ -459,6 +475,11 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::plot_cmd(&estimate, truth.as_deref(), &output)?,
+        Command::View {
+            estimate,
+            truth,
+            output,
+        } => runtime_cmds::view_cmd(&estimate, truth.as_deref(), &output)?,
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }

@@ -2,11 +2,13 @@
 //! read through the streaming, bounded [`lines`]), the artificial data generator
 //! ([`sim`]), every generated filter behind one trait ([`filter`]), the run loop of the
 //! report's Figure 6 ([`run`]: fast IMUs with the spec's tuning, [`imu`]; delayed
-//! measurements fused at their own time) with its checked config ([`config`]), plausibility
-//! bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]), sphere-fit calibration ([`calib`]), PNG figures ([`plot`]) and
-//! the report's experiments ([`experiments`]), PX4 flight logs imported ([`ulog`], GPS
-//! through [`geodesy`]) and estimates compared with a reference ([`compare`]). Every output is written whole or not at all
-//! ([`atomic`]); input echoed in messages is bounded ([`text`]).
+//! measurements fused at their own time) with its checked config ([`config`]),
+//! plausibility bounds ([`plausible`]) and gate lock-out recovery ([`lockout`]),
+//! sphere-fit calibration ([`calib`]), PNG figures ([`plot`]), the 3-D attitude replay
+//! page ([`view`]) and the report's experiments ([`experiments`]), PX4 flight logs
+//! imported ([`ulog`], GPS through [`geodesy`]) and estimates compared with a reference
+//! ([`compare`]). Every output is written whole or not at all ([`atomic`]); input echoed
+//! in messages is bounded ([`text`]).
 
 pub mod atomic;
 pub mod calib;
@@ -28,3 +30,4 @@ pub mod sim;
 pub mod spec;
 pub mod text;
 pub mod ulog;
+pub mod view;
