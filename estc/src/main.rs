@@ -173,7 +173,7 @@ enum Command {
         #[arg(long)]
         log: PathBuf,
         /// TOML overrides: params, init, init_var, disable, inhibit, gate, bound, schedule,
-        /// delay, tick, timing, max_gap, average, average_period, average_sensors
+        /// delay, feed, tick, timing, max_gap, imu, imu_period, imu_sensors
         /// (checked; errors as file:line:column: key).
         #[arg(long)]
         config: Option<PathBuf>,
