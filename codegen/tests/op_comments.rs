@@ -17,8 +17,9 @@ use codegen::lower::program::{self, RankOneStyle};
 use codegen::lower::LoweredFilter;
 use estimator_spec::model::Precision;
 
-const SPECS: [(&str, RankOneStyle); 7] = [
+const SPECS: [(&str, RankOneStyle); 8] = [
     ("tracking", RankOneStyle::DEFAULT),
+    ("ahrs", RankOneStyle::DEFAULT),
     ("orientation", RankOneStyle::DEFAULT),
     ("localisation", RankOneStyle::DEFAULT),
     ("tracking_split", RankOneStyle::DEFAULT),
@@ -45,11 +46,12 @@ fn count(body: &str) -> BTreeMap<&'static str, usize> {
             .map(|u| {
                 code.match_indices(u)
                     .filter(|(i, _)| {
-                        // `-x` of a name, not a negative literal such as `(-0.5)`.
+                        // `-x` of a name or `-(…)` of an expression (the AHRS's
+                        // accelerometer), not a negative literal such as `(-0.5)`.
                         code[i + u.len()..]
                             .chars()
                             .next()
-                            .is_some_and(|ch| ch.is_ascii_alphabetic() || ch == '_')
+                            .is_some_and(|ch| ch.is_ascii_alphabetic() || "_(".contains(ch))
                     })
                     .count()
             })
@@ -138,7 +140,7 @@ fn every_op_comment_counts_the_emitted_arithmetic() {
             rest = &rest[end..];
         }
     }
-    // predict and every row and fused vector update of the seven specs.
+    // predict and every row and fused vector update of the eight specs.
     assert!(checked >= 100, "only {checked} functions checked");
 }
 
