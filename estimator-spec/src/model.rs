@@ -174,6 +174,11 @@ pub struct StateBlock {
     pub noise: Option<ProcessNoise>,
     /// Renormalise after every predict and update (quaternions: default true).
     pub renormalize: bool,
+    /// Error-state (multiplicative) attitude, `error_state = true;` (quaternions only): the
+    /// covariance holds the rotation error `δθ` (3 components, at the indices of the
+    /// quaternion's vector part `q_1..q_3`; the index of `q_0` has no covariance), and a
+    /// correction applies `q ← q ⊗ (1, δθ/2)` (renormalised) and resets P.
+    pub error_state: bool,
     pub span: Span,
 }
 
@@ -193,6 +198,12 @@ impl StateBlock {
         } else {
             format!("{}_{}", self.name, i)
         }
+    }
+
+    /// The state indices without a covariance row: the scalar part `q_0` of an
+    /// error-state quaternion, none otherwise.
+    pub fn uncovaried(&self) -> Option<usize> {
+        self.error_state.then_some(self.offset)
     }
 }
 

@@ -31,6 +31,7 @@ pub const SHIPPED: &[ShippedSpec] = shipped![
     "localisation",
     "orientation",
     "tracking",
+    "tracking_es",
     "tracking_split",
 ];
 

@@ -4,7 +4,7 @@ use estimator_spec::eval::EvalError;
 use estimator_spec::model::{Estimator, NoiseKind};
 use nalgebra::{DMatrix, DVector};
 
-use crate::jacobian::process_jacobian;
+use crate::jacobian::{process_jacobian, Linearization};
 
 /// How the covariance is updated after a measurement.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -79,19 +79,45 @@ impl ReferenceEkf {
                 }
             }
         }
+        for o in crate::manifold::error_blocks(&self.model) {
+            q[o] = 0.0;
+        }
         DMatrix::from_diagonal(&q)
     }
 
     /// The process Jacobian `F = ∂f/∂x` at the current state.
     pub fn process_jacobian(&self, dt: f64, inputs: &[f64]) -> Result<DMatrix<f64>, EvalError> {
-        Ok(process_jacobian(&self.model, self.x.as_slice(), &self.params, inputs, dt)?.jacobian)
+        Ok(self.linearize_process(dt, inputs)?.jacobian)
     }
 
-    /// `x ← f(x)`, `P ← F P Fᵀ + Qd` with F at the prior state, then every block with
+    /// `f(x)` and F (on the tangent space of the error-state quaternions, if any).
+    fn linearize_process(&self, dt: f64, inputs: &[f64]) -> Result<Linearization, EvalError> {
+        let (x, params) = (self.x.as_slice(), &self.params);
+        if self.model.states.iter().any(|s| s.error_state) {
+            crate::manifold::process_jacobian(&self.model, x, params, inputs, dt)
+        } else {
+            process_jacobian(&self.model, x, params, inputs, dt)
+        }
+    }
+
+    /// `x ← x ⊕ δ` after a correction, then P reset (error-state quaternions; plain
+    /// `x += δ` otherwise).
+    pub(crate) fn apply_correction(&mut self, dx: &DVector<f64>) {
+        let blocks = crate::manifold::error_blocks(&self.model);
+        if blocks.is_empty() {
+            self.x += dx;
+            return;
+        }
+        crate::manifold::correct(&mut self.x, dx, &blocks);
+        crate::manifold::reset(&mut self.p, dx, &blocks);
+    }
+
+    /// `x ← f(x)`, `P ← F P Fᵀ + Qd` with F at the prior state (on the tangent space of
+    /// error-state quaternions: [`crate::manifold`]), then every block with
     /// `renormalize` is scaled to unit norm (x only: P is left as propagated, which is what
     /// the generated code does too). On error nothing changes.
     pub fn predict(&mut self, dt: f64, inputs: &[f64]) -> Result<(), EvalError> {
-        let lin = process_jacobian(&self.model, self.x.as_slice(), &self.params, inputs, dt)?;
+        let lin = self.linearize_process(dt, inputs)?;
         let f = lin.jacobian;
         self.p = &f * &self.p * f.transpose() + self.process_noise(dt);
         self.x = lin.value;

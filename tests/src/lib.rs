@@ -9,6 +9,7 @@
 pub mod ekf;
 pub mod harness;
 pub mod jacobian;
+pub mod manifold;
 pub mod random;
 pub mod specs;
 pub mod update;

@@ -7,7 +7,9 @@
 //!    not finite or not positive definite) → [`Reject::BadInnovationVariance`];
 //! 3. with a gate γ, `ν² > γ·s` → [`Reject::Gated`].
 //!
-//! After an accepted update, blocks with `renormalize` are scaled to unit norm (x only).
+//! After an accepted update, the correction is applied (`x += δ`; for an error-state
+//! quaternion `q ← q ⊗ (1, δθ/2)` and P reset, [`crate::manifold`]) and blocks with
+//! `renormalize` are scaled to unit norm (x only).
 
 use std::fmt;
 
@@ -69,13 +71,17 @@ impl ReferenceEkf {
         if meas >= self.model.measurements.len() {
             return Err(Reject::Dimension(format!("no measurement {meas}")));
         }
-        Ok(measurement_jacobian(
-            &self.model,
-            meas,
-            self.x.as_slice(),
-            &self.params,
-            &self.inputs,
-        )?)
+        let (x, params, inputs) = (self.x.as_slice(), &self.params, &self.inputs);
+        if self.model.states.iter().any(|s| s.error_state) {
+            return Ok(crate::manifold::measurement_jacobian(
+                &self.model,
+                meas,
+                x,
+                params,
+                inputs,
+            )?);
+        }
+        Ok(measurement_jacobian(&self.model, meas, x, params, inputs)?)
     }
 
     /// Fuses row `row` of measurement `meas` with value `y`, variance `r` and optional gate.
@@ -116,13 +122,12 @@ impl ReferenceEkf {
                     k[i] = 0.0;
                 }
             }
-            self.x += &k * nu;
             let a = DMatrix::identity(self.x.len(), self.x.len()) - &k * &h;
             self.p = &a * &self.p * a.transpose() + &k * k.transpose() * r;
+            self.apply_correction(&(&k * nu));
             self.renormalize();
             return Ok(Innovation { nu, s });
         }
-        self.x += &k * nu;
         self.p = match self.form {
             UpdateForm::Joseph => {
                 let a = DMatrix::identity(self.x.len(), self.x.len()) - &k * &h;
@@ -130,6 +135,7 @@ impl ReferenceEkf {
             }
             UpdateForm::Plain => &self.p - &k * (&h * &self.p),
         };
+        self.apply_correction(&(&k * nu));
         self.renormalize();
         Ok(Innovation { nu, s })
     }
@@ -176,7 +182,6 @@ impl ReferenceEkf {
         // K = P Hᵀ S⁻¹, i.e. Kᵀ = S⁻¹ H Pᵀ (S symmetric).
         let k = chol.solve(&(h * self.p.transpose())).transpose();
         let nu = DVector::from_column_slice(ys) - &lin.value;
-        self.x += &k * &nu;
         self.p = match self.form {
             UpdateForm::Joseph => {
                 let a = DMatrix::identity(self.x.len(), self.x.len()) - &k * h;
@@ -184,6 +189,7 @@ impl ReferenceEkf {
             }
             UpdateForm::Plain => &self.p - &k * (h * &self.p),
         };
+        self.apply_correction(&(&k * &nu));
         self.renormalize();
         Ok(nu)
     }

@@ -31,6 +31,7 @@ pub(super) enum Test {
     Outside(Reg, Reg),
     RowDisabled(u32),
     Inhibiting,
+    Inhibited(u32),
 }
 
 /// A resolved statement.
@@ -302,6 +303,7 @@ impl<S: Scalar> Compiler<'_, S> {
             Cond::Outside(y, b) => Test::Outside(self.reg(y), self.reg(b)),
             Cond::RowDisabled(r) => Test::RowDisabled(*r as u32),
             Cond::Inhibiting => Test::Inhibiting,
+            Cond::Inhibited(i) => Test::Inhibited(*i as u32),
         }
     }
 }
@@ -325,7 +327,7 @@ fn reads(op: &Op) -> Vec<Reg> {
     let test = |t: &Test| match *t {
         Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => vec![a],
         Test::Greater(a, b) | Test::Outside(a, b) => vec![a, b],
-        Test::RowDisabled(_) | Test::Inhibiting => Vec::new(),
+        Test::RowDisabled(_) | Test::Inhibiting | Test::Inhibited(_) => Vec::new(),
     };
     match op {
         Op::Copy(_, a) | Op::Neg(_, a) | Op::Call(_, _, a) => vec![*a],

@@ -219,6 +219,7 @@ impl<S: Scalar> Interpreter<S> {
             Test::Outside(y, b) => !(r(y) <= r(b) && r(y) >= -r(b)),
             Test::RowDisabled(row) => !bit(&self.memory.rows, *row as usize),
             Test::Inhibiting => !is_empty(&self.memory.inhibit),
+            Test::Inhibited(i) => bit(&self.memory.inhibit, *i as usize),
         }
     }
 

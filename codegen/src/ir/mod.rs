@@ -114,6 +114,9 @@ pub enum Cond {
     RowDisabled(usize),
     /// Some state is inhibited.
     Inhibiting,
+    /// State `i` is inhibited (an error-state quaternion's correction, which the shared
+    /// loop does not apply).
+    Inhibited(usize),
 }
 
 /// The right-hand side of a [`Stmt::Let`]: at most one arithmetic operation.
@@ -203,7 +206,7 @@ impl Stmt {
         let cond = |c: &Cond| match *c {
             Cond::NotFinite(a) | Cond::NotPositiveFinite(a) | Cond::PositiveFinite(a) => vec![a],
             Cond::Greater(a, b) | Cond::Outside(a, b) => vec![a, b],
-            Cond::RowDisabled(_) | Cond::Inhibiting => Vec::new(),
+            Cond::RowDisabled(_) | Cond::Inhibiting | Cond::Inhibited(_) => Vec::new(),
         };
         match self {
             Stmt::Let { rhs, .. } => match *rhs {

@@ -4,6 +4,7 @@
 //! [`program`] then turns them into the [`crate::ir::FilterIr`] that printers, the op-count
 //! pass and the interpreter read.
 
+pub(crate) mod error_state;
 mod predict;
 pub mod program;
 mod quaternion_basis;
@@ -86,6 +87,18 @@ pub struct RowFn {
     /// local that the first step computes.
     pub h_entries: Vec<(usize, ExprId)>,
     pub renormalize: Vec<Renormalize>,
+    /// The error-state quaternions this row corrects (see [`error_state`]).
+    pub error_state: Vec<ErrorCorrection>,
+}
+
+/// How a row corrects one error-state quaternion: its `δθ = u·(ν/s)` on the block's vector
+/// indices, bound to `theta`, applied as `q ← q ⊗ (1, δθ/2)`, then `reset` (`P ← G P Gᵀ`).
+#[derive(Clone, Debug)]
+pub struct ErrorCorrection {
+    /// Offset of the quaternion block (`δθ` at `offset + 1 .. offset + 4`).
+    pub offset: usize,
+    pub theta: [SymbolId; 3],
+    pub reset: Step,
 }
 
 /// The vector update of one measurement with several rows (`update_gyro`).
@@ -122,6 +135,8 @@ pub struct LoweredFilter {
     pub rows: Vec<RowFn>,
     /// One per measurement with two rows or more.
     pub vectors: Vec<VectorFn>,
+    /// Offsets of the error-state quaternion blocks (their `q_0` index has no covariance).
+    pub error_blocks: Vec<usize>,
 }
 
 /// How `predict` computes `F P Fᵀ` (see [`predict`](self) for the strategies).
@@ -188,15 +203,15 @@ impl LoweredFilter {
         strategy: PredictStrategy,
     ) -> Result<Self, String> {
         let mut model = SymbolicModel::with_fixed(spec, &fixed_params);
-        let f_rows: Vec<SparseRow> = model.process_jacobian();
-        let h_rows: Vec<Vec<SparseRow>> = (0..spec.measurements.len())
-            .map(|m| model.measurement_jacobian(m))
-            .collect();
+        let error_blocks = error_state::blocks(spec);
+        let (f_rows, h_rows) = jacobians(&mut model, spec, &error_blocks);
         let support = |row: &SparseRow| row.iter().map(|&(c, _)| c).collect::<Vec<_>>();
         let f_support: Vec<Vec<usize>> = f_rows.iter().map(support).collect();
         let h_support: Vec<Vec<usize>> = h_rows.iter().flatten().map(support).collect();
         let n = spec.state_len();
-        let covariance = CovarianceStructure::analyse(n, &f_support, &h_support);
+        let reset = error_state::reset_support(n, &error_blocks);
+        let covariance =
+            CovarianceStructure::analyse_with(n, &[&f_support, &reset], &h_support, &error_blocks);
         let cov_symbols = covariance
             .entries
             .iter()
@@ -256,6 +271,7 @@ impl LoweredFilter {
             },
             rows: Vec::new(),
             vectors: Vec::new(),
+            error_blocks,
         };
         lowered.predict = predict::lower(&mut lowered, &f_rows, renormalize.clone(), strategy)
             .ok_or_else(|| {
@@ -282,7 +298,9 @@ impl LoweredFilter {
                     return None;
                 }
                 let support = |k: usize| lowered.rows[k].u.iter().map(|&(a, _)| a);
-                let fused = rows.iter().all(|&k| support(k).eq(support(rows[0])));
+                // An error-state correction resets P after each row: not fusable.
+                let resets = rows.iter().any(|&k| !lowered.rows[k].error_state.is_empty());
+                let fused = !resets && rows.iter().all(|&k| support(k).eq(support(rows[0])));
                 Some(VectorFn {
                     measurement: m,
                     rows,
@@ -354,6 +372,31 @@ impl LoweredFilter {
             .map(|s| s.program.op_count())
             .unwrap_or_default()
     }
+}
+
+/// F and every H, on the tangent space of the error-state quaternions when there are any.
+fn jacobians(
+    model: &mut SymbolicModel,
+    spec: &Estimator,
+    blocks: &[usize],
+) -> (Vec<SparseRow>, Vec<Vec<SparseRow>>) {
+    let f_rows = model.process_jacobian();
+    let h_rows: Vec<Vec<SparseRow>> = (0..spec.measurements.len())
+        .map(|m| model.measurement_jacobian(m))
+        .collect();
+    if blocks.is_empty() {
+        return (f_rows, h_rows);
+    }
+    let states = model.symbols.states.clone();
+    let next = model.next_state.clone();
+    let ids = model.state_symbol_ids();
+    let g = &mut model.graph;
+    let f_rows = error_state::process_rows(g, &states, &next, &ids, &f_rows, blocks);
+    let h_rows = h_rows
+        .iter()
+        .map(|rows| error_state::measurement_rows(g, &states, rows, blocks))
+        .collect();
+    (f_rows, h_rows)
 }
 
 fn steps_ops(steps: &[Step]) -> OpCount {

@@ -72,23 +72,27 @@ impl CovarianceStructure {
     /// Closes the diagonal pattern under the prediction (`f_rows[i]`: the columns where row
     /// i of F is non-zero) and the updates (`h_rows`: the non-zero columns of each Hᵢ).
     pub fn analyse(n: usize, f_rows: &[Vec<usize>], h_rows: &[Vec<usize>]) -> Self {
+        Self::analyse_with(n, &[f_rows], h_rows, &[])
+    }
+
+    /// [`Self::analyse`] with several prediction-like maps `P ← A P Aᵀ` (`maps`: the
+    /// supports of each A's rows — F, and an error-state correction's reset) and indices
+    /// with no covariance at all (`absent`: an error-state quaternion's `q_0`; no map or
+    /// H may reference them).
+    pub fn analyse_with(
+        n: usize,
+        maps: &[&[Vec<usize>]],
+        h_rows: &[Vec<usize>],
+        absent: &[usize],
+    ) -> Self {
         let mut pattern = Pattern::diagonal(n);
+        for &i in absent {
+            pattern.bits[i * n + i] = false;
+        }
         loop {
             let mut grew = false;
-            // Prediction: (F S Fᵀ)_ij ≠ 0 iff some k ∈ F_i, l ∈ F_j with S_kl.
-            let snapshot = pattern.clone();
-            for i in 0..n {
-                for j in i..n {
-                    if pattern.get(i, j) {
-                        continue;
-                    }
-                    let coupled = f_rows[i]
-                        .iter()
-                        .any(|&k| f_rows[j].iter().any(|&l| snapshot.get(k, l)));
-                    if coupled {
-                        grew |= pattern.set(i, j);
-                    }
-                }
+            for f_rows in maps {
+                grew |= close_under(&mut pattern, f_rows);
             }
             // Updates: u = P Hᵀ is non-zero where a state meets H's columns in P; the
             // rank-one correction fills nz(u) × nz(u).
@@ -116,7 +120,8 @@ impl CovarianceStructure {
                 }
             }
         }
-        let blocks = components(&pattern);
+        let mut blocks = components(&pattern);
+        blocks.retain(|b| !(b.len() == 1 && absent.contains(&b[0])));
         CovarianceStructure {
             pattern,
             entries,
@@ -134,6 +139,28 @@ impl CovarianceStructure {
     pub fn stored(&self) -> usize {
         self.entries.len()
     }
+}
+
+/// Prediction: `(F S Fᵀ)_ij ≠ 0` iff some `k ∈ F_i`, `l ∈ F_j` with `S_kl`; whether the
+/// pattern grew.
+fn close_under(pattern: &mut Pattern, f_rows: &[Vec<usize>]) -> bool {
+    let n = pattern.len();
+    let mut grew = false;
+    let snapshot = pattern.clone();
+    for i in 0..n {
+        for j in i..n {
+            if pattern.get(i, j) {
+                continue;
+            }
+            let coupled = f_rows[i]
+                .iter()
+                .any(|&k| f_rows[j].iter().any(|&l| snapshot.get(k, l)));
+            if coupled {
+                grew |= pattern.set(i, j);
+            }
+        }
+    }
+    grew
 }
 
 fn components(p: &Pattern) -> Vec<Vec<usize>> {

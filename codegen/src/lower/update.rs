@@ -3,7 +3,7 @@
 //! rank-one covariance correction that follow are structured (see [`super::RowFn`]): they
 //! touch only the entries of `u` that are non-zero and the stored entries of P they meet.
 
-use super::{LoweredFilter, Renormalize, RowFn, Step, Target};
+use super::{ErrorCorrection, LoweredFilter, Renormalize, RowFn, Step, Target};
 use crate::elaborate::SparseRow;
 use crate::sym::{cse, ExprId, Node, SymbolId};
 
@@ -108,6 +108,21 @@ pub(super) fn lower(
         }
     }
     rank_one.sort_unstable();
+    let error_state = lf
+        .error_blocks
+        .clone()
+        .into_iter()
+        .filter(|&o| u.iter().any(|&(a, _)| a > o && a < o + 4))
+        .map(|o| {
+            let theta = super::error_state::theta_symbols(&mut lf.model.graph, o);
+            let reset = super::error_state::reset_step(lf, o, theta);
+            ErrorCorrection {
+                offset: o,
+                theta: theta.map(|t| symbol_id(lf, t)),
+                reset,
+            }
+        })
+        .collect();
     let renormalize = renormalize
         .into_iter()
         .filter(|b| {
@@ -128,6 +143,7 @@ pub(super) fn lower(
         h_support: h_row.iter().map(|&(k, _)| k).collect(),
         h_entries: h_local,
         renormalize,
+        error_state,
     }
 }
 

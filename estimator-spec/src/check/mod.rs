@@ -4,6 +4,7 @@
 mod block;
 pub mod consts;
 mod elaborated;
+mod error_state;
 pub mod generated_names;
 mod names;
 mod state;
@@ -208,6 +209,7 @@ pub fn check(file: &ast::File, diags: &mut Vec<Diagnostic>) -> Option<Estimator>
         source_hash: SourceHash::default(),
     };
     generated_names::check_clashes(&estimator, diags);
+    error_state::check(&estimator, diags);
     elaborated::check(&estimator, diags);
     fit_precision(&estimator, diags);
     Some(estimator)
@@ -264,6 +266,7 @@ fn default_state(name: &Name, ty: Type, doc: String) -> StateBlock {
         init_var: vec![1.0; ty.len()],
         noise: None,
         renormalize: ty == Type::Quat,
+        error_state: false,
         span: name.span,
     }
 }

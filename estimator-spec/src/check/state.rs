@@ -1,4 +1,5 @@
-//! State block bodies: `init`, `init_var`, `noise density|variance`, `renormalize`.
+//! State block bodies: `init`, `init_var`, `noise density|variance`, `renormalize`,
+//! `error_state`.
 
 use std::collections::HashMap;
 
@@ -9,7 +10,7 @@ use crate::model::{NoiseKind, ProcessNoise, Span, StateBlock, Type};
 use super::names::{suggest, Names};
 use super::values::{constant, exact, per_element, positive};
 
-const KEYS: [&str; 4] = ["init", "init_var", "noise", "renormalize"];
+const KEYS: [&str; 5] = ["init", "init_var", "noise", "renormalize", "error_state"];
 
 /// Fills `block` (which holds the defaults) from its body.
 pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mut Vec<Diagnostic>) {
@@ -20,7 +21,7 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                 diags.push(
                     Diagnostic::new(name.span, "`let` is not allowed in a state block")
                         .label("unexpected `let`")
-                        .note("expected one of: init, init_var, noise density, noise variance, renormalize"),
+                        .note("expected one of: init, init_var, noise density, noise variance, renormalize, error_state"),
                 );
                 continue;
             }
@@ -84,13 +85,17 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                     diags.push(
                         Diagnostic::new(
                             key.span,
-                            "`renormalize` only applies to a quaternion block",
+                            format!("`{}` only applies to a quaternion block", key.text),
                         )
                         .label(format!("`{}` is {}, not quat", block.name, block.ty)),
                     );
                     continue;
                 }
-                block.renormalize = flag;
+                if key.text == "error_state" {
+                    block.error_state = flag;
+                } else {
+                    block.renormalize = flag;
+                }
             }
         }
     }

@@ -44,6 +44,7 @@ fn block(name: &str, ty: Type, offset: usize) -> StateBlock {
         init_var: vec![1.0; ty.len()],
         noise: None,
         renormalize: ty == Type::Quat,
+        error_state: false,
         span: Span::default(),
     }
 }

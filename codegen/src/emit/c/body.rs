@@ -440,6 +440,7 @@ impl<'a> BodyPrinter<'a> {
                 self.names.row(self.lf, *row)
             ),
             Cond::Inhibiting => format!("{}(f)", self.names.item("inhibiting")),
+            Cond::Inhibited(i) => format!("{}(f->inhibit, {i}u)", self.names.item("bit")),
         }
     }
 

@@ -392,6 +392,7 @@ impl<'a> BodyPrinter<'a> {
                 format!("!self.rows.contains(Row::{v})")
             }
             Cond::Inhibiting => "!self.inhibit.is_empty()".to_owned(),
+            Cond::Inhibited(i) => format!("self.inhibit.contains({i}usize)"),
         }
     }
 

@@ -8,6 +8,7 @@
 //! - `vector`: one measurement's rows, fused (one pass over P) or one after the other;
 //! - `scope`: the function builder shared by the three.
 
+mod inject;
 mod predict;
 mod row;
 mod scope;
@@ -96,10 +97,14 @@ pub fn build(lf: &LoweredFilter, style: RankOneStyle) -> FilterIr {
 }
 
 /// When every stored row of P is one run of columns from the diagonal, laid out row after
-/// row (dense blocks stored contiguously): the end of each row's run.
+/// row (dense blocks stored contiguously): the end of each row's run (an index with no
+/// covariance, an error-state quaternion's `q_0`, an empty run: its own index).
 fn contiguous_row_ends(lf: &LoweredFilter) -> Option<Vec<usize>> {
     let n = lf.spec.state_len();
     let mut row_end = vec![0usize; n];
+    for &o in &lf.error_blocks {
+        row_end[o] = o;
+    }
     let mut expected = 0usize;
     for &(i, j) in &lf.covariance.entries {
         let next = if row_end[i] == 0 { i } else { expected + 1 };
@@ -109,5 +114,7 @@ fn contiguous_row_ends(lf: &LoweredFilter) -> Option<Vec<usize>> {
         expected = j;
         row_end[i] = j + 1;
     }
-    (0..n).all(|i| row_end[i] > i).then_some(row_end)
+    (0..n)
+        .all(|i| row_end[i] > i || lf.error_blocks.contains(&i))
+        .then_some(row_end)
 }

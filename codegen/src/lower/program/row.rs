@@ -3,6 +3,7 @@
 //! correct the state and the covariance — straight-line on the entries the row touches,
 //! or through the shared loop (looped rows, and every row while states are inhibited).
 
+use super::inject;
 use super::predict::{renormalize, store_state};
 use super::scope::{FnBuilder, Places};
 use super::RankOneStyle;
@@ -29,15 +30,20 @@ pub(super) fn build(
     let looped = style.looped(row.rank_one.len());
     let accept = accept(&acc);
     if looped {
-        fb.push(masked(lf, row, &u, &acc));
+        shared_correction(&mut fb, row, &u, &acc);
     } else {
+        fb.open();
+        shared_correction(&mut fb, row, &u, &acc);
+        fb.push(accept.clone());
+        let then = fb.close();
         fb.push(Stmt::If {
             cond: Cond::Inhibiting,
-            then: vec![masked(lf, row, &u, &acc), accept.clone()],
+            then,
             otherwise: Vec::new(),
         });
-        let mut state = correct_state(&mut fb, row, &u, acc.nu_over_s);
+        let (mut state, dx) = correct_state(&mut fb, row, &u, acc.nu_over_s);
         rank_one(&mut fb, row, &u, acc.inv_s);
+        inject::unrolled(&mut fb, row, &dx, &mut state);
         renormalize(&mut fb, &row.renormalize, &mut state);
         store_state(&mut fb, &state);
     }
@@ -102,7 +108,7 @@ pub(super) fn inhibited_scope(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) 
         Vec::new(),
     );
     let (acc, u) = gain(fb, slot, row);
-    fb.push(masked(fb.lf, row, &u, &acc));
+    shared_correction(fb, row, &u, &acc);
     fb.push(accept(&acc));
     Stmt::RowScope {
         slot,
@@ -191,16 +197,29 @@ pub(super) fn checks(
     }
 }
 
-/// `x_a += u_a·(ν/s)` on the support of `u`; the new values, per state.
+/// The shared correction (with an error-state quaternion's own correction after it).
+fn shared_correction(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], acc: &Accepted) {
+    if row.error_state.is_empty() {
+        let stmt = masked(fb.lf, row, u, acc);
+        fb.push(stmt);
+    } else {
+        inject::masked_with_reset(fb, row, u, acc);
+    }
+}
+
+/// `x_a += u_a·(ν/s)` on the support of `u` (an error-state quaternion's `δθ` indices
+/// only get their `u_a·(ν/s)`); the new values and the steps, per state.
 pub(super) fn correct_state(
     fb: &mut FnBuilder<'_>,
     row: &RowFn,
     u: &[Operand],
     nu_over_s: Operand,
-) -> Vec<Option<Operand>> {
+) -> (Vec<Option<Operand>>, Vec<Option<Operand>>) {
     let mut state = vec![None; fb.lf.spec.state_len()];
+    let mut dx = vec![None; fb.lf.spec.state_len()];
     for (&ua, &(a, _)) in u.iter().zip(&row.u) {
-        let x = fb.state(a);
+        let theta = inject::is_theta(row, a);
+        let x = (!theta).then(|| fb.state(a));
         let step = fb.binary(
             LocalName::Indexed("dx", a),
             BinOp::Mul,
@@ -208,9 +227,12 @@ pub(super) fn correct_state(
             nu_over_s,
             Cost::Core,
         );
-        state[a] = Some(fb.binary(LocalName::NewState(a), BinOp::Add, x, step, Cost::Core));
+        dx[a] = Some(step);
+        if let Some(x) = x {
+            state[a] = Some(fb.binary(LocalName::NewState(a), BinOp::Add, x, step, Cost::Core));
+        }
     }
-    state
+    (state, dx)
 }
 
 /// `k = u/s`, then `P −= u kᵀ` in place on the stored entries the row touches.

@@ -155,7 +155,7 @@ fn fused_row(fb: &mut FnBuilder<'_>, r: usize, row: &RowFn, support: &[usize], e
     }
     let h = fb.symbol(row.h);
     let acc = checks(fb, y, h, s, gate, &zeros);
-    let mut state = correct_state(fb, row, &u, acc.nu_over_s);
+    let (mut state, _) = correct_state(fb, row, &u, acc.nu_over_s);
     renormalize(fb, &row.renormalize, &mut state);
     store_state(fb, &state);
     let k: Vec<Operand> = u
