@@ -12,6 +12,8 @@
 //!   arrive late, fused at their own time), and [`compass::heading_error`]: a
 //!   magnetometer sample as the yaw error it measures (heading-only fusion, `compass =
 //!   …;` in a spec);
+//! - [`safeguard`]: covariance safeguards (a block reset, variances reset after a long
+//!   prediction, floors and ceilings), each keeping P positive semi-definite;
 //! - [`Filter`]: the object-safe view of any filter — a generated module or the
 //!   interpreter — by names and indices;
 //! - [`include_filter!`]: a module a build script generated into `OUT_DIR` (`estc-build`),
@@ -26,6 +28,7 @@ mod include;
 pub mod mask;
 pub mod math;
 pub mod outcome;
+pub mod safeguard;
 pub mod scalar;
 
 pub use filter::{Filter, Span};

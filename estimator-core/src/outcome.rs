@@ -28,16 +28,20 @@ pub enum Reject {
     Gate,
     /// The row is switched off in the filter's row mask (run-time dispatch only).
     Disabled,
+    /// The health check (`health = true;` in the measurement): the correction would make
+    /// a variance negative (`u_a²/s > P_aa`, PX4's `K H P > P` test).
+    NegativeVariance,
 }
 
 impl Reject {
     /// Every reason, in declaration order (statistics tables iterate over it).
-    pub const ALL: [Reject; 5] = [
+    pub const ALL: [Reject; 6] = [
         Reject::NonFiniteMeasurement,
         Reject::OutOfRange,
         Reject::NonPositiveVariance,
         Reject::Gate,
         Reject::Disabled,
+        Reject::NegativeVariance,
     ];
 
     /// A short lower-case label (`"gated"`), for statistics and logs.
@@ -48,6 +52,7 @@ impl Reject {
             Reject::NonPositiveVariance => "non-positive variance",
             Reject::Gate => "gated",
             Reject::Disabled => "disabled",
+            Reject::NegativeVariance => "negative variance",
         }
     }
 }

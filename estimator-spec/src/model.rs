@@ -375,6 +375,10 @@ pub struct Measurement {
     /// levelled with the current attitude, against the reference field `p`: see
     /// `estimator_core::compass`.
     pub compass: Option<Compass>,
+    /// `health = true;`: each row's correction is rejected
+    /// ([`Reject::NegativeVariance`](https://docs.rs/estimator-core)) when it would make a
+    /// variance negative, `u_a²/s > P_aa` for some state `a`, leaving state and P untouched.
+    pub health: bool,
     pub span: Span,
 }
 

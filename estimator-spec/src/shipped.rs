@@ -30,6 +30,7 @@ pub const SHIPPED: &[ShippedSpec] = shipped![
     "gyro_calibration",
     "localisation",
     "orientation",
+    "orientation_es",
     "tracking",
     "tracking_es",
     "tracking_split",

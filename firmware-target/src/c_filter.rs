@@ -80,6 +80,7 @@ fn result(code: i32, innovation: CInnovation) -> Result<Innovation, Reject> {
         2 => Err(Reject::OutOfRange),
         3 => Err(Reject::NonPositiveVariance),
         4 => Err(Reject::Gate),
+        6 => Err(Reject::NegativeVariance),
         _ => Err(Reject::Disabled),
     }
 }

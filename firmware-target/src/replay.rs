@@ -120,8 +120,8 @@ pub struct Report {
     pub gps_steps: u32,
     /// Rows fused.
     pub accepted: u32,
-    /// Rows rejected: non-finite measurement, non-positive variance, gate, disabled, out
-    /// of range.
+    /// Rows rejected: non-finite measurement, non-positive or negative variance (the health
+    /// check), gate, disabled, out of range.
     pub rejected: [u32; 5],
     /// Per function, in [`FUNCTIONS`] order.
     pub cost: [FnCost; 6],
@@ -150,6 +150,7 @@ impl Report {
                     Reject::Gate => 2,
                     Reject::Disabled => 3,
                     Reject::OutOfRange => 4,
+                    Reject::NegativeVariance => 1,
                 };
                 if let Some(n) = self.rejected.get_mut(i) {
                     *n += 1;

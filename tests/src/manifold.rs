@@ -17,6 +17,8 @@
 use estimator_spec::eval::EvalError;
 use estimator_spec::model::Estimator;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use std::ops::{Add, Mul, Sub};
+
 use num_dual::{Dual64, DualNum};
 
 use crate::jacobian::Linearization;
@@ -31,7 +33,10 @@ pub fn error_blocks(model: &Estimator) -> Vec<usize> {
         .collect()
 }
 
-fn qmul<T: DualNum<f64> + Copy>(a: [T; 4], b: [T; 4]) -> [T; 4] {
+fn qmul<T>(a: [T; 4], b: [T; 4]) -> [T; 4]
+where
+    T: Copy + Add<Output = T> + Sub<Output = T> + Mul<Output = T>,
+{
     [
         a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
         a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],

@@ -5,7 +5,9 @@
 //! 1. the measured value is not finite → [`Reject::NotFinite`];
 //! 2. the innovation variance `s = H P Hᵀ + r` is not finite or `≤ 0` (vector form: `S`
 //!    not finite or not positive definite) → [`Reject::BadInnovationVariance`];
-//! 3. with a gate γ, `ν² > γ·s` → [`Reject::Gated`].
+//! 3. with a gate γ, `ν² > γ·s` → [`Reject::Gated`];
+//! 4. with `health = true;`, a variance the correction would make negative →
+//!    [`Reject::NegativeVariance`].
 //!
 //! After an accepted update, the correction is applied (`x += δ`; for an error-state
 //! quaternion `q ← q ⊗ (1, δθ/2)` and P reset, [`crate::manifold`]) and blocks with
@@ -37,6 +39,8 @@ pub enum Reject {
     BadInnovationVariance,
     /// The innovation failed the gate: `ν² > γ·s`.
     Gated { nu: f64, s: f64 },
+    /// The health check (`health = true;`): `(P Hᵀ)_i² / s > P_ii` for some state i.
+    NegativeVariance,
     /// No such measurement or row, or arguments of the wrong size.
     Dimension(String),
     /// The measurement model could not be evaluated.
@@ -51,6 +55,7 @@ impl fmt::Display for Reject {
                 write!(f, "innovation variance not finite or not positive")
             }
             Reject::Gated { nu, s } => write!(f, "innovation {nu} gated (s = {s})"),
+            Reject::NegativeVariance => write!(f, "a variance would turn negative"),
             Reject::Dimension(what) => write!(f, "{what}"),
             Reject::Eval(e) => write!(f, "evaluation failed: {e}"),
         }
@@ -114,6 +119,10 @@ impl ReferenceEkf {
                 return Err(Reject::Gated { nu, s });
             }
         }
+        let health = self.model.measurements[meas].health;
+        if health && (0..ph.nrows()).any(|i| ph[i] * ph[i] / s > self.p[(i, i)]) {
+            return Err(Reject::NegativeVariance);
+        }
         let mut k = ph / s;
         if self.inhibit.iter().any(|&f| f) {
             // Frozen states get no gain; Joseph form keeps P that of the filter actually run.
@@ -124,7 +133,7 @@ impl ReferenceEkf {
             }
             let a = DMatrix::identity(self.x.len(), self.x.len()) - &k * &h;
             self.p = &a * &self.p * a.transpose() + &k * k.transpose() * r;
-            self.apply_correction(&(&k * nu));
+            self.apply_correction(&DVector::from_column_slice((&k * nu).as_slice()));
             self.renormalize();
             return Ok(Innovation { nu, s });
         }
@@ -135,7 +144,7 @@ impl ReferenceEkf {
             }
             UpdateForm::Plain => &self.p - &k * (&h * &self.p),
         };
-        self.apply_correction(&(&k * nu));
+        self.apply_correction(&DVector::from_column_slice((&k * nu).as_slice()));
         self.renormalize();
         Ok(Innovation { nu, s })
     }

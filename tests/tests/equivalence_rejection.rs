@@ -164,3 +164,68 @@ macro_rules! rejection_tests {
 }
 
 generated::for_each_filter!(rejection_tests);
+
+/// The health check (`health = true;`): a row whose correction would make a variance
+/// negative. The case's P is made indefinite in one 2×2 block — state `a` fully
+/// correlated with the measured state `c` (`P_ac = √(P_aa P_cc)`) and then `P_aa` divided
+/// by 10⁶ — so that `u_a²/s ≈ P_aa,before · H²P_cc/(H²P_cc + r)` is far above the new
+/// `P_aa`: both sides reject it as [`Reject::NegativeVariance`] and leave x and P as they
+/// were (bit for bit).
+fn health_rejects<F: Filter + Clone>(name: &str, fresh: &F, row_name: &str, a: &str, c: &str) {
+    let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
+    let k = fresh.row_index(row_name).expect("row");
+    let (ia, ic) = (fresh.state_index(a).expect("a"), fresh.state_index(c).expect("c"));
+    for seed in 0..CASES {
+        let mut case = EquivCase::new(&model, &pattern, 7_000_000 + seed);
+        let pac = (case.p[(ia, ia)] * case.p[(ic, ic)]).sqrt();
+        case.p[(ia, ic)] = pac;
+        case.p[(ic, ia)] = pac;
+        case.p[(ia, ia)] *= 1e-6;
+        let case = case.rounded::<F::Scalar>();
+        let mut reference = case.reference(&model);
+        let mut gen = case
+            .load(fresh, &model, &pattern)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let row = rows[k];
+        let h = reference
+            .linearize_measurement(row.meas)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .value[row.row];
+        let what = format!("{name} {} {row_name} seed {seed}: health", precision(fresh));
+        let attempt = Attempt {
+            what: &what,
+            row: k,
+            y: round::<F::Scalar>(h),
+            r: case.r[row.meas][row.row],
+            gate: case.gate[row.meas],
+            expect: Reject::NegativeVariance,
+        };
+        check_rejects(&mut reference, &mut gen, row, &case.inputs, &attempt);
+    }
+}
+
+/// `(spec, row, indefinite state a, measured state c)` for the specs with `health = true;`.
+macro_rules! health_tests {
+    ($($name:ident: $row:literal, $a:literal, $c:literal;)*) => {$(
+        mod $name {
+            use super::*;
+            use generated::{f32::$name::Filter as F32, f64::$name::Filter as F64};
+            #[test]
+            fn health_check_rejects_f64() {
+                health_rejects(stringify!($name), &F64::new(), $row, $a, $c);
+            }
+            #[test]
+            fn health_check_rejects_f32() {
+                health_rejects(stringify!($name), &F32::new(), $row, $a, $c);
+            }
+        }
+    )*};
+}
+
+mod health {
+    use super::*;
+    health_tests! {
+        tracking_es: "gps_pos_x", "v_0", "r_0";
+        orientation_es: "gyro_x", "q_1", "w_0";
+    }
+}

@@ -14,8 +14,8 @@ use super::state::accept_key;
 use super::types::{Local, Scope};
 use super::values::{constant, exact, per_element, positive, positive_scalar};
 
-const MEASUREMENT_KEYS: [&str; 7] = [
-    "model", "variance", "gate", "bound", "rows", "delay", "compass",
+const MEASUREMENT_KEYS: [&str; 8] = [
+    "model", "variance", "gate", "bound", "rows", "delay", "compass", "health",
 ];
 
 /// The `let`s of one block, as they are defined.
@@ -230,6 +230,7 @@ pub fn measurement(
     let mut seen: HashMap<String, Span> = HashMap::new();
     let (mut model, mut variance, mut gate, mut rows) = (None, None, None, None);
     let (mut bound, mut delay, mut compass) = (None, None, None);
+    let mut health = false;
     let mut ok = ty.is_some();
     for stmt in &body.stmts {
         let (key, sub, value) = match stmt {
@@ -261,6 +262,7 @@ pub fn measurement(
             "gate" => positive_scalar(value, "the gate", names, diags).map(|g| gate = Some(g)),
             "bound" => positive_scalar(value, "the bound", names, diags).map(|b| bound = Some(b)),
             "delay" => delay_seconds(value, names, diags).map(|d| delay = Some(d)),
+            "health" => super::state::boolean(value, diags).map(|h| health = h),
             "compass" => {
                 compass_reference(value, names, diags).map(|c| compass = Some((c, value.span)))
             }
@@ -332,6 +334,7 @@ pub fn measurement(
         bound,
         delay: delay.unwrap_or(0.0),
         compass,
+        health,
         span: name.span,
     })
 }

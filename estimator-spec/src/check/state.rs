@@ -113,7 +113,7 @@ fn per_element_positive(
     positive(&v, what, value.span, diags).then_some(v)
 }
 
-fn boolean(value: &ast::Expr, diags: &mut Vec<Diagnostic>) -> Option<bool> {
+pub(super) fn boolean(value: &ast::Expr, diags: &mut Vec<Diagnostic>) -> Option<bool> {
     match &value.kind {
         ExprKind::Name(n) if n.text == "true" => Some(true),
         ExprKind::Name(n) if n.text == "false" => Some(false),

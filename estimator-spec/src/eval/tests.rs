@@ -414,6 +414,7 @@ fn measurement_value_and_errors() {
         bound: None,
         delay: 0.0,
         compass: None,
+        health: false,
         span: Span::default(),
     };
     m.measurements = vec![

@@ -141,6 +141,8 @@ pub struct RowStats {
     pub out_of_range: u64,
     pub non_finite: u64,
     pub non_positive_variance: u64,
+    /// Rejected by the health check (a variance would turn negative).
+    pub negative_variance: u64,
     pub gated: u64,
     /// Accepted outside the gate while it was reopened after a lock-out
     /// ([`crate::lockout`]; also counted in `accepted`).
@@ -174,6 +176,7 @@ impl RowStats {
             Err(Reject::NonFiniteMeasurement) => self.non_finite += 1,
             Err(Reject::OutOfRange) => self.out_of_range += 1,
             Err(Reject::NonPositiveVariance) => self.non_positive_variance += 1,
+            Err(Reject::NegativeVariance) => self.negative_variance += 1,
         }
     }
 }
@@ -224,7 +227,7 @@ impl fmt::Display for RunResult {
                 r.gated,
                 r.reopened,
                 r.out_of_range,
-                r.non_finite + r.non_positive_variance,
+                r.non_finite + r.non_positive_variance + r.negative_variance,
                 r.missing,
                 r.disabled,
                 r.not_due,

@@ -38,7 +38,10 @@ impl CovPattern {
             slot[i][j] = Some(k);
             slot[j][i] = Some(k);
         }
-        if let Some(i) = (0..n).find(|&i| slot[i][i].is_none()) {
+        // A state without a variance must have no covariance at all (an error-state
+        // quaternion's `q_0`).
+        let partial = |i: usize| slot[i][i].is_none() && slot[i].iter().any(Option::is_some);
+        if let Some(i) = (0..n).find(|&i| partial(i)) {
             return Err(format!("the variance of state {i} is not stored"));
         }
         Ok(CovPattern {
@@ -80,6 +83,11 @@ impl CovPattern {
             .into_iter()
             .unzip();
         Self::new(n, &row, &col)
+    }
+
+    /// The states with no covariance at all (an error-state quaternion's `q_0`).
+    pub fn absent(&self) -> Vec<usize> {
+        (0..self.n).filter(|&i| self.slot(i, i).is_none()).collect()
     }
 
     pub fn slot(&self, i: usize, j: usize) -> Option<usize> {
@@ -215,8 +223,13 @@ impl EquivCase {
         // that the stored upper triangle is the whole matrix.
         let sym = (&case.p + case.p.transpose()) * 0.5;
         let mut p = pattern.mask(&sym);
-        let diag = DMatrix::from_diagonal(&case.p.diagonal());
-        while p.clone().cholesky().is_none() {
+        let diag = pattern.mask(&DMatrix::from_diagonal(&case.p.diagonal()));
+        // Rows with no covariance stay zero: SPD on the others.
+        let mut absent = DMatrix::zeros(p.nrows(), p.ncols());
+        for i in pattern.absent() {
+            absent[(i, i)] = 1.0;
+        }
+        while (&p + &absent).cholesky().is_none() {
             p += &diag * 0.5;
         }
         let dt = model.period.default * log_uniform(&mut rng, 0.5, 2.0);

@@ -206,6 +206,7 @@ pub fn reject_of_reference(r: &crate::Reject) -> Option<Reject> {
         crate::Reject::NotFinite => Some(Reject::NonFiniteMeasurement),
         crate::Reject::BadInnovationVariance => Some(Reject::NonPositiveVariance),
         crate::Reject::Gated { .. } => Some(Reject::Gate),
+        crate::Reject::NegativeVariance => Some(Reject::NegativeVariance),
         crate::Reject::Dimension(_) | crate::Reject::Eval(_) => None,
     }
 }

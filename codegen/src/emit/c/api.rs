@@ -671,8 +671,8 @@ impl<'a> Api<'a> {
 }
 
 /// The reject reasons after `accepted`, in `estimator_core::Reject` declaration order
-/// (codes 1 to 5), with what each means.
-const REJECTS: [(Reject, &str); 5] = [
+/// (codes 1 to 6), with what each means.
+const REJECTS: [(Reject, &str); 6] = [
     (
         Reject::NonFiniteMeasurement,
         "The measurement is NaN or infinite.",
@@ -692,6 +692,10 @@ const REJECTS: [(Reject, &str); 5] = [
     (
         Reject::Disabled,
         "The row is switched off in the filter's row mask.",
+    ),
+    (
+        Reject::NegativeVariance,
+        "The health check: the correction would make a variance negative.",
     ),
 ];
 

@@ -226,6 +226,7 @@ impl CNames {
             Reject::NonPositiveVariance => "non_positive_variance",
             Reject::Gate => "gate",
             Reject::Disabled => "disabled",
+            Reject::NegativeVariance => "negative_variance",
         };
         self.constant(&format!("reject_{what}"))
     }

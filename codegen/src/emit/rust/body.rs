@@ -633,6 +633,7 @@ fn reject_name(r: Reject) -> &'static str {
         Reject::NonPositiveVariance => "NonPositiveVariance",
         Reject::Gate => "Gate",
         Reject::Disabled => "Disabled",
+        Reject::NegativeVariance => "NegativeVariance",
     }
 }
 

@@ -84,7 +84,31 @@ fn gain(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) -> (Accepted, Vec<Oper
     let s = fb.symbol(row.s);
     let acc = checks(fb, y, h, s, gate, &[]);
     let u: Vec<Operand> = row.u.iter().map(|&(_, sym)| fb.symbol(sym)).collect();
+    if fb.lf.spec.measurements[row.measurement].health {
+        health(fb, row, &u, acc.inv_s);
+    }
     (acc, u)
+}
+
+/// The health check: exits with [`Reject::NegativeVariance`] when `u_a²·(1/s) > P_aa` for
+/// some state `a` of the row's `u` (the correction would make that variance negative).
+fn health(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
+    for (&ua, &(a, _)) in u.iter().zip(&row.u) {
+        let Some(slot) = fb.lf.covariance.slot(a, a) else {
+            continue;
+        };
+        let Some(p) = fb.lf.model.graph.symbol_id(fb.lf.cov_symbols[slot]) else {
+            continue;
+        };
+        let paa = fb.symbol(p);
+        let sq = fb.binary(LocalName::Indexed("uu", a), BinOp::Mul, ua, ua, Cost::Check);
+        let drop = fb.binary(LocalName::Indexed("drop", a), BinOp::Mul, sq, inv_s, Cost::Check);
+        fb.guard(
+            Cond::Greater(drop, paa),
+            Exit::Reject(Reject::NegativeVariance),
+            Vec::new(),
+        );
+    }
 }
 
 fn accept(acc: &Accepted) -> Stmt {
