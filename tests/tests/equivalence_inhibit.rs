@@ -80,8 +80,18 @@ fn check_inhibited_rows<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance
                     None => assert_eq!(x1[i], x0[i], "{what}: frozen x[{i}] moved"),
                 }
             }
+            // An error-state quaternion whose δθ is partly frozen: the reset `G P Gᵀ` turns
+            // the error's axes by the free components' correction, which moves the frozen
+            // entries of its rows (as in the reference, checked above); held only where
+            // neither index is such a δθ.
+            let turned = |i: usize| {
+                model.states.iter().any(|b| {
+                    let theta = b.offset + 1..b.offset + 4;
+                    b.error_state && theta.contains(&i) && theta.clone().any(|j| !frozen.contains(&j))
+                })
+            };
             for (slot, (&a, &b)) in pattern.row.iter().zip(&pattern.col).enumerate() {
-                if frozen.contains(&a) && frozen.contains(&b) {
+                if frozen.contains(&a) && frozen.contains(&b) && !turned(a) && !turned(b) {
                     assert_eq!(p1[slot], p0[slot], "{what}: frozen block P[{a},{b}] moved");
                 }
             }
