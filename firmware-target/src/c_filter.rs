@@ -69,20 +69,22 @@ pub fn c_size() -> u32 {
     unsafe { tracking_sizeof_filter() }
 }
 
-/// A C reject code (`tracking_reject`) as the Rust result.
+/// A C reject code (`tracking_reject`) as the Rust result: codes 1 to 6 are
+/// `Reject::ALL` in order (looked up in that table, not matched: a six-way match compiles
+/// to a jump table, an indirect branch the stack analysis cannot follow); any other code
+/// reads as `Disabled`.
 fn result(code: i32, innovation: CInnovation) -> Result<Innovation, Reject> {
-    match code {
-        0 => Ok(Innovation {
+    if code == 0 {
+        return Ok(Innovation {
             nu: innovation.nu,
             s: innovation.s,
-        }),
-        1 => Err(Reject::NonFiniteMeasurement),
-        2 => Err(Reject::OutOfRange),
-        3 => Err(Reject::NonPositiveVariance),
-        4 => Err(Reject::Gate),
-        6 => Err(Reject::NegativeVariance),
-        _ => Err(Reject::Disabled),
+        });
     }
+    let reason = usize::try_from(code.wrapping_sub(1))
+        .ok()
+        .and_then(|k| Reject::ALL.get(k).copied())
+        .unwrap_or(Reject::Disabled);
+    Err(reason)
 }
 
 /// The results of one three-row vector update of the C filter.
