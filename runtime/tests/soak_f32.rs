@@ -292,20 +292,21 @@ fn stored_covariance(f: &dyn estimator_core::Filter<Scalar = f64>) -> nalgebra::
 /// tracking filter: with the limit, every 10 s the states whose variance outgrew the
 /// initial one are reset to it, so P stays positive definite and below the initial
 /// variances for the whole gap, and after it the filter re-converges (attitude within
-/// 2°, twice the filter's own σ of about 1°, 60 s after the gap; the converged error on
-/// this profile is about 0.5°). Without the limit the same gap leaves P far from it:
-/// variances above 1e9 (`r`: the acceleration's random walk integrated twice).
+/// 2°, twice the filter's own σ of about 1°, 60 s after the gap). Without the limit the
+/// same gap leaves variances of 1.8e6 (measured: `r`, the acceleration's random walk
+/// integrated twice), four orders of magnitude above the largest initial one (100): the
+/// bound 1e5 says the gap did grow P, which the limit then kept at its initial scale.
 #[test]
 fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
     use estimator_core::safeguard::PredictionLimit;
-    use estimator_core::Filter as _;
+    use estimator_core::Filter;
     use generated::f64::tracking_es as es;
     let gap = (60.0, 1060.0);
     let sim = simulate(&[Motion::Rest { duration: 1120.0 }], &Sensors::default(), 5)
         .expect("simulates");
     let initial: Vec<f64> = {
         let f = es::Filter::new();
-        (0..f.state.x.len()).map(|i| f.covariance_entry(i, i)).collect()
+        (0..f.state.x.len()).map(|i| Filter::covariance_entry(&f, i, i)).collect()
     };
     let mut f = es::Filter::new();
     let mut unlimited = es::Filter::new();
@@ -327,19 +328,29 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
         if sample.t > gap.0 && sample.t < gap.1 {
             continue;
         }
-        let m = f.measurement_index(name).expect("measurement");
+        let m = Filter::measurement_index(&f, name).expect("measurement");
         let mut out = [Ok(estimator_core::Innovation { nu: 0.0, s: 0.0 }); 3];
-        f.update_measurement(m, &sample.v, &[], &mut out);
+        Filter::update_measurement(&mut f, m, &sample.v, &[], &mut out);
         let mut ignored = out;
-        unlimited.update_measurement(m, &sample.v, &[], &mut ignored);
+        Filter::update_measurement(&mut unlimited, m, &sample.v, &[], &mut ignored);
         limit.fused(out.iter().any(Result::is_ok));
     }
     let worst_unlimited = (0..initial.len())
-        .map(|i| unlimited.covariance_entry(i, i))
+        .map(|i| Filter::covariance_entry(&unlimited, i, i))
         .fold(0.0f64, f64::max);
     eprintln!("{resets} states reset during the gap; without the limit the largest variance is {worst_unlimited:.1e}");
     assert!(resets > 0, "no reset during a 1,000 s gap");
-    assert!(worst_unlimited > 1e9, "the unlimited filter's P: {worst_unlimited:e}");
+    assert!(worst_unlimited > 1e5, "the unlimited filter's P: {worst_unlimited:e}");
+    let rc = sim.truth.columns.iter().position(|c| c == "r_0").expect("r_0");
+    let pos_err = (0..3)
+        .map(|i| (f.state.x[i] - sim.truth.rows.last().expect("truth")[rc + i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    // The position drifted by kilometres during the gap (a constant acceleration estimate
+    // integrated twice): the GPS rows stay gated after it, and it is the run loop's
+    // lock-out (`runtime/src/lockout.rs`) that reopens them; the attitude re-converges
+    // from the IMU and magnetometer alone.
+    eprintln!("position error 60 s after the gap (GPS gated): {pos_err:.0} m");
     let truth = sim.truth.rows.last().expect("truth");
     let qc = sim.truth.columns.iter().position(|c| c == "q_0").expect("q_0");
     let q = es::idx::Q;
