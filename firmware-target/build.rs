@@ -14,6 +14,12 @@ fn main() {
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
     println!("cargo::rustc-check-cfg=cfg(c_filter)");
+    println!("cargo::rustc-check-cfg=cfg(error_state)");
+    // Feature `error-state`: the error-state twin `tracking_es` (issue 16) in place of
+    // `tracking`, for its figures (`replay.rs` reads the cfg, shared with the host tests).
+    if env::var_os("CARGO_FEATURE_ERROR_STATE").is_some() {
+        println!("cargo:rustc-cfg=error_state");
+    }
     #[cfg(feature = "c-filter")]
     c_filter::build(&out);
 }

@@ -34,9 +34,12 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 #[cfg(feature = "c-filter")]
 use c_filter::Filter;
+#[cfg(not(feature = "error-state"))]
 use generated::f32::tracking::{Covariance, N_STATES};
-#[cfg(not(feature = "c-filter"))]
+#[cfg(all(not(feature = "c-filter"), not(feature = "error-state")))]
 use generated::f32::tracking::Filter;
+#[cfg(feature = "error-state")]
+use generated::f32::tracking_es::{Covariance, Filter, N_STATES};
 
 use replay::Clock;
 

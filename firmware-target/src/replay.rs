@@ -20,8 +20,10 @@ use core::hint::black_box;
 
 #[cfg(c_filter)]
 use crate::c_filter::{Filter, Innovation, Inputs, Reject};
-#[cfg(not(c_filter))]
+#[cfg(all(not(c_filter), not(error_state)))]
 use generated::f32::tracking::{Filter, Innovation, Inputs, Reject};
+#[cfg(all(not(c_filter), error_state))]
+use generated::f32::tracking_es::{Filter, Innovation, Inputs, Reject};
 
 use crate::log::{Sample, TE};
 
