@@ -17,6 +17,9 @@
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
 
+#[macro_use]
+mod out;
+
 mod gen_c;
 mod new;
 mod runtime_cmds;
@@ -372,7 +375,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
     match cli.command {
         Command::Check { file } => {
             let spec = load(&file)?;
-            println!(
+            say!(
                 "{}: ok — estimator `{}`, {} states, {} measurement rows",
                 file.display(),
                 spec.name,
@@ -382,7 +385,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
         }
         Command::Jacobian { file } => {
             let spec = load(&file)?;
-            print!("{}", codegen::report::jacobian_text(&spec));
+            put!("{}", codegen::report::jacobian_text(&spec));
         }
         Command::Gen {
             file,
@@ -411,7 +414,7 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             match output {
                 Some(path) if check => check_output(&path, &text)?,
                 Some(path) => write_output(&path, &file, &text)?,
-                None => print!("{text}"),
+                None => put!("{text}"),
             }
         }
         Command::Ops {
@@ -423,9 +426,9 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             let spec = load(&file)?;
             let lowered = lower(&spec, fix, predict)?;
             let ir = program::build(&lowered, RankOneStyle::DEFAULT);
-            print!("{}", codegen::report::ops_text(&lowered, &ir));
+            put!("{}", codegen::report::ops_text(&lowered, &ir));
             if steps {
-                print!("{}", codegen::report::steps_text(&lowered, &ir));
+                put!("{}", codegen::report::steps_text(&lowered, &ir));
             }
         }
         Command::Simulate {
@@ -509,14 +512,14 @@ fn new_cmd(dir: &Path, firmware: bool, repo: Option<&Path>) -> Result<(), ExitCo
         new::Kind::Host => ("host program", "cargo run"),
         new::Kind::Firmware => ("Cortex-M4F firmware", "cargo run --release"),
     };
-    println!(
+    say!(
         "Created `{}` ({what}) in {}: filter `{}` in filters/{}.est.",
         names.crate_name,
         dir.display(),
         names.filter,
         names.filter
     );
-    println!("Next: cd {} && {run}", dir.display());
+    say!("Next: cd {} && {run}", dir.display());
     Ok(())
 }
 

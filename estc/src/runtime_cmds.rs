@@ -62,7 +62,7 @@ pub fn simulate_cmd(
     write_log(&log, &sim.log).map_err(fail)?;
     write_table(&truth, &sim.truth).map_err(fail)?;
     let secs = sim.truth.t.last().copied().unwrap_or(0.0);
-    println!(
+    say!(
         "{}: {} samples over {secs:.1} s ({}); {}: {} ticks",
         log.display(),
         sim.log.samples.len(),
@@ -231,22 +231,25 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
     }
     let s = &o.score;
     let secs = o.sim.truth.t.last().copied().unwrap_or(0.0);
-    println!(
+    say!(
         "{} (seed {seed}): {secs:.0} s simulated, {} IMU ticks",
-        scenario.name, o.result.ticks
+        scenario.name,
+        o.result.ticks
     );
-    print!("{}", o.result);
-    println!(
+    put!("{}", o.result);
+    say!(
         "attitude error after {:.0} s: RMS {:.3}°, max {:.3}°",
-        scenario.score_from, s.attitude_rms_deg, s.attitude_max_deg
+        scenario.score_from,
+        s.attitude_rms_deg,
+        s.attitude_max_deg
     );
-    println!(
+    say!(
         "gyro bias error at the end [°/s]: {:+.4} {:+.4} {:+.4}",
         s.bias_error[0].to_degrees(),
         s.bias_error[1].to_degrees(),
         s.bias_error[2].to_degrees()
     );
-    println!(
+    say!(
         "rate error RMS [°/s]: {:.3} {:.3} {:.3}",
         s.rate_rms[0].to_degrees(),
         s.rate_rms[1].to_degrees(),
@@ -266,7 +269,7 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
     )
     .map_err(fail)?;
     figures.push("view.html".into());
-    println!(
+    say!(
         "files in {}: log.csv, truth.csv, estimate.csv, {} ({:.2} s)",
         out.display(),
         figures.join(", "),
@@ -284,7 +287,7 @@ fn vec3(v: &[f64], digits: usize) -> String {
 /// The coverage line of a sphere fit, and a warning on stderr when it is too small.
 fn coverage(spread: f64) {
     use estimator_runtime::calib::MIN_SPREAD;
-    println!(
+    say!(
         "direction spread: {} (readings all round the sphere: 0.577, a hemisphere: 0.289)",
         sig(spread, 3)
     );
@@ -312,23 +315,23 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
     if name == "mag" {
         let f =
             fit_mag(&r).map_err(|e| fail(format!("{}: `mag` sphere fit: {e}", log.display())))?;
-        println!("magnetometer sphere fit of {} readings:", f.samples);
-        println!(
+        say!("magnetometer sphere fit of {} readings:", f.samples);
+        say!(
             "centre (bias): {} ± {}",
             vec3(&f.centre, 6),
             vec3(&f.centre_se, 2)
         );
-        println!(
+        say!(
             "radius (field norm): {} ± {}",
             sig(f.radius, 6),
             sig(f.radius_se, 2)
         );
-        println!("residual RMS: {}", sig(f.rms, 3));
+        say!("residual RMS: {}", sig(f.rms, 3));
         coverage(f.spread);
         // The dip needs the accelerometer too; report it when the log has both.
         if let Ok(acc) = fit_accel(&readings(&data, "accel"), g0) {
             if let Ok((dip, n)) = dip_angle(&data, &acc, f.centre, 0.02) {
-                println!(
+                say!(
                     "dip angle: {:.3}° below the horizon ({:.3}° from the vertical; {n} pairs)",
                     dip.to_degrees(),
                     90.0 - dip.to_degrees()
@@ -338,17 +341,17 @@ pub fn calibrate_cmd(sensor: &str, log: &Path, g0: f64) -> Result<(), ExitCode> 
     } else {
         let f = fit_accel(&r, g0)
             .map_err(|e| fail(format!("{}: `accel` sphere fit: {e}", log.display())))?;
-        println!(
+        say!(
             "accelerometer sphere fit of {} readings (g0 = {g0}):",
             f.samples
         );
-        println!("gains K: {} ± {}", vec3(&f.gain, 6), vec3(&f.gain_se, 2));
-        println!("bias beta: {} ± {}", vec3(&f.bias, 6), vec3(&f.bias_se, 2));
-        println!("residual RMS: {} m/s²", sig(f.rms, 3));
+        say!("gains K: {} ± {}", vec3(&f.gain, 6), vec3(&f.gain_se, 2));
+        say!("bias beta: {} ± {}", vec3(&f.bias, 6), vec3(&f.bias_se, 2));
+        say!("residual RMS: {} m/s²", sig(f.rms, 3));
         coverage(f.spread);
-        println!("# run.toml for the tracking filters:\n[params]");
-        println!("S_a = {}", vec3(&f.s_a(), 6));
-        println!("beta_a = {}", vec3(&f.bias, 6));
+        say!("# run.toml for the tracking filters:\n[params]");
+        say!("S_a = {}", vec3(&f.s_a(), 6));
+        say!("beta_a = {}", vec3(&f.bias, 6));
     }
     Ok(())
 }
@@ -364,7 +367,7 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
     }
     let truth = truth.map(read_table).transpose().map_err(fail)?;
     for f in plot_run(&est, truth.as_ref(), out).map_err(fail)? {
-        println!("{}", f.display());
+        say!("{}", f.display());
     }
     Ok(())
 }
@@ -372,7 +375,7 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
 /// `estc view EST [--truth TRUTH] -o view.html`: the attitude replay page.
 pub fn view_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
     let summary = estimator_runtime::view::write_view(estimate, truth, out).map_err(fail)?;
-    println!("{}: {summary}", out.display());
+    say!("{}: {summary}", out.display());
     Ok(())
 }
 
@@ -390,7 +393,7 @@ pub fn experiments_cmd(out: &Path, spec: Option<&Path>) -> Result<(), ExitCode> 
     let md = estimator_runtime::experiments::report(out, user.as_ref()).map_err(fail)?;
     let file = out.join("report.md");
     write_bytes(&file, md.as_bytes()).map_err(fail)?;
-    println!(
+    say!(
         "{} ({:.1} s)",
         file.display(),
         started.elapsed().as_secs_f64()
@@ -404,30 +407,30 @@ pub fn import_ulog_cmd(file: &Path, out: &Path, partial: bool) -> Result<(), Exi
     let started = Instant::now();
     let imported = ulog::import(file, partial).map_err(fail)?;
     let written = ulog::write(&imported, out, file).map_err(fail)?;
-    print!("{}: {}", file.display(), imported.summary);
+    put!("{}: {}", file.display(), imported.summary);
     match &imported.field {
-        Some(f) => print!("{f}"),
-        None => println!("no field direction (no magnetometer): keep the spec's m_ned"),
+        Some(f) => put!("{f}"),
+        None => say!("no field direction (no magnetometer): keep the spec's m_ned"),
     }
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-    println!(
+    say!(
         "wrote {} ({:.2} s)",
         names.join(", "),
         started.elapsed().as_secs_f64()
     );
     let d = out.display();
-    println!(
+    say!(
         "next: estc run estimator-spec/specs/tracking.est --log {d}/log.csv --config \
          {d}/run.toml -o {d}/est.csv"
     );
     if imported.summary.origin.is_none() {
-        println!(
+        say!(
             "  or, without GPS, the AHRS: estc run estimator-spec/specs/ahrs.est --log \
              {d}/log.csv --config {d}/ahrs.toml -o {d}/est.csv"
         );
     }
     if imported.reference.is_some() {
-        println!("      estc compare {d}/est.csv {d}/reference.csv --plot {d}/compare.png");
+        say!("      estc compare {d}/est.csv {d}/reference.csv --plot {d}/compare.png");
     }
     Ok(())
 }
@@ -452,10 +455,10 @@ pub fn compare_cmd(
     let est = read_table(estimate).map_err(fail)?;
     let reference_table = read_table(reference).map_err(fail)?;
     let c = compare(&est, &reference_table, &window).map_err(fail)?;
-    print!("{c}");
+    put!("{c}");
     if let Some(p) = plot {
         plot_errors(&c, p).map_err(fail)?;
-        println!("{}", p.display());
+        say!("{}", p.display());
     }
     Ok(())
 }

@@ -638,3 +638,36 @@ fn every_bad_input_gets_its_status_and_message_and_nothing_is_corrupted() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Standard output that cannot be written: a reader that has gone (`estc gen … | head -1`)
+/// stops `estc` quietly with a shell's SIGPIPE status, 141; a full device is an error with
+/// status 1. Neither panics.
+#[test]
+fn an_unwritable_stdout_stops_estc_without_a_panic() {
+    use std::process::Stdio;
+    let estc = || {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_estc"));
+        c.arg("gen").arg(spec()).stderr(Stdio::piped());
+        c
+    };
+    let mut closed = estc().stdout(Stdio::piped()).spawn().expect("estc runs");
+    drop(closed.stdout.take());
+    let closed = closed.wait_with_output().expect("estc ends");
+    let full = std::fs::File::create("/dev/full").map(|f| estc().stdout(f).output());
+    let mut cases = vec![(closed, 141, "")];
+    if let Ok(full) = full {
+        cases.push((
+            full.expect("estc runs"),
+            1,
+            "cannot write to standard output",
+        ));
+    }
+    for (out, status, message) in cases {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(status), "{stderr}");
+        assert!(
+            stderr.contains(message) && !stderr.contains("panicked"),
+            "{stderr}"
+        );
+    }
+}
