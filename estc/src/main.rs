@@ -176,7 +176,8 @@ enum Command {
         #[arg(long)]
         log: PathBuf,
         /// TOML overrides: params, init, init_var, disable, inhibit, gate, bound, schedule,
-        /// delay, feed, tick, timing, max_gap, imu, imu_period, imu_sensors
+        /// delay, feed, align (the initial attitude from the first samples), tick, timing,
+        /// max_gap, imu, imu_period, imu_sensors
         /// (checked; errors as file:line:column: key).
         #[arg(long)]
         config: Option<PathBuf>,

@@ -243,14 +243,15 @@ fn the_real_bench_log_imported_and_run_agrees_with_its_onboard_estimate() {
     assert!(cfg.contains(line) && cfg.contains("q_a = 0.0"), "{cfg}");
     // The targets, met with the import's run.toml (m_ned found at rest through
     // the onboard attitude; no GPS, so the acceleration pinned) and the 248 Hz IMU's
-    // variances scaled to the spec's 25 Hz (`imu = "scale"`): measured 0.13° RMS after
-    // 20 s (yaw 0.13°, roll and pitch 0.03°) and 0.93° during the handled motion
+    // variances scaled to the spec's 25 Hz (`imu = "scale"`), the attitude aligned from
+    // the first 0.5 s (`[align]`): measured 0.13° RMS after 20 s (yaw 0.13°, roll and
+    // pitch 0.03°) and 0.87° during the handled motion
     // (2–8 s), against PX4's attitude_estimator_q in `vehicle_attitude`.
     let (after, _) = errors(&est, &d, 20.0, None);
     let (moving, _) = errors(&est, &d, 2.0, Some(8.0));
     assert!(after < 1.0, "{after}° RMS after 20 s");
     assert!(moving < 3.0, "{moving}° RMS during 2–8 s");
-    // The AHRS spec with the import's ahrs.toml (m_ned alone): measured 0.14° and 0.93°.
+    // The AHRS spec with the import's ahrs.toml (m_ned alone): measured 0.14° and 0.92°.
     let ahrs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../estimator-spec/specs/ahrs.est");
     let ahrs_est = d.join("ahrs.csv");
     let o = estc(&[

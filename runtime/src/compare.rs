@@ -17,7 +17,7 @@ use std::path::Path;
 use plotters::style::{BLACK, BLUE, GREEN, RED};
 
 use crate::log::Table;
-use crate::math::{conj, normalize4, quat_mul, Quat, V3};
+use crate::math::{conj, euler_deg, normalize4, quat_mul, Quat, V3};
 use crate::plot::{write_panels, Panel};
 
 /// The longest span between two reference samples that is interpolated over [s].
@@ -135,12 +135,10 @@ pub fn attitude_error(estimate: Quat, reference: Quat) -> [f64; 4] {
     if d[0] < 0.0 {
         d = d.map(|v| -v);
     }
+    let [roll, pitch, yaw] = euler_deg(d);
     let [w, x, y, z] = d;
-    let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
-    let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
-    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
     let angle = 2.0 * (x * x + y * y + z * z).sqrt().atan2(w);
-    [roll, pitch, yaw, angle].map(f64::to_degrees)
+    [roll, pitch, yaw, angle.to_degrees()]
 }
 
 /// The columns `<block>_0..<block>_{n-1}` of `t`.

@@ -13,6 +13,7 @@ use std::ops::Range as Span;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
+use crate::align::Align;
 use crate::filter::{select_rows, select_states, DynFilter, Range};
 use crate::imu::ImuMode;
 use crate::lockout::DEFAULT_GATE_TIMEOUT;
@@ -171,6 +172,9 @@ pub struct RunConfig {
     /// Per measurement: the log sensor that feeds it (default: the sensor of its name).
     #[serde(default)]
     pub feed: BTreeMap<String, String>,
+    /// Coarse alignment of the attitude from the log's first samples ([`crate::align`]).
+    #[serde(default)]
+    pub align: Option<Align>,
     /// Where each key was in the TOML text (empty for a config built in code).
     #[serde(skip)]
     positions: Positions,
@@ -215,6 +219,8 @@ pub struct Plan {
     pub imu: Option<Imu>,
     /// Per measurement: the log sensor feeding it (`None`: the sensor of its name).
     pub feed: Vec<Option<String>>,
+    /// The initial attitude from the log's first samples (`None`: the spec's).
+    pub align: Option<Align>,
 }
 
 impl Plan {
@@ -230,6 +236,7 @@ impl Plan {
         let of = |name: &str| info.measurement(name);
         Plan {
             feed: vec![None; meas.len()],
+            align: None,
             delays: meas
                 .iter()
                 .map(|m| of(&m.name).map_or(0.0, |i| i.delay))
@@ -608,6 +615,11 @@ impl RunConfig {
         self.apply_imu(f, &mut plan)?;
         self.apply_delays(f, &mut plan)?;
         self.apply_feed(f, &mut plan)?;
+        if let Some(a) = &self.align {
+            a.check(f)
+                .map_err(|(key, reason)| self.error(format!("align.{key}"), reason))?;
+            plan.align = Some(a.clone());
+        }
         Ok(plan)
     }
 

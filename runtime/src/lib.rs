@@ -10,6 +10,7 @@
 //! ([`compare`]). Every output is written whole or not at all ([`atomic`]); input echoed
 //! in messages is bounded ([`text`]).
 
+pub mod align;
 pub mod atomic;
 pub mod calib;
 pub mod compare;

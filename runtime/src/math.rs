@@ -53,6 +53,16 @@ pub fn attitude_error(a: Quat, b: Quat) -> f64 {
     2.0 * d.min(1.0).acos()
 }
 
+/// Roll, pitch and yaw [°] of `q` (the 3-2-1 sequence from NED to body; the sign of `q`
+/// does not matter).
+pub fn euler_deg(q: Quat) -> [f64; 3] {
+    let [w, x, y, z] = q;
+    let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
+    let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
+    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+    [roll, pitch, yaw].map(f64::to_degrees)
+}
+
 /// `C(q)` of MODEL.md: NED to body.
 pub fn dcm(q: Quat) -> M3 {
     let [q0, q1, q2, q3] = q;
@@ -97,6 +107,15 @@ pub fn scale(a: V3, s: f64) -> V3 {
 
 pub fn dot(a: V3, b: V3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// `a × b`.
+pub fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 pub fn norm(a: V3) -> f64 {

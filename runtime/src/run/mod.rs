@@ -33,6 +33,11 @@
 //! gps_vel = 0.2                    # own time ([`late`]), 0 fuses at arrival
 //! [feed]                           # a measurement fed by another log sensor than its
 //! gps_pos_delayed = "gps_pos"      # name's (that sensor then feeds only it)
+//! [align]                          # the initial attitude from the first `seconds` of
+//! seconds = 0.5                    # accelerometer and magnetometer ([`crate::align`];
+//! accel = "accel"                  # these are the defaults, `[align]` alone is enough;
+//! mag = "mag"                      # also `field = "m_ned"`, the NED field parameter,
+//! state = "q"                      # and the quaternion state set)
 //! ```
 //!
 //! and, before any table, the IMU rate handling ([`crate::imu`]):
@@ -79,6 +84,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use crate::align::Aligned;
 use crate::config::Imu;
 pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
 use crate::filter::{DynFilter, Innovation, Reject};
@@ -197,10 +203,15 @@ pub struct RunResult {
     /// to bring the estimate back to the present ([`late`]).
     pub late_fused: u64,
     pub replayed: u64,
+    /// The initial attitude found by `[align]` ([`crate::align`]).
+    pub aligned: Option<Aligned>,
 }
 
 impl fmt::Display for RunResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(a) = &self.aligned {
+            writeln!(f, "{a}")?;
+        }
         writeln!(
             f,
             "{:<14}{:>9}{:>9}{:>9}{:>7}{:>8}{:>8}{:>9}{:>8}{:>10}",
@@ -1027,6 +1038,13 @@ pub fn run_into(
     let routes = routes(&*f, log, &plan.feed)?;
     refuse_a_delayed_tick(log, &routes, tick_id, plan)?;
     install_bounds(f, plan);
+    let aligned = match &plan.align {
+        Some(a) => Some(
+            a.apply(f, log)
+                .map_err(|reason| RunError { at: None, reason })?,
+        ),
+        None => None,
+    };
     let mut order: Vec<usize> = (0..log.samples.len()).collect();
     order.sort_by(|&a, &b| log.samples[a].t.total_cmp(&log.samples[b].t));
     let imu = ImuPlan::new(f, log, &order, &routes, plan);
@@ -1034,6 +1052,7 @@ pub fn run_into(
     let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let result = RunResult {
         estimates: Table::new(estimate_columns(&name_refs)),
+        aligned,
         rows: f
             .row_names()
             .iter()
@@ -1294,6 +1313,86 @@ mod tests {
         let [roll, pitch, psi, _] = crate::compare::attitude_error(q, [1.0, 0.0, 0.0, 0.0]);
         assert!((psi - 30.0).abs() < 0.5, "yaw {psi}°");
         assert!(roll.abs() < 1e-6 && pitch.abs() < 1e-6, "{roll}° {pitch}°");
+    }
+
+    /// `[align]`: at rest, rolled 10°, pitched −5° and turned 150° from north, noiseless.
+    /// Started at the spec's identity, the tracking filter's magnetometer innovations are
+    /// gated until the gate reopens after 5 s; it is still 85° off after 10 s (the bound:
+    /// 45°). Aligned from the first 0.5 s (13 accelerometer and 3 magnetometer samples),
+    /// it ends 5e-7° off: TRIAD on exact vectors is exact to rounding (the bound: 1e-3°).
+    #[test]
+    fn an_aligned_run_starts_from_the_attitude_the_first_samples_give() {
+        use crate::math::{dcm, mat_vec, quat_exp, quat_mul, unit};
+        let deg = std::f64::consts::PI / 180.0;
+        let truth = quat_mul(
+            quat_exp([0.0, 0.0, 150.0 * deg]),
+            quat_mul(
+                quat_exp([0.0, -5.0 * deg, 0.0]),
+                quat_exp([10.0 * deg, 0.0, 0.0]),
+            ),
+        );
+        let c = dcm(truth);
+        let m_ned = unit([0.454, 0.0, 0.891]);
+        let mut log = SensorLog::default();
+        for k in 0..250 {
+            let t = f64::from(k) * 0.04;
+            log.push(t, "gyro", [0.0; 3]);
+            log.push(t, "accel", mat_vec(&c, [0.0, 0.0, -9.81]));
+            if k % 4 == 1 {
+                log.push(t + 0.01, "mag", mat_vec(&c, m_ned));
+            }
+        }
+        log.sort_by_time();
+        let error_at_end = |config: &str| {
+            let mut f = by_name("tracking").expect("tracking");
+            let plan = RunConfig::from_toml(config).expect("parses").apply(&mut *f);
+            let r = run(&mut *f, &log, &plan.expect("applies"), &mut |_, _| {}).expect("runs");
+            let last = r.estimates.rows.last().expect("rows");
+            let q0 = r.estimates.column("q_0").expect("q");
+            let q = std::array::from_fn(|i| last[q0 + i]);
+            (crate::compare::attitude_error(q, truth)[3], r.aligned)
+        };
+        let (unaligned, none) = error_at_end("[params]\nm_ned = [0.454, 0.0, 0.891]");
+        assert!(unaligned > 45.0 && none.is_none(), "{unaligned}°");
+        let (aligned, how) = error_at_end("[params]\nm_ned = [0.454, 0.0, 0.891]\n[align]");
+        let how = how.expect("aligned");
+        assert!(aligned < 1e-3, "{aligned}°");
+        assert_eq!((how.accel_samples, how.mag_samples), (13, 3));
+        assert!(how.to_string().contains("yaw 150.0°"), "{how}");
+    }
+
+    #[test]
+    fn align_errors_name_the_key() {
+        let cases: &[(&str, &str, &str)] = &[
+            ("[align]\nseconds = 0", "align.seconds", "(0, 60] s"),
+            (
+                "[align]\nstate = \"w\"",
+                "align.state",
+                "no quaternion state `w`",
+            ),
+            (
+                "[align]\nfield = \"g0\"",
+                "align.field",
+                "no 3-vector parameter `g0`",
+            ),
+            ("[align]\nsecond = 1", "", "unknown field `second`"),
+        ];
+        for (text, key, want) in cases {
+            let mut f = by_name("tracking").expect("tracking");
+            let e = match RunConfig::from_toml(text) {
+                Ok(cfg) => cfg.apply(&mut *f).expect_err(text).to_string(),
+                Err(e) => e.to_string(),
+            };
+            assert!(e.contains(key) && e.contains(want), "{text}: {e}");
+        }
+        let mut log = ticks(&[0.0, 0.04]);
+        log.push(0.0, "mag", [0.4, 0.0, 0.9]);
+        let mut f = by_name("tracking").expect("tracking");
+        let plan = RunConfig::from_toml("[align]")
+            .expect("parses")
+            .apply(&mut *f);
+        let e = run(&mut *f, &log, &plan.expect("applies"), &mut |_, _| {}).expect_err("no accel");
+        assert!(e.reason.contains("no sensor `accel`"), "{e}");
     }
 
     /// `[feed]`: the localisation's delay rows take the log's `gps_pos`, which then feeds

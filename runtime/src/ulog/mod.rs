@@ -280,8 +280,14 @@ pub fn run_config(field: Option<&Field>, gps: bool) -> String {
     if !gps {
         out.push_str("[init_var]\na = 1e-6\n");
     }
+    out.push_str(ALIGN);
     out
 }
+
+/// The import's configs start the attitude where the log's first samples put it
+/// ([`crate::align`]): a logged vehicle points anywhere, the specs start at the identity.
+const ALIGN: &str = "# the initial attitude from the first 0.5 s of accelerometer and \
+                     magnetometer\n[align]\nseconds = 0.5\n";
 
 /// The run config for the AHRS spec (`estimator-spec/specs/ahrs.est`) the import writes
 /// beside `run.toml` for a log without GPS (`ahrs.toml`): the field direction only —
@@ -299,6 +305,7 @@ pub fn ahrs_config(field: Option<&Field>) -> String {
         )),
         None => out.push_str("# no magnetometer: the spec's m_ned is kept\n"),
     }
+    out.push_str(ALIGN);
     out
 }
 
