@@ -237,7 +237,10 @@ fn the_error_state_f32_filter_stays_unit_and_positive_definite_for_an_hour() {
             continue;
         }
         ticks += 1;
-        let q32: Vec<f64> = narrow.state.x[q..q + 4].iter().map(|&v| f64::from(v)).collect();
+        let q32: Vec<f64> = narrow.state.x[q..q + 4]
+            .iter()
+            .map(|&v| f64::from(v))
+            .collect();
         let unit = (q32.iter().map(|v| v * v).sum::<f64>().sqrt() - 1.0).abs();
         worst_unit = worst_unit.max(unit);
         assert!(unit <= 1e-6, "t = {}: |q| − 1 = {unit:e}", sample.t);
@@ -272,16 +275,25 @@ fn the_error_state_f32_filter_stays_unit_and_positive_definite_for_an_hour() {
 fn the_smallest_eigenvalue_is_found() {
     // diag(3, 1, 2) rotated by a rotation about z: same eigenvalues.
     let (c, s) = (0.6f64, 0.8f64);
-    let a = [[3.0 * c * c + s * s, (3.0 - 1.0) * c * s, 0.0], [(3.0 - 1.0) * c * s, 3.0 * s * s + c * c, 0.0], [0.0, 0.0, 2.0]];
+    let a = [
+        [3.0 * c * c + s * s, (3.0 - 1.0) * c * s, 0.0],
+        [(3.0 - 1.0) * c * s, 3.0 * s * s + c * c, 0.0],
+        [0.0, 0.0, 2.0],
+    ];
     assert!((smallest_eigenvalue(a) - 1.0).abs() < 1e-12);
-    assert!((smallest_eigenvalue([[1.0, 0.0, 0.0], [0.0, 1e-9, 0.0], [0.0, 0.0, 5.0]]) - 1e-9).abs() < 1e-20);
+    assert!(
+        (smallest_eigenvalue([[1.0, 0.0, 0.0], [0.0, 1e-9, 0.0], [0.0, 0.0, 5.0]]) - 1e-9).abs()
+            < 1e-20
+    );
 }
 
 /// The covariance of a filter over its stored indices (`q_0` of an error-state quaternion
 /// has none), as a dense matrix.
 fn stored_covariance(f: &dyn estimator_core::Filter<Scalar = f64>) -> nalgebra::DMatrix<f64> {
     let n = f.state().len();
-    let idx: Vec<usize> = (0..n).filter(|&i| f.covariance_slot(i, i).is_some()).collect();
+    let idx: Vec<usize> = (0..n)
+        .filter(|&i| f.covariance_slot(i, i).is_some())
+        .collect();
     nalgebra::DMatrix::from_fn(idx.len(), idx.len(), |a, b| {
         f.covariance_entry(idx[a], idx[b])
     })
@@ -302,11 +314,13 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
     use estimator_core::Filter;
     use generated::f64::tracking_es as es;
     let gap = (60.0, 1060.0);
-    let sim = simulate(&[Motion::Rest { duration: 1120.0 }], &Sensors::default(), 5)
-        .expect("simulates");
+    let sim =
+        simulate(&[Motion::Rest { duration: 1120.0 }], &Sensors::default(), 5).expect("simulates");
     let initial: Vec<f64> = {
         let f = es::Filter::new();
-        (0..f.state.x.len()).map(|i| Filter::covariance_entry(&f, i, i)).collect()
+        (0..f.state.x.len())
+            .map(|i| Filter::covariance_entry(&f, i, i))
+            .collect()
     };
     let mut f = es::Filter::new();
     let mut unlimited = es::Filter::new();
@@ -321,7 +335,11 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
                 unlimited.predict(dt, &es::Inputs::default());
                 resets += limit.predicted(&mut f, dt, &initial);
                 let p = stored_covariance(&f);
-                assert!(p.clone().cholesky().is_some(), "t = {}: P indefinite", sample.t);
+                assert!(
+                    p.clone().cholesky().is_some(),
+                    "t = {}: P indefinite",
+                    sample.t
+                );
             }
             last = Some(sample.t);
         }
@@ -340,8 +358,16 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
         .fold(0.0f64, f64::max);
     eprintln!("{resets} states reset during the gap; without the limit the largest variance is {worst_unlimited:.1e}");
     assert!(resets > 0, "no reset during a 1,000 s gap");
-    assert!(worst_unlimited > 1e5, "the unlimited filter's P: {worst_unlimited:e}");
-    let rc = sim.truth.columns.iter().position(|c| c == "r_0").expect("r_0");
+    assert!(
+        worst_unlimited > 1e5,
+        "the unlimited filter's P: {worst_unlimited:e}"
+    );
+    let rc = sim
+        .truth
+        .columns
+        .iter()
+        .position(|c| c == "r_0")
+        .expect("r_0");
     let pos_err = (0..3)
         .map(|i| (f.state.x[i] - sim.truth.rows.last().expect("truth")[rc + i]).powi(2))
         .sum::<f64>()
@@ -352,9 +378,17 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
     // from the IMU and magnetometer alone.
     eprintln!("position error 60 s after the gap (GPS gated): {pos_err:.0} m");
     let truth = sim.truth.rows.last().expect("truth");
-    let qc = sim.truth.columns.iter().position(|c| c == "q_0").expect("q_0");
+    let qc = sim
+        .truth
+        .columns
+        .iter()
+        .position(|c| c == "q_0")
+        .expect("q_0");
     let q = es::idx::Q;
     let gap_deg = attitude_gap_deg(&f.state.x[q..q + 4], &truth[qc..qc + 4]);
     eprintln!("attitude error 60 s after the gap: {gap_deg:.3}°");
-    assert!(gap_deg < 2.0, "attitude error {gap_deg}° after re-convergence");
+    assert!(
+        gap_deg < 2.0,
+        "attitude error {gap_deg}° after re-convergence"
+    );
 }

@@ -63,7 +63,12 @@ fn perturbed(x: &[f64], blocks: &[usize], j: usize) -> Option<Vec<Dual64>> {
         Some(&o) => {
             let t = Dual64::new(0.0, 1.0);
             let half = t * 0.5;
-            let mut e = [half.cos(), Dual64::from_re(0.0), Dual64::from_re(0.0), Dual64::from_re(0.0)];
+            let mut e = [
+                half.cos(),
+                Dual64::from_re(0.0),
+                Dual64::from_re(0.0),
+                Dual64::from_re(0.0),
+            ];
             e[j - o] = half.sin();
             let q = qmul(block(&xd, o), e);
             xd[o..o + 4].copy_from_slice(&q);
@@ -102,7 +107,9 @@ pub fn process_jacobian(
     let n = x.len();
     let mut jacobian = DMatrix::zeros(n, n);
     for j in 0..n {
-        let Some(xd) = perturbed(x, &blocks, j) else { continue };
+        let Some(xd) = perturbed(x, &blocks, j) else {
+            continue;
+        };
         let y = model.eval_process(&xd, &pd, &ud, dtd)?;
         for (i, d) in tangent_of(&y, &value, &blocks).into_iter().enumerate() {
             jacobian[(i, j)] = d;
@@ -128,7 +135,9 @@ pub fn measurement_jacobian(
     let n = x.len();
     let mut jacobian = DMatrix::zeros(value.len(), n);
     for j in 0..n {
-        let Some(xd) = perturbed(x, &blocks, j) else { continue };
+        let Some(xd) = perturbed(x, &blocks, j) else {
+            continue;
+        };
         let y = model.eval_measurement(meas, &xd, &pd, &ud)?;
         for (i, d) in y.iter().enumerate() {
             jacobian[(i, j)] = d.eps;

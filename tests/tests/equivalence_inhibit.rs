@@ -87,7 +87,9 @@ fn check_inhibited_rows<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance
             let turned = |i: usize| {
                 model.states.iter().any(|b| {
                     let theta = b.offset + 1..b.offset + 4;
-                    b.error_state && theta.contains(&i) && theta.clone().any(|j| !frozen.contains(&j))
+                    b.error_state
+                        && theta.contains(&i)
+                        && theta.clone().any(|j| !frozen.contains(&j))
                 })
             };
             for (slot, (&a, &b)) in pattern.row.iter().zip(&pattern.col).enumerate() {

@@ -174,7 +174,10 @@ generated::for_each_filter!(rejection_tests);
 fn health_rejects<F: Filter + Clone>(name: &str, fresh: &F, row_name: &str, a: &str, c: &str) {
     let (model, pattern, rows) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
     let k = fresh.row_index(row_name).expect("row");
-    let (ia, ic) = (fresh.state_index(a).expect("a"), fresh.state_index(c).expect("c"));
+    let (ia, ic) = (
+        fresh.state_index(a).expect("a"),
+        fresh.state_index(c).expect("c"),
+    );
     for seed in 0..CASES {
         let mut case = EquivCase::new(&model, &pattern, 7_000_000 + seed);
         let pac = (case.p[(ia, ia)] * case.p[(ic, ic)]).sqrt();

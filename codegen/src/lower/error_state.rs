@@ -70,12 +70,27 @@ fn tangent_map(g: &mut Graph, q: [ExprId; 4]) -> [[ExprId; 4]; 3] {
 /// A row over the state's columns with every error-state block's `q` columns replaced by
 /// its `δθ` columns (chain rule through `E(q)`); `skip`: a block whose columns this row
 /// already has in `δθ` form.
-fn to_tangent(g: &mut Graph, states: &[ExprId], row: &SparseRow, blocks: &[usize], skip: Option<usize>) -> SparseRow {
+fn to_tangent(
+    g: &mut Graph,
+    states: &[ExprId],
+    row: &SparseRow,
+    blocks: &[usize],
+    skip: Option<usize>,
+) -> SparseRow {
     let mut out: Vec<(usize, ExprId)> = Vec::new();
-    let in_block = |k: usize| blocks.iter().copied().find(|&o| Some(o) != skip && (o..o + 4).contains(&k));
+    let in_block = |k: usize| {
+        blocks
+            .iter()
+            .copied()
+            .find(|&o| Some(o) != skip && (o..o + 4).contains(&k))
+    };
     out.extend(row.iter().copied().filter(|&(k, _)| in_block(k).is_none()));
     for &o in blocks.iter().filter(|&&o| Some(o) != skip) {
-        let d: Vec<(usize, ExprId)> = row.iter().copied().filter(|&(k, _)| (o..o + 4).contains(&k)).collect();
+        let d: Vec<(usize, ExprId)> = row
+            .iter()
+            .copied()
+            .filter(|&(k, _)| (o..o + 4).contains(&k))
+            .collect();
         if d.is_empty() {
             continue;
         }
@@ -93,8 +108,15 @@ fn to_tangent(g: &mut Graph, states: &[ExprId], row: &SparseRow, blocks: &[usize
 }
 
 /// H on the tangent space: every row's quaternion columns through `E(q)`.
-pub(crate) fn measurement_rows(g: &mut Graph, states: &[ExprId], rows: &[SparseRow], blocks: &[usize]) -> Vec<SparseRow> {
-    rows.iter().map(|r| to_tangent(g, states, r, blocks, None)).collect()
+pub(crate) fn measurement_rows(
+    g: &mut Graph,
+    states: &[ExprId],
+    rows: &[SparseRow],
+    blocks: &[usize],
+) -> Vec<SparseRow> {
+    rows.iter()
+        .map(|r| to_tangent(g, states, r, blocks, None))
+        .collect()
 }
 
 /// F on the tangent space (rows and columns by covariance index; the row of `q_0` the
@@ -107,7 +129,10 @@ pub(crate) fn process_rows(
     rows: &[SparseRow],
     blocks: &[usize],
 ) -> Vec<SparseRow> {
-    let mut out: Vec<SparseRow> = rows.iter().map(|r| to_tangent(g, states, r, blocks, None)).collect();
+    let mut out: Vec<SparseRow> = rows
+        .iter()
+        .map(|r| to_tangent(g, states, r, blocks, None))
+        .collect();
     for &o in blocks {
         let p: Vec<ExprId> = (0..4).map(|i| g.diff(next_state[o + i], ids[o])).collect();
         let p = [p[0], p[1], p[2], p[3]];
@@ -118,7 +143,9 @@ pub(crate) fn process_rows(
         let pc = conj(g, p);
         // The δθ rows over the other states (through p), then in δθ form for other blocks.
         let mut theta: Vec<SparseRow> = vec![Vec::new(); 3];
-        let others: Vec<usize> = (0..states.len()).filter(|k| !(o..o + 4).contains(k)).collect();
+        let others: Vec<usize> = (0..states.len())
+            .filter(|k| !(o..o + 4).contains(k))
+            .collect();
         for &k in &others {
             let dp: Vec<ExprId> = p.iter().map(|&x| g.diff(x, ids[k])).collect();
             if dp.iter().all(|&x| g.is_zero(x)) {

@@ -72,12 +72,17 @@ pub(super) fn unrolled(
 
 /// The shared correction, then every block's `δθ` (inhibited elements zero) applied to
 /// `q` as it was before it, renormalised and stored, and P reset.
-pub(super) fn masked_with_reset(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], acc: &Accepted) {
+pub(super) fn masked_with_reset(
+    fb: &mut FnBuilder<'_>,
+    row: &RowFn,
+    u: &[Operand],
+    acc: &Accepted,
+) {
     let mut thetas = Vec::new();
     let mut state = vec![None; fb.lf.spec.state_len()];
     for c in &row.error_state {
-        for i in c.offset..c.offset + 4 {
-            state[i] = Some(fb.state(i));
+        for (i, slot) in state.iter_mut().enumerate().skip(c.offset).take(4) {
+            *slot = Some(fb.state(i));
         }
         let theta = [0, 1, 2].map(|j| {
             let a = c.offset + 1 + j;
@@ -86,7 +91,13 @@ pub(super) fn masked_with_reset(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operan
                 .iter()
                 .position(|&(b, _)| b == a)
                 .map_or(Operand::Const(0.0), |k| u[k]);
-            let d = fb.binary(LocalName::Indexed("dx", a), BinOp::Mul, ua, acc.nu_over_s, Cost::Core);
+            let d = fb.binary(
+                LocalName::Indexed("dx", a),
+                BinOp::Mul,
+                ua,
+                acc.nu_over_s,
+                Cost::Core,
+            );
             let rhs = Rhs::Select(Cond::Inhibited(a), Operand::Const(0.0), d);
             fb.let_(LocalName::Indexed("dtheta", a), rhs, Cost::Core)
         });

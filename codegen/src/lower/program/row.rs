@@ -102,7 +102,13 @@ fn health(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
         };
         let paa = fb.symbol(p);
         let sq = fb.binary(LocalName::Indexed("uu", a), BinOp::Mul, ua, ua, Cost::Check);
-        let drop = fb.binary(LocalName::Indexed("drop", a), BinOp::Mul, sq, inv_s, Cost::Check);
+        let drop = fb.binary(
+            LocalName::Indexed("drop", a),
+            BinOp::Mul,
+            sq,
+            inv_s,
+            Cost::Check,
+        );
         fb.guard(
             Cond::Greater(drop, paa),
             Exit::Reject(Reject::NegativeVariance),
