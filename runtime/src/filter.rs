@@ -147,7 +147,8 @@ mod tests {
     #[test]
     fn every_filter_is_reachable_by_name_and_consistent_with_its_tables() {
         let names = names();
-        assert_eq!(names.len(), 8);
+        // One built-in per shipped spec.
+        assert_eq!(names.len(), estimator_spec::shipped::SHIPPED.len());
         for n in names {
             let f = by_name(n).expect("built-in");
             assert_eq!(f.name(), n);

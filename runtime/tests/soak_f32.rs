@@ -14,6 +14,37 @@ use generated::f64::tracking as f64_tracking;
 
 const MAX_ATTITUDE_GAP_DEG: f64 = 0.01;
 
+/// One log sample into an f64 and an f32 filter of the modules `$m64`, `$m32`: a predict
+/// at every gyro sample after the first, then the sample's vector update; both filters
+/// must accept the same rows.
+macro_rules! step_both {
+    ($m64:ident, $m32:ident, $wide:ident, $narrow:ident, $last:ident, $sample:ident, $name:ident) => {{
+        let y = $sample.v;
+        let y32 = y.map(|v| v as f32);
+        if $name == "gyro" {
+            if let Some(t0) = $last {
+                let dt = $sample.t - t0;
+                $wide.predict(dt, &$m64::Inputs::default());
+                $narrow.predict(dt as f32, &$m32::Inputs::default());
+            }
+            $last = Some($sample.t);
+        }
+        let (a, b): (Vec<bool>, Vec<bool>) = match $name {
+            "gyro" => (ok($wide.update_gyro(y)), ok($narrow.update_gyro(y32))),
+            "accel" => (ok($wide.update_accel(y)), ok($narrow.update_accel(y32))),
+            "mag" => (ok($wide.update_mag(y)), ok($narrow.update_mag(y32))),
+            "gps_pos" => (ok($wide.update_gps_pos(y)), ok($narrow.update_gps_pos(y32))),
+            "gps_vel" => (ok($wide.update_gps_vel(y)), ok($narrow.update_gps_vel(y32))),
+            other => panic!("unknown sensor {other}"),
+        };
+        assert_eq!(
+            a, b,
+            "t = {}: {} rows accepted, f64 vs f32",
+            $sample.t, $name
+        );
+    }};
+}
+
 /// Whether the symmetric N×N `a` is positive definite (Cholesky).
 fn positive_definite<const N: usize>(a: [[f64; N]; N]) -> bool {
     let mut l = [[0.0f64; N]; N];
@@ -67,25 +98,15 @@ fn the_f32_filter_stays_with_the_f64_filter_over_860_s() {
     let (mut ticks, mut worst_gap) = (0usize, 0.0f64);
     for sample in &log.samples {
         let name = log.sensors[sample.sensor].as_str();
-        let y = sample.v;
-        let y32 = y.map(|v| v as f32);
-        if name == "gyro" {
-            if let Some(t0) = last_gyro {
-                let dt = sample.t - t0;
-                wide.predict(dt, &f64_tracking::Inputs::default());
-                narrow.predict(dt as f32, &f32_tracking::Inputs::default());
-            }
-            last_gyro = Some(sample.t);
-        }
-        let (a, b): (Vec<bool>, Vec<bool>) = match name {
-            "gyro" => (ok(wide.update_gyro(y)), ok(narrow.update_gyro(y32))),
-            "accel" => (ok(wide.update_accel(y)), ok(narrow.update_accel(y32))),
-            "mag" => (ok(wide.update_mag(y)), ok(narrow.update_mag(y32))),
-            "gps_pos" => (ok(wide.update_gps_pos(y)), ok(narrow.update_gps_pos(y32))),
-            "gps_vel" => (ok(wide.update_gps_vel(y)), ok(narrow.update_gps_vel(y32))),
-            other => panic!("unknown sensor {other}"),
-        };
-        assert_eq!(a, b, "t = {}: {name} rows accepted, f64 vs f32", sample.t);
+        step_both!(
+            f64_tracking,
+            f32_tracking,
+            wide,
+            narrow,
+            last_gyro,
+            sample,
+            name
+        );
         if name == "gyro" {
             ticks += 1;
             assert!(
@@ -214,25 +235,7 @@ fn the_error_state_f32_filter_stays_unit_and_positive_definite_for_an_hour() {
     let (mut min32, mut min64, mut worst_var) = (f64::INFINITY, f64::INFINITY, 0.0f64);
     for sample in &log.samples {
         let name = log.sensors[sample.sensor].as_str();
-        let y = sample.v;
-        let y32 = y.map(|v| v as f32);
-        if name == "gyro" {
-            if let Some(t0) = last_gyro {
-                let dt = sample.t - t0;
-                wide.predict(dt, &n64::Inputs::default());
-                narrow.predict(dt as f32, &n32::Inputs::default());
-            }
-            last_gyro = Some(sample.t);
-        }
-        let (a, b): (Vec<bool>, Vec<bool>) = match name {
-            "gyro" => (ok(wide.update_gyro(y)), ok(narrow.update_gyro(y32))),
-            "accel" => (ok(wide.update_accel(y)), ok(narrow.update_accel(y32))),
-            "mag" => (ok(wide.update_mag(y)), ok(narrow.update_mag(y32))),
-            "gps_pos" => (ok(wide.update_gps_pos(y)), ok(narrow.update_gps_pos(y32))),
-            "gps_vel" => (ok(wide.update_gps_vel(y)), ok(narrow.update_gps_vel(y32))),
-            other => panic!("unknown sensor {other}"),
-        };
-        assert_eq!(a, b, "t = {}: {name} rows accepted, f64 vs f32", sample.t);
+        step_both!(n64, n32, wide, narrow, last_gyro, sample, name);
         if name != "gyro" {
             continue;
         }
