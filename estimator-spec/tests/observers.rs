@@ -57,6 +57,17 @@ const CASES: &[Case] = &[
         params: &["g0", "m_ned", "S_g", "S_a", "beta_a"],
         inputs: &[],
     },
+    // The error-state twin (issue 16): the same layout, models and noises.
+    Case {
+        file: "tracking_es.est",
+        name: "tracking_es",
+        states: 19,
+        layout: &[kin(0), kin(1), kin(2), kin(3), kin(4), ("b_g", 17, 19, V3)],
+        measurements: IMU_GPS,
+        other_rows: &[],
+        params: &["g0", "m_ned", "S_g", "S_a", "beta_a"],
+        inputs: &[],
+    },
     Case {
         file: "gyro_calibration.est",
         name: "gyro_calibration",
@@ -127,6 +138,17 @@ const CASES: &[Case] = &[
     Case {
         file: "orientation.est",
         name: "orientation",
+        states: 10,
+        layout: &[("q", 1, 4, Type::Quat), ("w", 5, 7, V3), ("b_g", 8, 10, V3)],
+        measurements: &["gyro", "accel", "mag"],
+        other_rows: &[],
+        params: &["g0", "m_ned", "S_a", "beta_a"],
+        inputs: &["a_in"],
+    },
+    // The error-state twin (issue 16).
+    Case {
+        file: "orientation_es.est",
+        name: "orientation_es",
         states: 10,
         layout: &[("q", 1, 4, Type::Quat), ("w", 5, 7, V3), ("b_g", 8, 10, V3)],
         measurements: &["gyro", "accel", "mag"],
@@ -406,6 +428,8 @@ fn by_hand(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f64
 
 /// [`by_hand`] for the 3-axis measurements.
 fn by_hand3(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f64]) -> [f64; 3] {
+    // An error-state twin has its additive spec's models.
+    let spec = spec.strip_suffix("_es").unwrap_or(spec);
     let st = |n| block(e, x, n);
     let pa = |n| param(e, p, n);
     let c = || dcm(st("q"));
