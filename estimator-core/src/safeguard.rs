@@ -13,6 +13,35 @@
 //!
 //! A filter's health check (`health = true;` in a measurement) is generated into its rows:
 //! see [`crate::Reject::NegativeVariance`].
+//!
+//! ```
+//! use estimator_core::{safeguard, Filter};
+//!
+//! estimator_macros::estimator! {
+//!     estimator pair;
+//!     period dt = 0.1;
+//!     state x: vec2 { init_var = 4.0; }
+//!     measurement m: scalar { model = x[0] + x[1]; variance = 1.0; }
+//! }
+//!
+//! let p = |f: &pair::Filter, i, j| Filter::covariance_entry(f, i, j);
+//! let psd = |f: &pair::Filter| p(f, 0, 0) * p(f, 1, 1) >= p(f, 0, 1) * p(f, 0, 1);
+//! let mut f = pair::Filter::new();
+//! assert!(f.update_m(1.0).is_ok()); // s = 9: P = [[20/9, −16/9], [−16/9, 20/9]]
+//! assert!(p(&f, 0, 1) < 0.0);
+//! // Forget x_1: its row and column zeroed, its variance set.
+//! safeguard::reset_states(&mut f, &[1], &[9.0]);
+//! assert_eq!((p(&f, 0, 1), p(&f, 1, 1)), (0.0, 9.0));
+//! assert!(f.update_m(1.0).is_ok()); // coupled again
+//! // P_00 = 20/11, P_11 = 261/110 now: a floor of 3 on x_0, a ceiling of 2 on x_1.
+//! assert_eq!(safeguard::clamp_variances(&mut f, &[3.0, 0.0], &[10.0, 2.0]), 2);
+//! assert_eq!((p(&f, 0, 0), p(&f, 1, 1)), (3.0, 2.0));
+//! assert!(psd(&f) && p(&f, 0, 1) < 0.0);
+//! // Every variance above its initial one reset to it: here x_0's 3 is below 4, kept.
+//! assert_eq!(safeguard::reset_uncertain(&mut f, &[4.0, 4.0]), 0);
+//! assert_eq!(safeguard::reset_uncertain(&mut f, &[2.0, 4.0]), 1);
+//! assert_eq!((p(&f, 0, 0), p(&f, 0, 1)), (2.0, 0.0));
+//! ```
 
 use crate::filter::Filter;
 use crate::scalar::Scalar;

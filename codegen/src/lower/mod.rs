@@ -87,7 +87,7 @@ pub struct RowFn {
     /// local that the first step computes.
     pub h_entries: Vec<(usize, ExprId)>,
     pub renormalize: Vec<Renormalize>,
-    /// The error-state quaternions this row corrects (see [`error_state`]).
+    /// The error-state quaternions this row corrects (see `lower::error_state`).
     pub error_state: Vec<ErrorCorrection>,
 }
 
