@@ -3,8 +3,9 @@
 //! runs and scores one. [`demo`] is `estc demo`'s scenario.
 
 use crate::calib::{fit_accel, readings};
+use crate::consistency::{Consistency, Recorder};
 use crate::filter::{by_name, interpreted, DynFilter};
-use crate::run::{run, RunConfig, RunResult};
+use crate::run::{run, run_observed, RunConfig, RunResult};
 use crate::score::{score, Score};
 use crate::sim::{box_profile, simulate, Motion, Sensors, Simulation};
 use crate::spec::SpecInfo;
@@ -52,6 +53,41 @@ pub fn run_scenario_with(
     mut f: Box<dyn DynFilter + Send>,
     info: &SpecInfo,
 ) -> Result<Outcome, String> {
+    let (sim, plan) = prepare(s, &mut *f, info)?;
+    let result = run(&mut *f, &sim.log, &plan, &mut |_, _| {})?;
+    let score = score(&result.estimates, &sim.truth, s.score_from)?;
+    Ok(Outcome { sim, result, score })
+}
+
+/// [`run_scenario_with`], watched by a [`Recorder`]: the outcome and its consistency
+/// (NEES against the simulated truth, NIS per sensor).
+pub fn run_scenario_checked(
+    s: &Scenario,
+    mut f: Box<dyn DynFilter + Send>,
+    info: &SpecInfo,
+) -> Result<(Outcome, Consistency), String> {
+    let (sim, plan) = prepare(s, &mut *f, info)?;
+    let mut rec = Recorder::new(&*f, &sim.truth);
+    let result = run_observed(&mut *f, &sim.log, &plan, &mut |_, _| {}, &mut rec)?;
+    let checks = rec.out;
+    let score = score(&result.estimates, &sim.truth, s.score_from)?;
+    Ok((Outcome { sim, result, score }, checks))
+}
+
+/// [`run_scenario_checked`] with the scenario's built-in filter.
+pub fn run_builtin_checked(s: &Scenario) -> Result<(Outcome, Consistency), String> {
+    let f = by_name(s.filter).ok_or_else(|| format!("no built-in filter `{}`", s.filter))?;
+    let info = SpecInfo::for_filter(&*f);
+    run_scenario_checked(s, f, &info)
+}
+
+/// `s`'s simulation and the plan of its run config for `f` (gates off unless
+/// `s.gates`, the sphere fit's calibration applied when asked).
+fn prepare(
+    s: &Scenario,
+    f: &mut dyn DynFilter,
+    info: &SpecInfo,
+) -> Result<(Simulation, crate::run::Plan), String> {
     let sim = simulate(&s.profile, &s.sensors, s.seed)?;
     let mut config = s.config.clone();
     if !s.gates {
@@ -65,12 +101,10 @@ pub fn run_scenario_with(
     if s.accel_sphere_fit {
         let fit = fit_accel(&readings(&sim.log, "accel"), s.sensors.g0)
             .map_err(|e| format!("accelerometer sphere fit: {e}"))?;
-        config.params.extend(fit.params_for(&*f));
+        config.params.extend(fit.params_for(f));
     }
-    let plan = config.apply_with(&mut *f, info)?;
-    let result = run(&mut *f, &sim.log, &plan, &mut |_, _| {})?;
-    let score = score(&result.estimates, &sim.truth, s.score_from)?;
-    Ok(Outcome { sim, result, score })
+    let plan = config.apply_with(f, info)?;
+    Ok((sim, plan))
 }
 
 /// `estc demo`: the box profile twice, the tracking filter with every sensor, scored

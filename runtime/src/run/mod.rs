@@ -477,7 +477,23 @@ struct Loop<'a> {
     replaying: bool,
     /// The fusion horizon, when a measurement is delayed.
     horizon: Option<Box<late::Horizon>>,
+    observer: &'a mut dyn Observer,
 }
+
+/// Watches a run from inside the loop (the consistency checks of
+/// [`crate::consistency`]): each tick's filter as its estimate is emitted, and each
+/// counted innovation. Both do nothing by default.
+pub trait Observer {
+    /// The filter at tick time `t` (its estimate row is the one emitted at `t`).
+    fn tick(&mut self, _t: f64, _f: &dyn DynFilter) {}
+    /// Row `row` fused at `t` with innovation `i` (accepted, and counted in its stats).
+    fn innovation(&mut self, _row: usize, _t: f64, _i: Innovation) {}
+}
+
+/// The observer that watches nothing.
+struct Unobserved;
+
+impl Observer for Unobserved {}
 
 /// Receives each tick's estimate: the time, then the state and the diagonal of P (the
 /// columns of [`estimate_columns`]).
@@ -488,6 +504,7 @@ impl Loop<'_> {
         if self.replaying {
             return Ok(());
         }
+        self.observer.tick(t, &*self.f);
         let n = self.names.len();
         self.row.clear();
         self.row.extend_from_slice(self.f.state());
@@ -725,6 +742,9 @@ impl Loop<'_> {
         }
         if self.counting {
             st.count(verdict);
+            if let Ok(i) = verdict {
+                self.observer.innovation(row, t, i);
+            }
         }
         if let Some(w) = self.watch.get_mut(row) {
             w.record(t, outcome);
@@ -830,12 +850,24 @@ pub fn run(
     plan: &Plan,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunResult, RunError> {
+    run_observed(f, log, plan, progress, &mut Unobserved)
+}
+
+/// [`run`], with `observer` watching each tick and innovation.
+pub fn run_observed(
+    f: &mut dyn DynFilter,
+    log: &SensorLog,
+    plan: &Plan,
+    progress: &mut dyn FnMut(usize, usize),
+    observer: &mut dyn Observer,
+) -> Result<RunResult, RunError> {
     let mut table = Table::new(estimate_columns(&f.state_names()));
-    let mut result = run_into(f, log, plan, progress, &mut |t, row| {
+    let mut sink = |t, row: &[f64]| {
         table.t.push(t);
         table.rows.push(row.to_vec());
         Ok(())
-    })?;
+    };
+    let mut result = run_loop(f, log, plan, progress, &mut sink, observer)?;
     result.estimates = table;
     Ok(result)
 }
@@ -1023,6 +1055,18 @@ pub fn run_into(
     progress: &mut dyn FnMut(usize, usize),
     sink: Sink<'_>,
 ) -> Result<RunResult, RunError> {
+    run_loop(f, log, plan, progress, sink, &mut Unobserved)
+}
+
+/// [`run_into`] with an observer.
+fn run_loop(
+    f: &mut dyn DynFilter,
+    log: &SensorLog,
+    plan: &Plan,
+    progress: &mut dyn FnMut(usize, usize),
+    sink: Sink<'_>,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, RunError> {
     let tick_id = tick_sensor(log, plan.tick.as_deref())?;
     let routes = routes(&*f, log, &plan.feed)?;
     refuse_a_delayed_tick(log, &routes, tick_id, plan)?;
@@ -1072,6 +1116,7 @@ pub fn run_into(
         counting: true,
         replaying: false,
         horizon: None,
+        observer,
     };
     l.horizon = late::Horizon::for_plan(&*l.f, plan, n_rows);
     let fed = feed(&mut l, log, &order, &imu, progress);
