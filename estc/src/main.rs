@@ -256,6 +256,24 @@ enum Command {
         #[arg(long)]
         spec: Option<PathBuf>,
     },
+    /// Monte Carlo consistency: the demo (or one experiment) over RUNS seeds, in parallel
+    /// on every core (rayon; `RAYON_NUM_THREADS` sets the threads); the NEES averaged over
+    /// the runs at each tick against its band χ²(RUNS·n)/RUNS, the NIS per sensor pooled
+    /// over the runs; writes DIR/montecarlo.md and DIR/nees.png. The same bits whatever
+    /// the number of threads.
+    Montecarlo {
+        #[arg(long, default_value_t = 20)]
+        runs: u64,
+        /// The first seed (the runs take SEED, SEED+1, …).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// An experiment of `estc experiments` (test1, test2, …, test11) instead of the
+        /// demo's scenario.
+        #[arg(long)]
+        experiment: Option<String>,
+        #[arg(short, long, default_value = "estc-montecarlo")]
+        output: PathBuf,
+    },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
         #[arg(long, default_value_t = 1)]
@@ -483,6 +501,12 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }
+        Command::Montecarlo {
+            runs,
+            seed,
+            experiment,
+            output,
+        } => runtime_cmds::montecarlo_cmd(runs, seed, experiment.as_deref(), &output)?,
         Command::Demo { seed, output, spec } => {
             runtime_cmds::demo_cmd(seed, &output, spec.as_deref())?;
         }

@@ -8,13 +8,17 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use estimator_runtime::atomic::{refuse_overwriting_inputs, replace, write_bytes};
-use estimator_runtime::experiments::{calibration_sensors, demo, run_scenario, run_scenario_with};
+use estimator_runtime::consistency::montecarlo::montecarlo;
+use estimator_runtime::consistency::{Stat, Summary};
+use estimator_runtime::experiments::{
+    calibration_sensors, demo, run_builtin_checked, run_scenario_checked,
+};
 use estimator_runtime::filter::DynFilter;
 use estimator_runtime::log::{
     estimate_columns, read_log, read_table, write_log, write_table, write_table_header,
     write_table_row, BadRows, SensorLog,
 };
-use estimator_runtime::plot::{figure_files, plot_run, plottable};
+use estimator_runtime::plot::{figure_files, plot_run, plot_run_checked, plottable};
 use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
 use estimator_runtime::sim::{parse_profile, simulate, Sensors};
 use estimator_runtime::spec::{load, Engine, Loaded, SpecError};
@@ -212,13 +216,13 @@ fn run_to_file(
 pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCode> {
     let started = Instant::now();
     let mut scenario = demo(seed);
-    let o = match spec {
+    let (o, checks) = match spec {
         Some(file) => {
             let l = load(file, Engine::Compiled).map_err(spec_failure)?;
             scenario.name = format!("demo: box profile, `{}`, all sensors", l.filter.name());
-            run_scenario_with(&scenario, l.filter, &l.info).map_err(fail)?
+            run_scenario_checked(&scenario, l.filter, &l.info).map_err(fail)?
         }
-        None => run_scenario(&scenario).map_err(fail)?,
+        None => run_builtin_checked(&scenario).map_err(fail)?,
     };
     make_dir(out)?;
     let files: [(PathBuf, &estimator_runtime::log::Table); 2] = [
@@ -252,7 +256,9 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
         s.rate_rms[1].to_degrees(),
         s.rate_rms[2].to_degrees()
     );
-    let figures = plot_run(&o.result.estimates, Some(&o.sim.truth), out).map_err(fail)?;
+    print_consistency(&checks.summary(scenario.score_from), scenario.score_from);
+    let figures = plot_run_checked(&o.result.estimates, Some(&o.sim.truth), Some(&checks), out)
+        .map_err(fail)?;
     let mut figures: Vec<String> = figures
         .iter()
         .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
@@ -271,6 +277,65 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
         out.display(),
         figures.join(", "),
         started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// The NEES and NIS lines of `estc demo`.
+fn print_consistency(s: &Summary, from: f64) {
+    let show = |x: Option<Stat>| x.map_or("—".to_owned(), |x| x.show());
+    println!(
+        "NEES after {from:.0} s ({} dof): mean [95 % band of one tick], ticks inside: {}; \
+         attitude (3 dof): {}",
+        s.dof,
+        show(s.nees),
+        show(s.attitude)
+    );
+    let nis: Vec<String> = s
+        .nis
+        .iter()
+        .map(|(n, st)| format!("{n} {}", st.show()))
+        .collect();
+    println!("NIS per dof, mean [95 % band]: {}", nis.join("; "));
+}
+
+/// `estc montecarlo`: `runs` seeds from `seed` of the demo or of experiment `slug`;
+/// `DIR/montecarlo.md` and `DIR/nees.png`.
+pub fn montecarlo_cmd(
+    runs: u64,
+    seed: u64,
+    slug: Option<&str>,
+    out: &Path,
+) -> Result<(), ExitCode> {
+    let started = Instant::now();
+    let scenario = match slug {
+        None => demo(seed),
+        Some(slug) => {
+            let all = estimator_runtime::experiments::report_scenarios().map_err(fail)?;
+            let known: Vec<&str> = all.iter().map(|(s, _)| *s).collect();
+            let list = known.join(", ");
+            all.into_iter()
+                .find(|(s, _)| *s == slug)
+                .map(|(_, s)| s)
+                .ok_or_else(|| fail(format!("no experiment `{slug}`: expected one of {list}")))?
+        }
+    };
+    if runs == 0 {
+        return Err(fail("--runs must be at least 1"));
+    }
+    let seeds: Vec<u64> = (0..runs).map(|k| seed.wrapping_add(k)).collect();
+    let mc = montecarlo(&scenario, &seeds, None).map_err(fail)?;
+    make_dir(out)?;
+    let md = mc.report(&scenario.name);
+    write_bytes(&out.join("montecarlo.md"), md.as_bytes()).map_err(fail)?;
+    let file = out.join("nees.png");
+    estimator_runtime::plot_error::write_montecarlo(&mc, &file).map_err(fail)?;
+    print!("{md}");
+    println!(
+        "files in {}: montecarlo.md, nees.png ({:.1} s, {} threads)",
+        out.display(),
+        started.elapsed().as_secs_f64(),
+        estimator_runtime::consistency::montecarlo::threads()
     );
     Ok(())
 }

@@ -276,6 +276,7 @@ pub fn report(
     );
     let mut figures = String::new();
     let mut calib = String::new();
+    let mut consistency = String::new();
     let deg3 = |v: [f64; 3], f: &dyn Fn(f64) -> f64| {
         v.iter()
             .map(|x| format!("{:.3}", f(*x).to_degrees()))
@@ -283,10 +284,11 @@ pub fn report(
             .join(", ")
     };
     for (slug, s) in scenarios {
-        let o = match user {
-            Some(spec) => run_scenario_with(&s, interpreted(spec), &SpecInfo::of(spec))?,
-            None => run_scenario(&s)?,
+        let (o, checks) = match user {
+            Some(spec) => run_scenario_checked(&s, interpreted(spec), &SpecInfo::of(spec))?,
+            None => run_builtin_checked(&s)?,
         };
+        consistency_row(&mut consistency, &s, &checks);
         let sc = &o.score;
         let _ = writeln!(
             md,
@@ -309,7 +311,8 @@ pub fn report(
             let _ = writeln!(calib, "| {} | {g:.5} | {m:.5} | {l} |", s.name);
         }
         let sub = dir.join(slug);
-        let files = crate::plot::plot_run(&o.result.estimates, Some(&o.sim.truth), &sub)?;
+        let (est, truth) = (&o.result.estimates, Some(&o.sim.truth));
+        let files = crate::plot::plot_run_checked(est, truth, Some(&checks), &sub)?;
         let _ = writeln!(figures, "\n## {}\n", s.name);
         if replay_page(&o, &s.name, &sub)? {
             let _ = writeln!(figures, "[3-D attitude replay]({slug}/view.html)\n");
@@ -330,8 +333,43 @@ pub fn report(
         );
         md.push_str(&calib);
     }
+    md.push_str(CONSISTENCY_HEADER);
+    md.push_str(&consistency);
     md.push_str(&figures);
     Ok(md)
+}
+
+/// The consistency table's introduction and header ([`crate::consistency`]).
+const CONSISTENCY_HEADER: &str = "\nConsistency over the scored ticks (`crate::consistency`): \
+the NEES against the simulated truth (the attitude as its rotation-vector error, P mapped \
+through the tangent-space Jacobian; n degrees of freedom), its mean, the single-tick \
+95 % chi-square band and the share of ticks inside it (about 95 % when consistent; the \
+ticks are correlated, so a mean is checked only by `estc montecarlo`); the NIS of each \
+sensor per degree of freedom, its mean and the band of that mean (χ²(K)/K, K rows \
+fused; 1 when consistent). The demo's tuning (`w` and `a` random walks of density 1) \
+is far looser than the simulated motion: see the README, *Consistency*.\n\n\
+| experiment | n | NEES mean [band], inside | attitude NEES (3) mean [band], inside | \
+NIS per dof: mean [band] |\n|---|---|---|---|---|\n";
+
+/// Appends `s`'s row of the consistency table to `md`.
+fn consistency_row(md: &mut String, s: &Scenario, c: &Consistency) {
+    use std::fmt::Write as _;
+    let sum = c.summary(s.score_from);
+    let show = |x: Option<crate::consistency::Stat>| x.map_or("—".into(), |x| x.show());
+    let nis: Vec<String> = sum
+        .nis
+        .iter()
+        .map(|(n, st)| format!("{n} {}", st.show()))
+        .collect();
+    let _ = writeln!(
+        md,
+        "| {} | {} | {} | {} | {} |",
+        s.name,
+        sum.dof,
+        show(sum.nees),
+        show(sum.attitude),
+        nis.join("; ")
+    );
 }
 
 /// Writes `dir/view.html`, the run's 3-D attitude replay against the simulated truth;

@@ -25,6 +25,7 @@ pub mod log;
 pub mod math;
 pub mod plausible;
 pub mod plot;
+pub mod plot_error;
 pub mod run;
 pub mod score;
 pub mod sim;

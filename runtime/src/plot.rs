@@ -1,7 +1,11 @@
-//! PNG figures of a run, like the report's: attitude quaternion, body rates, gyro drifts
-//! (biases), variances (log10 of the diagonal of P), and for calibration filters the gyro
-//! gains and misalignments (`s_g`) and the accelerometer misalignments (`l_a`); the
-//! estimate against the truth where one is given. Drawn with `plotters`' bitmap backend
+//! PNG figures of a run, like the report's but readable: the attitude (against a truth,
+//! its error in degrees — roll, pitch, yaw — with the ±3σ envelope from P; otherwise the
+//! estimated roll, pitch and yaw), body rates and gyro drifts (biases) in °/s (against a
+//! truth, the error with ±3σ), variances (log10 of the diagonal of P), and for
+//! calibration filters the gyro gains and misalignments (`s_g`) and the accelerometer
+//! misalignments (`l_a`), the estimate against the truth; for a watched run, the
+//! consistency figure (NEES and NIS against their bands). The error curves are computed
+//! in [`crate::plot_error`]. Drawn with `plotters`' bitmap backend
 //! into an RGB buffer, written with the `png` encoder (plotters' own encoder would pull in
 //! the whole `image` crate, JPEG decoding included, for this one format); text with
 //! `ab_glyph` and the DejaVu Sans font of the `dejavu` crate (no system fonts).
@@ -12,6 +16,7 @@ use std::sync::Once;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+use crate::consistency::Consistency;
 use crate::log::Table;
 use crate::text::excerpt;
 
@@ -38,6 +43,35 @@ struct Figure {
     columns: Vec<String>,
     /// Plot `log10` of the values (variances).
     log10: bool,
+    /// Drawn as errors against the truth ([`crate::plot_error`]) instead of overlaid.
+    errors: Option<Errors>,
+}
+
+/// The figures drawn from errors: the attitude, or a block in °/s.
+#[derive(Clone, Copy)]
+enum Errors {
+    Attitude,
+    DegreesPerSecond(&'static str),
+}
+
+/// The panels of an error figure: against the truth when given, otherwise the estimate
+/// (roll, pitch, yaw; a block in °/s); with the run's consistency, the attitude's ±3σ.
+fn error_panels(
+    kind: Errors,
+    est: &Table,
+    truth: Option<&Table>,
+    checks: Option<&Consistency>,
+) -> Option<Vec<Panel>> {
+    use crate::plot_error::{attitude_angles, attitude_errors, block_errors};
+    let series = match (kind, truth) {
+        (Errors::Attitude, Some(t)) => attitude_errors(est, t, checks),
+        (Errors::Attitude, None) => attitude_angles(est),
+        (Errors::DegreesPerSecond(b), Some(t)) => {
+            block_errors(est, t, (b, 3), 1f64.to_degrees(), "°/s")
+        }
+        (Errors::DegreesPerSecond(_), None) => None,
+    }?;
+    Some(series.iter().map(|s| s.panel()).collect())
 }
 
 fn names(block: &str, idx: impl IntoIterator<Item = usize>) -> Vec<String> {
@@ -50,21 +84,24 @@ fn figures(est: &Table) -> Vec<Figure> {
     let mut out = vec![
         Figure {
             file: "attitude.png",
-            title: "attitude quaternion q (estimate blue, truth red)",
+            title: "attitude [°]: the error from the truth (roll, pitch, yaw) when given",
             columns: names("q", 0..4),
             log10: false,
+            errors: Some(Errors::Attitude),
         },
         Figure {
             file: "rates.png",
-            title: "body rates w [rad/s]",
+            title: "body rates w: the error [°/s] when a truth is given, else [rad/s]",
             columns: names("w", 0..3),
             log10: false,
+            errors: Some(Errors::DegreesPerSecond("w")),
         },
         Figure {
             file: "gyro_drifts.png",
-            title: "gyro drifts b_g [rad/s]",
+            title: "gyro drifts b_g: the error [°/s] when a truth is given, else [rad/s]",
             columns: names("b_g", 0..3),
             log10: false,
+            errors: Some(Errors::DegreesPerSecond("b_g")),
         },
     ];
     let mut var: Vec<String> = ["q_1", "q_2", "q_3", "b_g_0", "b_g_1", "b_g_2"]
@@ -77,12 +114,14 @@ fn figures(est: &Table) -> Vec<Figure> {
             title: "gyro gains s_g diagonal",
             columns: names("s_g", [0, 4, 8]),
             log10: false,
+            errors: None,
         });
         out.push(Figure {
             file: "gyro_misalignments.png",
             title: "gyro misalignments s_g off-diagonal",
             columns: names("s_g", [1, 2, 3, 5, 6, 7]),
             log10: false,
+            errors: None,
         });
         var.extend(["var_s_g_0".into(), "var_s_g_1".into()]);
     }
@@ -92,6 +131,7 @@ fn figures(est: &Table) -> Vec<Figure> {
             title: "accelerometer misalignments l_a",
             columns: names("l_a", 0..6),
             log10: false,
+            errors: None,
         });
         var.push("var_l_a_0".into());
     }
@@ -100,6 +140,7 @@ fn figures(est: &Table) -> Vec<Figure> {
         title: "log10 of the variances (diagonal of P)",
         columns: var,
         log10: true,
+        errors: None,
     });
     out.into_iter()
         .map(|mut f| {
@@ -165,7 +206,15 @@ fn clip(
         .collect()
 }
 
-fn draw(fig: &Figure, est: &Table, truth: Option<&Table>, file: &Path) -> Result<(), String> {
+fn draw(
+    fig: &Figure,
+    (est, truth): (&Table, Option<&Table>),
+    checks: Option<&Consistency>,
+    file: &Path,
+) -> Result<(), String> {
+    if let Some(panels) = fig.errors.and_then(|k| error_panels(k, est, truth, checks)) {
+        return write_panels(file, fig.title, &panels);
+    }
     let panels: Vec<Panel> = fig
         .columns
         .iter()
@@ -294,6 +343,18 @@ pub fn plottable(est: &Table) -> Result<(), String> {
 /// figure is written whole or not at all ([`crate::atomic::replace`]). An estimate with
 /// no column any figure plots is an error ([`plottable`]).
 pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    plot_run_checked(est, truth, None, dir)
+}
+
+/// [`plot_run`] for a run watched by a [`crate::consistency::Recorder`] (`checks`): the
+/// attitude error's ±3σ envelope, and `consistency.png` (NEES and NIS against their
+/// bands).
+pub fn plot_run_checked(
+    est: &Table,
+    truth: Option<&Table>,
+    checks: Option<&Consistency>,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, String> {
     register_font();
     plottable(est)?;
     let figs = figures(est);
@@ -301,7 +362,14 @@ pub fn plot_run(est: &Table, truth: Option<&Table>, dir: &Path) -> Result<Vec<Pa
     let mut written = Vec::new();
     for fig in figs {
         let file = dir.join(fig.file);
-        crate::atomic::replace(&file, |tmp, _| draw(&fig, est, truth, tmp))?;
+        crate::atomic::replace(&file, |tmp, _| draw(&fig, (est, truth), checks, tmp))?;
+        written.push(file);
+    }
+    let panels = checks.map(crate::plot_error::consistency_panels);
+    if let Some(panels) = panels.filter(|p| !p.is_empty()) {
+        let file = dir.join("consistency.png");
+        let title = "consistency: NEES and NIS (blue) against their 95 % chi-square bands (red)";
+        crate::atomic::replace(&file, |tmp, _| write_panels(tmp, title, &panels))?;
         written.push(file);
     }
     Ok(written)

@@ -13,6 +13,12 @@ use crate::filter::interpreted;
 use crate::spec::SpecInfo;
 use estimator_spec::model::Estimator;
 
+/// The threads the runs are spread over (rayon's pool: the cores, or
+/// `RAYON_NUM_THREADS`).
+pub fn threads() -> usize {
+    rayon::current_num_threads()
+}
+
 /// The runs' consistency, averaged.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MonteCarlo {
