@@ -83,7 +83,7 @@ pub fn run_builtin_checked(s: &Scenario) -> Result<(Outcome, Consistency), Strin
 
 /// `s`'s simulation and the plan of its run config for `f` (gates off unless
 /// `s.gates`, the sphere fit's calibration applied when asked).
-fn prepare(
+pub(crate) fn prepare(
     s: &Scenario,
     f: &mut dyn DynFilter,
     info: &SpecInfo,

@@ -151,3 +151,156 @@ fn the_recorder_agrees_with_the_run_statistics() {
     assert_eq!(sum.nis.len(), 5);
     assert!(sum.nees.is_some() && sum.attitude.is_some());
 }
+
+/// The scenario of spec `name` on `estc simulate`'s default sensors (the calibration
+/// specs on [`crate::experiments::calibration_sensors`], sphere fit first, as their
+/// experiments), box ×1, scored after 20 s, with the run config `config`.
+fn twin(name: &'static str, config: &str) -> crate::experiments::Scenario {
+    let calib = ["calibration", "gyro_calibration"].contains(&name);
+    let base = if calib {
+        crate::experiments::calibration(name, 1)
+    } else {
+        crate::experiments::Scenario {
+            filter: name,
+            ..demo(1)
+        }
+    };
+    crate::experiments::Scenario {
+        profile: parse_profile("box:1", 1).expect("profile"),
+        config: crate::run::RunConfig::from_toml(config).expect("config"),
+        ..base
+    }
+}
+
+/// Mean NIS per degree of freedom of each sensor of `name`'s twin run.
+fn mean_nis(name: &'static str, config: &str) -> Vec<(String, f64)> {
+    let s = twin(name, config);
+    let mut f = crate::filter::by_name(name).expect("filter");
+    let info = crate::spec::SpecInfo::for_filter(&*f);
+    let (sim, plan) = crate::experiments::prepare(&s, &mut *f, &info).expect("plan");
+    let mut rec = Recorder::new(&*f, &sim.truth);
+    crate::run::run_observed(&mut *f, &sim.log, &plan, &mut |_, _| {}, &mut rec).expect("runs");
+    rec.out
+        .summary(s.score_from)
+        .nis
+        .into_iter()
+        .map(|(n, st)| (n, st.mean))
+        .collect()
+}
+
+/// A sensor whose mean NIS under the default tuning is outside [0.5, 2] on the
+/// simulator (README, *Consistency*): its spec, its sensor, the run-config lines that
+/// remove the cause, and the value the cause predicts when there is a formula.
+struct Exception {
+    spec: &'static str,
+    sensor: &'static str,
+    cause: &'static str,
+    predicted: Option<f64>,
+}
+
+/// `2R / (q·Te + 2R)`: a random walk of density `q` whose slack `q·Te` per tick dwarfs
+/// the measurement's variance `R` lets the update follow the measurement, so the
+/// innovation is the difference of two noises (`2R`, the simulated motion's change per
+/// tick is far smaller) while its predicted variance is about `q·Te + 2R`.
+fn slack(r: f64, q: f64) -> f64 {
+    2.0 * r / (q * 0.04 + 2.0 * r)
+}
+
+const Q_W: &str = "q_w = 1e-3";
+const Q_A: &str = "q_a = 0.1";
+
+/// The documented exceptions: the gyro of every spec with the rate random walk of density
+/// 1 (`R` = 1e-4: 0.0050); the accelerometer of the specs whose `a` is a random walk of
+/// density 1 (`R` = 0.01: 0.33); the AHRS's accelerometer, whose variance 0.04 also holds
+/// a hovering vehicle's accelerations, against the simulator's 0.01 (0.25); the GPS
+/// velocity of the localisation filters, whose velocity is driven by the same loose `a`
+/// between 1 Hz fixes (no formula: checked by its cure).
+fn exceptions() -> Vec<Exception> {
+    let mut out = Vec::new();
+    for spec in crate::filter::names() {
+        let f = crate::filter::by_name(spec).expect("filter");
+        if f.param("q_w").is_some() {
+            let predicted = Some(slack(1e-4, 1.0));
+            out.push(Exception {
+                spec,
+                sensor: "gyro",
+                cause: Q_W,
+                predicted,
+            });
+        }
+    }
+    for spec in ["tracking", "calibration", "gyro_calibration", "full"] {
+        let predicted = Some(slack(0.01, 1.0));
+        out.push(Exception {
+            spec,
+            sensor: "accel",
+            cause: Q_A,
+            predicted,
+        });
+    }
+    let predicted = Some(0.01 / 0.04);
+    out.push(Exception {
+        spec: "ahrs",
+        sensor: "accel",
+        cause: "r_accel = 0.01",
+        predicted,
+    });
+    for spec in ["localisation", "tracking_split"] {
+        out.push(Exception {
+            spec,
+            sensor: "gps_vel",
+            cause: Q_A,
+            predicted: None,
+        });
+    }
+    out
+}
+
+/// Every shipped spec on its simulator twin (box ×1, after 20 s): each sensor's mean NIS
+/// is within [0.5, 2] or a documented exception — below 0.5, within 20 % of the value
+/// its cause predicts (measured: gyro 0.0055, +10 %; accelerometers 0.295–0.30, −11 %;
+/// the AHRS's 0.256, +2.5 %: the formulas neglect the update's own variance and the
+/// attitude coupling) — and the run config removing the causes brings every sensor into
+/// [0.5, 2] (measured: 0.62 for the localisation's GPS velocity to 1.21 for GPS positions).
+#[test]
+fn the_default_tuning_is_consistent_with_the_simulator_except_where_documented() {
+    let ex = exceptions();
+    for spec in crate::filter::names() {
+        let mine: Vec<&Exception> = ex.iter().filter(|e| e.spec == spec).collect();
+        for (sensor, nis) in mean_nis(spec, "") {
+            match mine.iter().find(|e| e.sensor == sensor) {
+                None => assert!((0.5..=2.0).contains(&nis), "{spec} {sensor}: {nis}"),
+                Some(e) => {
+                    assert!(
+                        nis < 0.5,
+                        "{spec} {sensor}: {nis} is no longer an exception"
+                    );
+                    if let Some(p) = e.predicted {
+                        assert!(
+                            (nis / p - 1.0).abs() < 0.2,
+                            "{spec} {sensor}: {nis} against {p}"
+                        );
+                    }
+                }
+            }
+        }
+        let mut cure = String::from("[params]\n");
+        for c in dedup(mine.iter().map(|e| e.cause)) {
+            cure.push_str(c);
+            cure.push('\n');
+        }
+        for (sensor, nis) in mean_nis(spec, &cure) {
+            assert!(
+                (0.5..=2.0).contains(&nis),
+                "{spec} {sensor} with {cure}: {nis}"
+            );
+        }
+    }
+}
+
+fn dedup<'a>(v: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut v: Vec<&str> = v.collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
