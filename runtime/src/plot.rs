@@ -378,7 +378,7 @@ pub fn plot_run_checked(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiments::{demo, run_scenario};
+    use crate::experiments::{demo, run_builtin_checked};
     use crate::sim::parse_profile;
 
     #[test]
@@ -432,9 +432,10 @@ mod tests {
     fn a_run_gives_its_figures_as_pngs() {
         let mut s = demo(1);
         s.profile = parse_profile("rest:2+box:1", 1).expect("profile");
-        let o = run_scenario(&s).expect("runs");
+        let (o, checks) = run_builtin_checked(&s).expect("runs");
         let dir = std::env::temp_dir().join(format!("runtime_plot_{}", std::process::id()));
-        let files = plot_run(&o.result.estimates, Some(&o.sim.truth), &dir).expect("plots");
+        let (est, truth) = (&o.result.estimates, Some(&o.sim.truth));
+        let files = plot_run_checked(est, truth, Some(&checks), &dir).expect("plots");
         let names: Vec<String> = files
             .iter()
             .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
@@ -445,7 +446,8 @@ mod tests {
                 "attitude.png",
                 "rates.png",
                 "gyro_drifts.png",
-                "variances.png"
+                "variances.png",
+                "consistency.png"
             ]
         );
         for f in &files {

@@ -267,3 +267,78 @@ pub fn write_montecarlo(mc: &MonteCarlo, file: &std::path::Path) -> Result<(), S
         crate::plot::write_panels(tmp, title, &panels)
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{quat_exp, quat_mul};
+
+    fn table(columns: &[&str], rows: Vec<Vec<f64>>) -> Table {
+        let mut t = Table::new(columns.iter().map(|c| (*c).to_owned()).collect());
+        t.t = (0..rows.len()).map(|k| k as f64).collect();
+        t.rows = rows;
+        t
+    }
+
+    /// An estimate 2° off in roll, pitch or yaw (a body rotation after the truth) reads
+    /// 2° on that axis and 0 on the others, whether the truth is level or turned 120°
+    /// about (1, 1, 1), and whatever the estimate's sign (aligned with the truth's); with
+    /// a recorder's 0.01 rad deviations the envelope is 3 × 0.573° = 1.719°.
+    #[test]
+    fn the_attitude_error_is_sign_aligned_in_degrees_with_its_envelope() {
+        let d = 2f64.to_radians();
+        let turned = quat_exp([1.2092; 3]);
+        for truth in [[1.0, 0.0, 0.0, 0.0], turned] {
+            for axis in 0..3 {
+                for sign in [1.0, -1.0] {
+                    let mut v = [0.0; 3];
+                    v[axis] = d;
+                    let qe = quat_mul(truth, quat_exp(v)).map(|x| sign * x);
+                    let est = table(&["q_0", "q_1", "q_2", "q_3"], vec![qe.to_vec(); 2]);
+                    let tru = table(&["q_0", "q_1", "q_2", "q_3"], vec![truth.to_vec(); 2]);
+                    let checks = Consistency {
+                        t: est.t.clone(),
+                        attitude_sigma: vec![[0.01; 3]; 2],
+                        ..Consistency::default()
+                    };
+                    let s = attitude_errors(&est, &tru, Some(&checks)).expect("series");
+                    for (k, series) in s.iter().enumerate() {
+                        let want = if k == axis { 2.0 } else { 0.0 };
+                        let got = series.points[1].1;
+                        assert!((got - want).abs() < 1e-3, "{truth:?} {axis} {sign}: {got}");
+                        assert!((series.sigma3[1].1 - 1.7189).abs() < 1e-4);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Rates and biases: `(x̂ − x)` in °/s, ±3σ from the variance column; the envelope
+    /// is drawn up to 1.2 × the larger of the error and the envelope after the first tenth.
+    #[test]
+    fn block_errors_are_in_degrees_per_second_with_three_sigma() {
+        let cols = ["w_0", "w_1", "w_2", "var_w_0", "var_w_1", "var_w_2"];
+        let rows: Vec<Vec<f64>> = (0..20)
+            .map(|k| {
+                let var = if k == 0 { 1.0 } else { 1e-4 };
+                vec![0.01, 0.0, -0.02, var, var, var]
+            })
+            .collect();
+        let est = table(&cols, rows);
+        let tru = table(&["w_0", "w_1", "w_2"], vec![vec![0.0; 3]; 20]);
+        let s = block_errors(&est, &tru, ("w", 3), 1f64.to_degrees(), "°/s").expect("series");
+        let deg = 1f64.to_degrees();
+        for (i, want) in [0.01, 0.0, -0.02].iter().enumerate() {
+            assert!((s[i].points[5].1 - want * deg).abs() < 1e-12);
+            assert!((s[i].sigma3[5].1 - 0.03 * deg).abs() < 1e-12);
+            assert!((s[i].limit() - 1.2 * (0.03f64).max(want.abs()) * deg).abs() < 1e-12);
+        }
+        let drawn = &s[0].panel().curves[0].0;
+        assert!(
+            (drawn[0].1 - s[0].limit()).abs() < 1e-12,
+            "the first 3σ (172°/s) clipped"
+        );
+        let none = block_errors(&est, &tru, ("b_g", 3), 1.0, "");
+        assert!(none.is_none());
+    }
+}

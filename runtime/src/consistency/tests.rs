@@ -304,3 +304,41 @@ fn dedup<'a>(v: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
     v.dedup();
     v
 }
+
+/// Four seeds of a short demo on rayon pools of one and of two threads: the same bits
+/// (each run is seeded by its own seed, the runs are collected and summed in seed order).
+/// With 4 runs it takes 0.5 s in the test profile.
+/// The average NEES's band narrows as `χ²(N·n)/N`.
+#[test]
+fn monte_carlo_is_the_same_whatever_the_number_of_threads() {
+    let mut s = demo(1);
+    s.profile = parse_profile("rest:2+flight:20", 1).expect("profile");
+    s.score_from = 5.0;
+    let seeds = [1, 2, 3, 4];
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| montecarlo::montecarlo(&s, &seeds, None))
+            .expect("runs")
+    };
+    let (one, two) = (on(1), on(2));
+    assert_eq!(one.runs, 4);
+    let bits = |m: &montecarlo::MonteCarlo| -> Vec<u64> {
+        m.nees
+            .iter()
+            .chain(&m.attitude_nees)
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(&one), bits(&two));
+    // Everything else (the NIS `inside` is NaN, so not `==`): Rust prints f64 exactly.
+    assert_eq!(format!("{one:?}"), format!("{two:?}"));
+    let single = chi2::band(18.0).expect("band");
+    let nees = one.nees().expect("nees");
+    assert!(nees.band.0 > single.0 && nees.band.1 < single.1, "{nees:?}");
+    assert!(one.report("short demo").contains("| NEES | 18 |"));
+    let e = montecarlo::montecarlo(&s, &[], None).expect_err("no seeds");
+    assert!(e.contains("at least one seed"), "{e}");
+}
