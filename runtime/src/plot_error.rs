@@ -80,7 +80,7 @@ const AXES: [&str; 3] = ["roll", "pitch", "yaw"];
 
 /// Roll, pitch and yaw of the error from `truth` to `est` [°], with ±3σ from
 /// `checks`' attitude deviations when it watched the run that wrote `est` (the same
-/// ticks). `None` without a quaternion `q` in both tables.
+/// ticks), then the error's angle. `None` without a quaternion `q` in both tables.
 pub fn attitude_errors(
     est: &Table,
     truth: &Table,
@@ -95,6 +95,12 @@ pub fn attitude_errors(
             ..ErrorSeries::default()
         })
         .collect();
+    out.push(ErrorSeries {
+        caption: "error angle [°]: the rotation from the truth to the estimate (large errors \
+                  wrap roll and yaw at ±180°)"
+            .into(),
+        ..ErrorSeries::default()
+    });
     for k in picked(est.t.len()) {
         let t = est.t[k];
         let q =
@@ -103,7 +109,7 @@ pub fn attitude_errors(
         let e = attitude_error(q(&qe), r);
         for (axis, s) in out.iter_mut().enumerate() {
             s.points.push((t, e[axis]));
-            if let Some(c) = sigma {
+            if let (Some(c), true) = (sigma, axis < 3) {
                 s.sigma3
                     .push((t, 3.0 * c.attitude_sigma[k][axis].to_degrees()));
             }
@@ -281,7 +287,7 @@ mod tests {
     }
 
     /// An estimate 2° off in roll, pitch or yaw (a body rotation after the truth) reads
-    /// 2° on that axis and 0 on the others, whether the truth is level or turned 120°
+    /// 2° on that axis and 0 on the others (and an angle of 2°), whether the truth is level or turned 120°
     /// about (1, 1, 1), and whatever the estimate's sign (aligned with the truth's); with
     /// a recorder's 0.01 rad deviations the envelope is 3 × 0.573° = 1.719°.
     #[test]
@@ -302,12 +308,16 @@ mod tests {
                         ..Consistency::default()
                     };
                     let s = attitude_errors(&est, &tru, Some(&checks)).expect("series");
+                    assert_eq!(s.len(), 4);
                     for (k, series) in s.iter().enumerate() {
-                        let want = if k == axis { 2.0 } else { 0.0 };
+                        let want = if k == axis || k == 3 { 2.0 } else { 0.0 };
                         let got = series.points[1].1;
                         assert!((got - want).abs() < 1e-3, "{truth:?} {axis} {sign}: {got}");
-                        assert!((series.sigma3[1].1 - 1.7189).abs() < 1e-4);
+                        if k < 3 {
+                            assert!((series.sigma3[1].1 - 1.7189).abs() < 1e-4);
+                        }
                     }
+                    assert!(s[3].sigma3.is_empty(), "the angle has no envelope");
                 }
             }
         }
