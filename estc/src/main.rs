@@ -271,6 +271,10 @@ enum Command {
         /// demo's scenario.
         #[arg(long)]
         experiment: Option<String>,
+        /// A run config (`estc run --config`'s TOML) in place of the scenario's, e.g. a
+        /// tuning to check (`[params]` q_w = 1e-3, q_a = 0.1: the simulator's motion).
+        #[arg(long)]
+        config: Option<PathBuf>,
         #[arg(short, long, default_value = "estc-montecarlo")]
         output: PathBuf,
     },
@@ -505,8 +509,14 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             runs,
             seed,
             experiment,
+            config,
             output,
-        } => runtime_cmds::montecarlo_cmd(runs, seed, experiment.as_deref(), &output)?,
+        } => runtime_cmds::montecarlo_cmd(
+            (runs, seed),
+            experiment.as_deref(),
+            config.as_deref(),
+            &output,
+        )?,
         Command::Demo { seed, output, spec } => {
             runtime_cmds::demo_cmd(seed, &output, spec.as_deref())?;
         }

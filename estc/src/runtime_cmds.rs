@@ -299,16 +299,16 @@ fn print_consistency(s: &Summary, from: f64) {
     println!("NIS per dof, mean [95 % band]: {}", nis.join("; "));
 }
 
-/// `estc montecarlo`: `runs` seeds from `seed` of the demo or of experiment `slug`;
-/// `DIR/montecarlo.md` and `DIR/nees.png`.
+/// `estc montecarlo`: `runs` seeds from `seed` of the demo or of experiment `slug`, its
+/// run config replaced by `config`'s when given; `DIR/montecarlo.md` and `DIR/nees.png`.
 pub fn montecarlo_cmd(
-    runs: u64,
-    seed: u64,
+    (runs, seed): (u64, u64),
     slug: Option<&str>,
+    config: Option<&Path>,
     out: &Path,
 ) -> Result<(), ExitCode> {
     let started = Instant::now();
-    let scenario = match slug {
+    let mut scenario = match slug {
         None => demo(seed),
         Some(slug) => {
             let all = estimator_runtime::experiments::report_scenarios().map_err(fail)?;
@@ -322,6 +322,9 @@ pub fn montecarlo_cmd(
     };
     if runs == 0 {
         return Err(fail("--runs must be at least 1"));
+    }
+    if let Some(c) = config {
+        scenario.config = RunConfig::load(c).map_err(fail)?;
     }
     let seeds: Vec<u64> = (0..runs).map(|k| seed.wrapping_add(k)).collect();
     let mc = montecarlo(&scenario, &seeds, None).map_err(fail)?;
