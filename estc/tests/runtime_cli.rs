@@ -544,3 +544,40 @@ fn view_of_an_own_spec_run(d: &Path, estimates: &Path, truth: &Path, rows: usize
     }
     assert_eq!(std::fs::read_to_string(&page).expect("page"), html);
 }
+
+/// `estc montecarlo`: two seeds of test 1 write their summary and figure; an unknown
+/// experiment and zero runs are errors that say what is expected.
+#[test]
+fn montecarlo_writes_its_summary_and_refuses_bad_arguments() {
+    let d = dir().join("mc");
+    let out = stdout(&estc(&[
+        "montecarlo",
+        "--runs",
+        "2",
+        "--experiment",
+        "test1",
+        "-o",
+        s(&d),
+    ]));
+    assert!(
+        out.contains("2 runs") && out.contains("| NEES | 18 |"),
+        "{out}"
+    );
+    let md = std::fs::read_to_string(d.join("montecarlo.md")).expect("summary");
+    assert!(
+        md.contains("| gyro |") && md.contains("| gps_vel |"),
+        "{md}"
+    );
+    let png = std::fs::read(d.join("nees.png")).expect("figure");
+    assert_eq!(&png[..4], b"\x89PNG");
+    for (args, says) in [
+        (&["--experiment", "test99"][..], "expected one of test1"),
+        (&["--runs", "0"][..], "at least 1"),
+    ] {
+        let mut all = vec!["montecarlo", "-o", s(&d)];
+        all.extend(args);
+        let o = estc(&all);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{args:?}: {err}");
+    }
+}
