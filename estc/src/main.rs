@@ -223,8 +223,11 @@ enum Command {
         #[arg(long, default_value_t = 9.81)]
         g0: f64,
     },
-    /// PNG figures of an estimate CSV (attitude, rates, gyro drifts, variances; gains
-    /// and misalignments for calibration filters), against the truth if given.
+    /// PNG figures of an estimate CSV: against the truth if given, the attitude error in
+    /// degrees (roll, pitch, yaw, angle), the rate and gyro-drift errors in °/s with ±3σ
+    /// from the variances; else roll, pitch, yaw, rates and drifts as estimated; log10
+    /// variances; gains and misalignments for calibration filters. (The attitude's ±3σ
+    /// needs P's off-diagonal terms: `estc demo` and `estc experiments` draw it.)
     Plot {
         estimate: PathBuf,
         #[arg(long)]
@@ -247,7 +250,8 @@ enum Command {
         output: PathBuf,
     },
     /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
-    /// the results and the figures of each.
+    /// the results, a consistency table (NEES, NIS per sensor, against their chi-square
+    /// bands) and the figures of each.
     Experiments {
         #[arg(short, long, default_value = "estc-experiments")]
         output: PathBuf,
