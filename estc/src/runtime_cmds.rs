@@ -287,7 +287,7 @@ pub fn demo_cmd(seed: u64, out: &Path, spec: Option<&Path>) -> Result<(), ExitCo
 /// The NEES and NIS lines of `estc demo`.
 fn print_consistency(s: &Summary, from: f64) {
     let show = |x: Option<Stat>| x.map_or("—".to_owned(), |x| x.show());
-    println!(
+    say!(
         "NEES after {from:.0} s ({} dof): mean [95 % band of one tick], ticks inside: {}; \
          attitude (3 dof): {}",
         s.dof,
@@ -299,7 +299,7 @@ fn print_consistency(s: &Summary, from: f64) {
         .iter()
         .map(|(n, st)| format!("{n} {}", st.show()))
         .collect();
-    println!("NIS per dof, mean [95 % band]: {}", nis.join("; "));
+    say!("NIS per dof, mean [95 % band]: {}", nis.join("; "));
 }
 
 /// `estc montecarlo`: `runs` seeds from `seed` of the demo or of experiment `slug`, its
@@ -336,8 +336,8 @@ pub fn montecarlo_cmd(
     write_bytes(&out.join("montecarlo.md"), md.as_bytes()).map_err(fail)?;
     let file = out.join("nees.png");
     estimator_runtime::plot_error::write_montecarlo(&mc, &file).map_err(fail)?;
-    print!("{md}");
-    println!(
+    put!("{md}");
+    say!(
         "files in {}: montecarlo.md, nees.png ({:.1} s, {} threads)",
         out.display(),
         started.elapsed().as_secs_f64(),

@@ -130,7 +130,7 @@ pub fn attitude_angles(est: &Table) -> Option<Vec<ErrorSeries>> {
         .collect();
     for k in picked(est.t.len()) {
         let q = [0, 1, 2, 3].map(|i| est.rows[k].get(qe[i]).copied().unwrap_or(f64::NAN));
-        let e = attitude_error(q, [1.0, 0.0, 0.0, 0.0]);
+        let e = crate::math::euler_deg(q);
         for (axis, s) in out.iter_mut().enumerate() {
             s.points.push((est.t[k], e[axis]));
         }
@@ -321,6 +321,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Without a truth, the estimate's own roll, pitch and yaw, whatever its sign.
+    #[test]
+    fn without_a_truth_the_attitude_is_its_euler_angles() {
+        let q = quat_exp([0.0, 0.0, 30f64.to_radians()]);
+        let est = table(
+            &["q_0", "q_1", "q_2", "q_3"],
+            vec![q.to_vec(), q.map(|v| -v).to_vec()],
+        );
+        let s = attitude_angles(&est).expect("series");
+        for row in 0..2 {
+            let got = [0, 1, 2].map(|k| s[k].points[row].1);
+            assert!(got[0].abs() < 1e-9 && got[1].abs() < 1e-9, "{got:?}");
+            assert!((got[2] - 30.0).abs() < 1e-9, "{got:?}");
+        }
+        assert!(s.iter().all(|x| x.sigma3.is_empty()));
     }
 
     /// Rates and biases: `(x̂ − x)` in °/s, ±3σ from the variance column; the envelope
