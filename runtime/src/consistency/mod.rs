@@ -176,9 +176,13 @@ pub struct Summary {
     pub nis: Vec<(String, Stat)>,
 }
 
-/// The mean of the finite `values` and the fraction inside `band`.
+/// The mean of the finite `values` and the fraction inside the one-tick band of `dof`.
 fn tick_stat(values: impl Iterator<Item = f64>, dof: f64) -> Option<Stat> {
-    let band = chi2::band(dof)?;
+    band_stat(values, chi2::band(dof)?)
+}
+
+/// The mean of the finite `values` and the fraction inside `band`.
+fn band_stat(values: impl Iterator<Item = f64>, band: (f64, f64)) -> Option<Stat> {
     let v: Vec<f64> = values.filter(|v| v.is_finite()).collect();
     if v.is_empty() {
         return None;

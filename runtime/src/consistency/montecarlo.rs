@@ -7,7 +7,7 @@
 
 use rayon::prelude::*;
 
-use super::{chi2, Consistency, Stat};
+use super::{band_stat, chi2, Consistency, Stat};
 use crate::experiments::{run_builtin_checked, run_scenario_checked, Scenario};
 use crate::filter::interpreted;
 use crate::spec::SpecInfo;
@@ -122,23 +122,8 @@ impl MonteCarlo {
     /// with the per-tick band `χ²(N·dof) / N` and the fraction of ticks inside it.
     fn stat(&self, series: &[f64], dof: f64) -> Option<Stat> {
         let band = chi2::mean_band(self.runs, dof)?;
-        let v: Vec<f64> = self
-            .t
-            .iter()
-            .zip(series)
-            .filter(|(t, v)| **t >= self.from && v.is_finite())
-            .map(|(_, v)| *v)
-            .collect();
-        if v.is_empty() {
-            return None;
-        }
-        let inside = v.iter().filter(|x| (band.0..=band.1).contains(*x)).count();
-        Some(Stat {
-            mean: v.iter().sum::<f64>() / v.len() as f64,
-            band,
-            count: v.len(),
-            inside: inside as f64 / v.len() as f64,
-        })
+        let kept = self.t.iter().zip(series).filter(|(t, _)| **t >= self.from);
+        band_stat(kept.map(|(_, v)| *v), band)
     }
 
     /// The average NEES against its band.
