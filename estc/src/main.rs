@@ -227,8 +227,11 @@ enum Command {
         #[arg(long, default_value_t = 9.81)]
         g0: f64,
     },
-    /// PNG figures of an estimate CSV (attitude, rates, gyro drifts, variances; gains
-    /// and misalignments for calibration filters), against the truth if given.
+    /// PNG figures of an estimate CSV: against the truth if given, the attitude error in
+    /// degrees (roll, pitch, yaw, angle), the rate and gyro-drift errors in °/s with ±3σ
+    /// from the variances; else roll, pitch, yaw, rates and drifts as estimated; log10
+    /// variances; gains and misalignments for calibration filters. (The attitude's ±3σ
+    /// needs P's off-diagonal terms: `estc demo` and `estc experiments` draw it.)
     Plot {
         estimate: PathBuf,
         #[arg(long)]
@@ -251,7 +254,8 @@ enum Command {
         output: PathBuf,
     },
     /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
-    /// the results and the figures of each.
+    /// the results, a consistency table (NEES, NIS per sensor, against their chi-square
+    /// bands) and the figures of each.
     Experiments {
         #[arg(short, long, default_value = "estc-experiments")]
         output: PathBuf,
@@ -259,6 +263,28 @@ enum Command {
         /// (only that filter's experiments run).
         #[arg(long)]
         spec: Option<PathBuf>,
+    },
+    /// Monte Carlo consistency: the demo (or one experiment) over RUNS seeds, in parallel
+    /// on every core (rayon; `RAYON_NUM_THREADS` sets the threads); the NEES averaged over
+    /// the runs at each tick against its band χ²(RUNS·n)/RUNS, the NIS per sensor pooled
+    /// over the runs; writes DIR/montecarlo.md and DIR/nees.png. The same bits whatever
+    /// the number of threads.
+    Montecarlo {
+        #[arg(long, default_value_t = 20)]
+        runs: u64,
+        /// The first seed (the runs take SEED, SEED+1, …).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// An experiment of `estc experiments` (test1, test2, …, test11) instead of the
+        /// demo's scenario.
+        #[arg(long)]
+        experiment: Option<String>,
+        /// A run config (`estc run --config`'s TOML) in place of the scenario's, e.g. a
+        /// tuning to check (`[params]` q_w = 1e-3, q_a = 0.1: the simulator's motion).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(short, long, default_value = "estc-montecarlo")]
+        output: PathBuf,
     },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
@@ -487,6 +513,18 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }
+        Command::Montecarlo {
+            runs,
+            seed,
+            experiment,
+            config,
+            output,
+        } => runtime_cmds::montecarlo_cmd(
+            (runs, seed),
+            experiment.as_deref(),
+            config.as_deref(),
+            &output,
+        )?,
         Command::Demo { seed, output, spec } => {
             runtime_cmds::demo_cmd(seed, &output, spec.as_deref())?;
         }
