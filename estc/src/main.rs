@@ -13,6 +13,8 @@
 //! - `estc compare EST REF [--from S] [--to S] [--plot PNG]`: attitude and position errors.
 //! - `estc view EST [--truth TRUTH] -o view.html`: a self-contained HTML page replaying
 //!   the attitude history on a 3-D airframe.
+//! - `estc observe SPEC [--rows LIST] [--log LOG | --profile P]`: local observability of
+//!   the chosen rows along a trajectory (rank, unobservable and weak directions by name).
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
@@ -245,6 +247,33 @@ enum Command {
         /// The HTML page to write (never one of the inputs).
         #[arg(short, long)]
         output: PathBuf,
+    },
+    /// Local observability of the chosen measurement rows along a trajectory: the rank,
+    /// the unobservable directions by state name, the weakly observable ones with their
+    /// singular values, whole and per window (method: docs/observability.md).
+    Observe {
+        /// The spec (`.est`).
+        spec: PathBuf,
+        /// The rows to analyse, comma-separated: row names (`accel_y`, `mag_x`) or whole
+        /// measurements (`gyro`); default every row.
+        #[arg(long, value_delimiter = ',')]
+        rows: Vec<String>,
+        /// A sensor log to run the spec on: its estimate is the trajectory.
+        #[arg(long, conflicts_with = "profile")]
+        log: Option<PathBuf>,
+        /// A motion profile to simulate (`estc simulate`'s): its truth is the trajectory.
+        #[arg(long, default_value = "box:1")]
+        profile: String,
+        /// The simulation's seed (with --profile).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Window length [s].
+        #[arg(long, default_value_t = 5.0)]
+        window: f64,
+        /// Singular values at or below this are reported as weak (1: the window knows
+        /// the direction no better than the prior, init_var).
+        #[arg(long, default_value_t = 1.0)]
+        weak: f64,
     },
     /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
     /// the results and the figures of each.
@@ -480,6 +509,22 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::view_cmd(&estimate, truth.as_deref(), &output)?,
+        Command::Observe {
+            spec,
+            rows,
+            log,
+            profile,
+            seed,
+            window,
+            weak,
+        } => {
+            let options = estimator_runtime::observe::Options { rows, window, weak };
+            let source = match &log {
+                Some(file) => estimator_runtime::observe::source::Source::Log(file),
+                None => estimator_runtime::observe::source::Source::Profile(&profile, seed),
+            };
+            runtime_cmds::observe_cmd(&spec, &source, &options)?
+        }
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }

@@ -1,5 +1,5 @@
 //! The commands that run the generated filters: `simulate`, `run`, `calibrate`, `plot`,
-//! `view`, `experiments`, `demo`; and bring real logs in and compare with them: `import ulog`,
+//! `view`, `observe`, `experiments`, `demo`; and bring real logs in and compare with them: `import ulog`,
 //! `compare`.
 
 use std::io::{BufWriter, IsTerminal, Write};
@@ -373,6 +373,21 @@ pub fn plot_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(),
 pub fn view_cmd(estimate: &Path, truth: Option<&Path>, out: &Path) -> Result<(), ExitCode> {
     let summary = estimator_runtime::view::write_view(estimate, truth, out).map_err(fail)?;
     println!("{}: {summary}", out.display());
+    Ok(())
+}
+
+/// `estc observe SPEC [--rows LIST] [--log LOG | --profile P]`: the analysis printed.
+pub fn observe_cmd(
+    spec: &Path,
+    source: &estimator_runtime::observe::source::Source,
+    options: &estimator_runtime::observe::Options,
+) -> Result<(), ExitCode> {
+    use estimator_runtime::observe::{analyse, source::trajectory, text::render};
+    let spec = estimator_spec::load_file(spec)
+        .map_err(|d| spec_failure(SpecError(d.render(false))))?;
+    let (traj, log) = trajectory(&spec, source).map_err(fail)?;
+    let analysis = analyse(&spec, &traj, &log, options).map_err(fail)?;
+    print!("{}", render(&analysis));
     Ok(())
 }
 

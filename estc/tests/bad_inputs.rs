@@ -471,6 +471,31 @@ fn cases() -> Vec<Case> {
             &["est.csv"],
         ),
         // Messages.
+        // `estc observe`: an unknown row, a malformed log, a bad profile.
+        c(
+            "observe: unknown row",
+            vec![],
+            "observe {spec} --profile rest:1 --rows accel_y,gyro_w",
+            1,
+            "--rows: `gyro_w` is no row of `tracking`: its rows are gyro_x",
+            &[],
+        ),
+        c(
+            "observe: malformed log",
+            vec![("log.csv", log_with(&["2.0,gyro,zero,0,0"], "\n"))],
+            "observe {spec} --log {d}/log.csv",
+            1,
+            "log.csv:{extra}:",
+            &[],
+        ),
+        c(
+            "observe: unknown profile",
+            vec![],
+            "observe {spec} --profile bounce",
+            1,
+            "--profile: unknown profile `bounce`",
+            &[],
+        ),
         c(
             "invalid spec: one error prefix",
             vec![("log.csv", log()), ("bad.est", text("estimator x;\n"))],

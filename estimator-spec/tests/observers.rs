@@ -131,7 +131,7 @@ const CASES: &[Case] = &[
         layout: &[("q", 1, 4, Type::Quat), ("w", 5, 7, V3), ("b_g", 8, 10, V3)],
         measurements: &["gyro", "accel", "mag"],
         other_rows: &[],
-        params: &["g0", "m_ned", "S_a", "beta_a"],
+        params: &["g0", "m_ned", "S_g", "S_a", "beta_a"],
         inputs: &["a_in"],
     },
     Case {
@@ -151,7 +151,7 @@ const CASES: &[Case] = &[
         layout: &[kin(0), kin(1), kin(2), kin(3), kin(4), ("b_g", 17, 19, V3)],
         measurements: IMU_GPS,
         other_rows: &[],
-        params: &["g0", "m_ned", "S_a", "beta_a"],
+        params: &["g0", "m_ned", "S_g", "S_a", "beta_a"],
         inputs: &["a_in"],
     },
 ];
@@ -418,8 +418,10 @@ fn by_hand3(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f6
         (_, "gps_pos") => core::array::from_fn(|i| st("r")[i]),
         (_, "gps_vel") => core::array::from_fn(|i| st("v")[i]),
         (_, "mag") => mat_vec(&flat(c()), pa("m_ned")),
-        ("tracking", "gyro") => add(mat_vec(pa("S_g"), st("w")), st("b_g")),
-        ("orientation" | "tracking_split" | "ahrs", "gyro") => {
+        ("tracking" | "orientation" | "tracking_split", "gyro") => {
+            add(mat_vec(pa("S_g"), st("w")), st("b_g"))
+        }
+        ("ahrs", "gyro") => {
             add(mat_vec(&IDENTITY, st("w")), st("b_g"))
         }
         ("ahrs", "accel") => specific_force(pa("S_a"), &[0.0; 3], pa("beta_a")),

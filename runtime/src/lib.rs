@@ -22,6 +22,7 @@ pub mod lines;
 pub mod lockout;
 pub mod log;
 pub mod math;
+pub mod observe;
 pub mod plausible;
 pub mod plot;
 pub mod run;
