@@ -275,7 +275,7 @@ enum Command {
         #[arg(long, default_value_t = 1.0)]
         weak: f64,
     },
-    /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
+    /// Run the report's experiments (tests 1-13, 5b): DIR/report.md with a table of
     /// the results and the figures of each.
     Experiments {
         #[arg(short, long, default_value = "estc-experiments")]

@@ -383,8 +383,8 @@ pub fn observe_cmd(
     options: &estimator_runtime::observe::Options,
 ) -> Result<(), ExitCode> {
     use estimator_runtime::observe::{analyse, source::trajectory, text::render};
-    let spec = estimator_spec::load_file(spec)
-        .map_err(|d| spec_failure(SpecError(d.render(false))))?;
+    let spec =
+        estimator_spec::load_file(spec).map_err(|d| spec_failure(SpecError(d.render(false))))?;
     let (traj, log) = trajectory(&spec, source).map_err(fail)?;
     let analysis = analyse(&spec, &traj, &log, options).map_err(fail)?;
     print!("{}", render(&analysis));

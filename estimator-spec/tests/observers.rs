@@ -421,9 +421,7 @@ fn by_hand3(spec: &str, name: &str, e: &Estimator, x: &[f64], p: &[f64], u: &[f6
         ("tracking" | "orientation" | "tracking_split", "gyro") => {
             add(mat_vec(pa("S_g"), st("w")), st("b_g"))
         }
-        ("ahrs", "gyro") => {
-            add(mat_vec(&IDENTITY, st("w")), st("b_g"))
-        }
+        ("ahrs", "gyro") => add(mat_vec(&IDENTITY, st("w")), st("b_g")),
         ("ahrs", "accel") => specific_force(pa("S_a"), &[0.0; 3], pa("beta_a")),
         (_, "gyro") => add(mat_vec(st("s_g"), st("w")), st("b_g")),
         ("orientation" | "tracking_split", "accel") => specific_force(pa("S_a"), u, pa("beta_a")),

@@ -141,20 +141,77 @@ fn tracking(name: &str, profile: &str, config: &str, score_from: f64) -> Result<
     })
 }
 
-/// Every experiment of the report that the integration tests check (tests 1–6, 9–11),
-/// in report order, with a short slug for file names.
+/// The sensors of the real-data twins (tests 6–9, 12–13). The report's real-data error
+/// magnitudes were in equations lost from its text (MODEL.md), so these are chosen: the
+/// box's gyro and accelerometer with [`calibration_sensors`]' gains, misalignments and
+/// biases (gyro bias 1.1–2.9°/s, drifting as in the default sensors), which the tracking
+/// filter does not model except through the accelerometer's sphere fit.
+pub fn real_box_sensors() -> Sensors {
+    let mut s = calibration_sensors();
+    s.gyro.bias_walk = Sensors::default().gyro.bias_walk;
+    s
+}
+
+/// A real-data twin on the tracking filter: the box profile twice, [`real_box_sensors`],
+/// the accelerometer calibrated by a sphere fit of the log, `config`'s rows.
+fn twin(name: &str, config: &str) -> Result<Scenario, String> {
+    Ok(Scenario {
+        sensors: real_box_sensors(),
+        accel_sphere_fit: true,
+        ..tracking(name, "box:2", config, 20.0)?
+    })
+}
+
+/// Test 5's rows: accelerometer y and magnetometer x, y, the gyro off (tests 5 and 5b).
+pub const TEST5_DISABLE: &str = "disable = [\"gyro\", \"accel_x\", \"accel_z\", \"mag_z\"]";
+
+/// Test 9's rows: the magnetometer's z off, one accelerometer axis per 40 ms tick.
+pub const TEST9_CONFIG: &str = "disable = [\"mag_z\"]\n[schedule]\naccel_x = { every = 3, phase = 0 }\naccel_y = { every = 3, phase = 2 }\naccel_z = { every = 3, phase = 1 }";
+
+/// What the report says of each experiment (chapter 3), next to the measurement in
+/// `estc experiments`' table.
+pub fn claim(slug: &str) -> &'static str {
+    match slug {
+        "test1" => "fast convergence, quaternion and rates very faithful",
+        "test2" => "very good, identical to test 1",
+        "test3" => "rate r degrades, attitude good, bias r unobservable",
+        "test4" => "observable, very poor performance, gyro biases unobservable",
+        "test5" => "critically observable: converges from about 35 s with rich motion",
+        "test5b" => "poorer motion: unobservable, the filter diverges",
+        "test6" => "(real data) orientation well estimated",
+        "test7" => "(real data) mag z off: results good",
+        "test8" => "(real data) accel z off too: slower convergence",
+        "test9" => "(real data) one accelerometer axis per 40 ms: good, computation reduced",
+        "test10" => "gyro biases, gains and misalignments converge to the injected values",
+        "test11" => "accel x,y + mag x,y: very good, calibration terms converge",
+        "test12" => "(real data) very satisfactory, asymptotic biases and misalignments",
+        "test13" => "(real data) accel x,y + mag x,y: very satisfactory",
+        _ => "(not in the report)",
+    }
+}
+
+/// The gyro calibration experiments' rows of tests 11 and 13.
+const VERTICALS_OFF: &str = "disable = [\"accel_z\", \"mag_z\"]";
+
+/// Every experiment of the report that the integration tests check (tests 1–13 and the
+/// 34-state calibration), in report order, with a short slug for file names.
 pub fn report_scenarios() -> Result<Vec<(&'static str, Scenario)>, String> {
-    let t5 = "disable = [\"accel_x\", \"accel_z\", \"mag_z\"]";
+    let calib = |name: &str, config: &str, sensors: Sensors| -> Result<Scenario, String> {
+        Ok(Scenario {
+            name: name.into(),
+            config: RunConfig::from_toml(config)?,
+            sensors,
+            ..calibration("gyro_calibration", 1)
+        })
+    };
     Ok(vec![
-        ("test1", tracking("1: all sensors, box ×1", "box:1", "", 20.0)?),
+        (
+            "test1",
+            tracking("1: all sensors, box ×1", "box:1", "", 20.0)?,
+        ),
         (
             "test2",
-            tracking(
-                "2: accel x,y + mag x,y",
-                "box:1",
-                "disable = [\"accel_z\", \"mag_z\"]",
-                20.0,
-            )?,
+            tracking("2: accel x,y + mag x,y", "box:1", VERTICALS_OFF, 20.0)?,
         ),
         (
             "test3",
@@ -167,41 +224,69 @@ pub fn report_scenarios() -> Result<Vec<(&'static str, Scenario)>, String> {
         (
             "test5",
             tracking(
-                "5: accel y + mag x,y, box ×4 (last 100 s)",
+                "5: accel y + mag x,y, no gyro, box ×4 (last 100 s)",
                 "box:4",
-                t5,
+                TEST5_DISABLE,
                 242.0,
             )?,
         ),
         (
-            "test6",
+            "test5b",
             tracking(
-                "6: accel y + mag x,y, spins about z",
+                "5b: accel y + mag x,y, no gyro, spins about z",
                 "rest:5+spin:z",
-                t5,
+                TEST5_DISABLE,
                 20.0,
             )?,
         ),
+        ("test6", twin("6: real-data twin, box ×2, all sensors", "")?),
+        (
+            "test7",
+            twin("7: real-data twin, mag z off", "disable = [\"mag_z\"]")?,
+        ),
+        (
+            "test8",
+            twin("8: real-data twin, accel z and mag z off", VERTICALS_OFF)?,
+        ),
         (
             "test9",
-            tracking(
-                "9: one accelerometer axis per tick",
-                "box:1",
-                "[schedule]\naccel_x = { every = 3, phase = 0 }\naccel_y = { every = 3, phase = 2 }\naccel_z = { every = 3, phase = 1 }",
-                20.0,
+            twin(
+                "9: real-data twin, mag z off, one accelerometer axis per tick",
+                TEST9_CONFIG,
             )?,
         ),
         (
             "test10",
-            Scenario {
-                name: "10: gyro calibration, box ×4".into(),
-                ..calibration("gyro_calibration", 1)
-            },
+            calib("10: gyro calibration, box ×4", "", calibration_sensors())?,
         ),
         (
             "test11",
+            calib(
+                "11: gyro calibration, accel x,y + mag x,y",
+                VERTICALS_OFF,
+                calibration_sensors(),
+            )?,
+        ),
+        (
+            "test12",
+            calib(
+                "12: gyro calibration, real-data twin",
+                "",
+                real_box_sensors(),
+            )?,
+        ),
+        (
+            "test13",
+            calib(
+                "13: gyro calibration, real-data twin, accel x,y + mag x,y",
+                VERTICALS_OFF,
+                real_box_sensors(),
+            )?,
+        ),
+        (
+            "calib34",
             Scenario {
-                name: "11: gyro + accelerometer calibration, box ×4".into(),
+                name: "34-state calibration (gyro + accelerometer), box ×4".into(),
                 ..calibration("calibration", 1)
             },
         ),
@@ -236,9 +321,9 @@ pub fn report(
          Simulated with `estimator-runtime` (seed 1), scored against the simulated truth. \
          Attitude errors are rotation angles; rates and biases in °/s. Thresholds and \
          their reasons: `runtime/tests/experiments.rs`, `runtime/tests/calibration.rs`.\n\n\
-         | experiment | filter | ticks scored | attitude RMS [°] | attitude max [°] | \
+         | experiment | the report's claim | filter | ticks scored | attitude RMS [°] | attitude max [°] | \
          rate RMS p,q,r [°/s] | final bias error p,q,r [°/s] | final bias σ p,q,r [°/s] |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         |---|---|---|---|---|---|---|---|---|\n",
     );
     let mut figures = String::new();
     let mut calib = String::new();
@@ -256,8 +341,9 @@ pub fn report(
         let sc = &o.score;
         let _ = writeln!(
             md,
-            "| {} | `{}` | {} | {:.3} | {:.3} | {} | {} | {} |",
+            "| {} | {} | `{}` | {} | {:.3} | {:.3} | {} | {} | {} |",
             s.name,
+            claim(slug),
             s.filter,
             sc.ticks,
             sc.attitude_rms_deg,
@@ -350,7 +436,10 @@ mod tests {
         let slugs: Vec<&str> = all.iter().map(|(s, _)| *s).collect();
         assert_eq!(
             slugs,
-            ["test1", "test2", "test3", "test4", "test5", "test6", "test9", "test10", "test11"]
+            [
+                "test1", "test2", "test3", "test4", "test5", "test5b", "test6", "test7", "test8",
+                "test9", "test10", "test11", "test12", "test13", "calib34"
+            ]
         );
         for (slug, s) in &all {
             assert!(by_name(s.filter).is_some(), "{slug}");

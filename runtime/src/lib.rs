@@ -14,6 +14,7 @@ pub mod atomic;
 pub mod calib;
 pub mod compare;
 pub mod config;
+pub mod cost;
 pub mod experiments;
 pub mod filter;
 pub mod geodesy;

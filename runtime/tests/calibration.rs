@@ -142,3 +142,18 @@ fn test11_calibration_also_recovers_the_accelerometer_misalignments() {
     }
     assert!(o.score.attitude_rms_deg < 1.5, "{:?}", o.score);
 }
+
+/// The gyro calibration experiments of the report's tests 11–13 (`estc experiments`):
+/// 11 with the accelerometer's and magnetometer's vertical axes off, 12 and 13 their
+/// real-data twins (the gyro bias drifting). The same checks as test 10: every gyro gain,
+/// misalignment and bias known to a quarter of its prior σ and within 3σ of the truth.
+#[test]
+fn tests11_to_13_gyro_calibration_with_fewer_axes_and_real_data_twins() {
+    let all = estimator_runtime::experiments::report_scenarios().expect("scenarios");
+    for slug in ["test11", "test12", "test13"] {
+        let (_, s) = all.iter().find(|(k, _)| *k == slug).expect("slug");
+        let o = run_scenario(s).expect("runs");
+        check_gyro_terms(&o);
+        assert!(o.score.attitude_rms_deg < 1.5, "{slug}: {:?}", o.score);
+    }
+}

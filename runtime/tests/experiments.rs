@@ -11,9 +11,12 @@
 //!   shrinks more than 100-fold [1e-3 → 9e-7].
 //! - "degrades" (test 3): rate-r RMS error > 5× rate-p's [0.19 vs 0.01 rad/s].
 //! - "poor but observable" (test 4): attitude RMS between 3× test 1's and 15° [6.9°].
-//! - "diverges" (test 6): attitude RMS > 30° [169°] (a consistent filter stays at a few °).
+//! Tests 5 and 5b (the gyro off) and the real-data twins of tests 6–9: see their docs.
 
-use estimator_runtime::experiments::{demo, run_scenario, Outcome};
+use estimator_runtime::cost::ops_per_second;
+use estimator_runtime::experiments::{
+    demo, report_scenarios, run_scenario, Outcome, TEST5_DISABLE,
+};
 use estimator_runtime::filter::by_name;
 use estimator_runtime::log::{SensorLog, Table};
 use estimator_runtime::run::{run, RunConfig, RunResult};
@@ -97,66 +100,104 @@ fn test4_without_gyros_attitude_is_poor_but_observable() {
     }
 }
 
+/// The scenario of `estc experiments` named `slug` (`report_scenarios`), run.
+fn report_run(slug: &str) -> Outcome {
+    let all = report_scenarios().expect("scenarios");
+    let (_, s) = all.into_iter().find(|(k, _)| *k == slug).expect("slug");
+    run_scenario(&s).expect("runs")
+}
+
+/// Test 5 as the report ran it: accelerometer y and magnetometer x, y, the gyro off
+/// ("critically observable", converging from about 35 s with a rich motion). Not
+/// reproduced: on the box profile four times (342 s) the attitude RMS over the last 100 s
+/// is 81.5° at seed 1 (a random attitude is 126° off on average), and no tuning tried
+/// converges: the attitude's initial variance 0.01 or 0.001 (81.5°), the rates' noise
+/// density 0.1 (159°) or 10 (126°). `estc observe` says why
+/// (`observe::tests::test5_attitude_is_locally_observable_with_the_gps_and_weak_without`):
+/// with the GPS the rows are locally observable in every window, so the failure is not a
+/// rank loss but the nonlinear problem (three rows for three angles and three unknown
+/// rates); without the GPS a direction mixing tilt and horizontal acceleration is weak in
+/// almost every window. Bound: over 30° (a filter that converged stays at a few degrees).
 #[test]
-fn test6_accel_y_mag_xy_diverges_with_a_poor_motion() {
-    let o = outcome(
-        "rest:5+spin:z",
-        "disable = [\"accel_x\", \"accel_z\", \"mag_z\"]",
-    );
+fn test5_without_gyros_the_box_motion_does_not_converge_here() {
+    let o = report_run("test5");
     assert!(o.score.attitude_rms_deg > 30.0, "{:?}", o.score);
 }
 
-/// Test 5's rows: accelerometer y and magnetometer x, y only (critically observable).
-const TEST5_ROWS: &str = "disable = [\"accel_x\", \"accel_z\", \"mag_z\"]";
-
-/// Attitude RMS over the last `secs` seconds of a run of `profile` with test 5's rows.
-fn test5_tail_rms(profile: &str, secs: f64) -> f64 {
-    let mut s = demo(1);
-    s.profile = parse_profile(profile, 1).expect("profile");
-    s.config = RunConfig::from_toml(TEST5_ROWS).expect("config");
-    let total: f64 = s.profile.iter().map(|m| m.duration()).sum();
-    s.score_from = total - secs;
-    run_scenario(&s).expect("runs").score.attitude_rms_deg
-}
-
-/// Test 5 (accel y + mag x,y converge only with rich motion), as far as it holds here.
-/// With the default initialisation (the true identity attitude, variance 0.1, bias
-/// variance 1e-3) the filter first wanders off (97° after 10 s: three scalar rows leave
-/// the attitude weakly constrained while the prior is wide), then the box profile
-/// repeated four times (342 s) pulls it back — errors at 40 s intervals [°]:
-/// 1.1, 163, 17, 22, 11, 3.4, 2.6, 1.9, 2.3 — while the same duration of spins about z
-/// never recovers (165–180° throughout). Bounds: the last 100 s under 5° for the box
-/// (a converged filter here stays at 1–3.5°), over 90° for the spins (a random attitude
-/// is 126° off on average).
+/// The report's timing for test 5 (the gyro off): converged "from about 35 s on". Not
+/// reproduced (the box profile four times does not converge either, see
+/// `test5_without_gyros_the_box_motion_does_not_converge_here`), so ignored.
 #[test]
-fn test5_accel_y_mag_xy_converge_only_with_rich_motion() {
-    let rich = test5_tail_rms("box:4", 100.0);
-    let poor = test5_tail_rms(
-        "rest:2+spin:z+spin:z+spin:z+spin:z+spin:z+spin:z+spin:z+spin:z+rest:20",
-        100.0,
-    );
-    assert!(rich < 5.0, "box ×4: {rich:.2}°");
-    assert!(poor > 90.0, "spins: {poor:.2}°");
-}
-
-/// The report's timing for test 5: converged "from about 35 s on". Not reproduced, so
-/// ignored. Measured at seed 1, attitude RMS after 35 s of one box profile (87 s):
-/// default initialisation 96°; initial attitude 15° off about (1,1,1) (q = [0.985, 0.1,
-/// 0.1, 0.1], variance 0.1) 1.7° (it converges, 2.6° at 30 s) — but 15° off about
-/// (−1,1,−1) 118° and 30° off in yaw 102°, and the spins about z converge from the same
-/// (1,1,1) start too (2.3°). Convergence depends on the initial error more than on the
-/// motion, and with a wide prior it takes 3–4 box repetitions (≈ 200–290 s), not 35 s.
-/// The report's observer may differ in tuning (its initial variances and process noises
-/// for this test are not given in MODEL.md).
-#[test]
-#[ignore = "not reproduced: convergence takes ≈ 200 s of box motion, not 35 s (see doc)"]
+#[ignore = "not reproduced: test 5 without gyros does not converge here (see doc)"]
 fn test5_report_timing_converged_from_35_s() {
     let mut s = demo(1);
+    s.gates = false;
     s.profile = parse_profile("box:1", 1).expect("profile");
-    s.config = RunConfig::from_toml(TEST5_ROWS).expect("config");
+    s.config = RunConfig::from_toml(TEST5_DISABLE).expect("config");
     s.score_from = 35.0;
     let o = run_scenario(&s).expect("runs");
     assert!(o.score.attitude_rms_deg < 5.0, "{:?}", o.score);
+}
+
+/// Test 5b as the report ran it (Graphique 6: the poorer motion, the gyro off), which
+/// the report says diverges. Here the spins about z are the richer motion for these rows
+/// (the accelerometer's y axis turns through north and east, which tells a tilt from a
+/// horizontal acceleration; see `estc observe`): attitude RMS after 20 s 8.76° at seed 1,
+/// against the 81.5° of test 5. Bound: under 20°, not diverged (test 5: over 30°).
+#[test]
+fn test5b_without_gyros_the_spins_do_not_diverge_here() {
+    let o = report_run("test5b");
+    assert!(o.score.attitude_rms_deg < 20.0, "{:?}", o.score);
+}
+
+/// The attitude RMS [°] of `o` over 5 s to `5 + secs` s.
+fn early_attitude_rms(o: &Outcome, secs: f64) -> f64 {
+    let mut est = o.result.estimates.clone();
+    let keep: Vec<bool> = est.t.iter().map(|&t| t <= 5.0 + secs).collect();
+    let mut k = keep.iter();
+    est.rows.retain(|_| *k.next().unwrap_or(&false));
+    est.t.retain(|&t| t <= 5.0 + secs);
+    score(&est, &o.sim.truth, 5.0)
+        .expect("score")
+        .attitude_rms_deg
+}
+
+/// The real-data twins of tests 6–9 (the box profile twice, the gyro's and
+/// accelerometer's gains, misalignments and biases of `real_box_sensors`, the
+/// accelerometer sphere-fitted). Measured at seed 1, attitude RMS after 20 s and over
+/// 5–15 s [°], arithmetic per second of log (`cost::ops_per_second`):
+///
+/// | test | rows | RMS | 5–15 s | ops/s |
+/// |---|---|---|---|---|
+/// | 6 | all | 2.32 | 2.36 | 160,441 |
+/// | 7 | mag z off | 2.46 | 2.39 | 155,868 |
+/// | 8 | accel z, mag z off | 2.55 | 2.15 | 135,314 |
+/// | 9 | mag z off, accelerometer axes alternating | 2.47 | 2.26 | 114,759 |
+///
+/// The floor of ≈ 2.3° is the unmodelled gyro gains (up to 3 %) and misalignments, which
+/// the tracking filter takes as S_g = I. Test 9 saves 41,109 operations a second against
+/// test 7 (−26 %; `predict`, 25 times a second, is most of the rest). Test 8's "slower
+/// convergence" is not reproduced: the filter starts at the true attitude, and its early
+/// error is no larger than test 7's (2.15° against 2.39°). Bounds: test 6 under 4° ("well
+/// estimated"); tests 7, 8 and 9 within 0.5° of test 6 ("good"); test 9 below 0.8 of test
+/// 7's arithmetic (measured 0.74).
+#[test]
+fn tests6_to_9_real_data_twins() {
+    let runs: Vec<Outcome> = ["test6", "test7", "test8", "test9"]
+        .iter()
+        .map(|s| report_run(s))
+        .collect();
+    let rms: Vec<f64> = runs.iter().map(|o| o.score.attitude_rms_deg).collect();
+    let early: Vec<f64> = runs.iter().map(|o| early_attitude_rms(o, 10.0)).collect();
+    let seconds = box_profile(2).iter().map(|m| m.duration()).sum::<f64>();
+    let ops: Vec<f64> = runs
+        .iter()
+        .map(|o| ops_per_second("tracking", &o.result, seconds).expect("ops"))
+        .collect();
+    eprintln!("tests 6-9: RMS {rms:.3?}, 5-15 s {early:.3?}, ops/s {ops:.0?}");
+    assert!(rms[0] < 4.0, "{rms:?}");
+    assert!(rms[1..].iter().all(|r| *r < rms[0] + 0.5), "{rms:?}");
+    assert!(ops[3] < 0.8 * ops[1], "{ops:?}");
 }
 
 /// A GPS receiver that jumps 50 m north at 30 s and stays there (a datum switch, a

@@ -107,8 +107,8 @@ fn choose_rows(spec: &Estimator, wanted: &[String]) -> Result<Vec<Row>, String> 
         return Ok(all);
     }
     for w in wanted {
-        let known = all.iter().any(|r| &r.name == w)
-            || spec.measurements.iter().any(|m| &m.name == w);
+        let known =
+            all.iter().any(|r| &r.name == w) || spec.measurements.iter().any(|m| &m.name == w);
         if !known {
             let names: Vec<&str> = all.iter().map(|r| r.name.as_str()).collect();
             let meas: Vec<&str> = spec.measurements.iter().map(|m| m.name.as_str()).collect();
@@ -203,7 +203,10 @@ pub fn analyse(
     opts: &Options,
 ) -> Result<Analysis, String> {
     if !(opts.window > 0.0 && opts.window.is_finite()) {
-        return Err(format!("--window: {} is not a positive duration", opts.window));
+        return Err(format!(
+            "--window: {} is not a positive duration",
+            opts.window
+        ));
     }
     let rows = choose_rows(spec, &opts.rows)?;
     if traj.t.len() < 2 {

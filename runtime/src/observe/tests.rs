@@ -42,7 +42,11 @@ fn the_report_tests_1_to_5_find_the_expected_unobservable_states() {
         ("1", "gyro,accel,mag", &[]),
         ("2", "gyro,accel_x,accel_y,mag_x,mag_y", &[]),
         ("3", "gyro_x,gyro_y,accel_x,accel_y,mag_x,mag_y", &["b_g_2"]),
-        ("4", "accel_x,accel_y,mag_x,mag_y", &["b_g_0", "b_g_1", "b_g_2"]),
+        (
+            "4",
+            "accel_x,accel_y,mag_x,mag_y",
+            &["b_g_0", "b_g_1", "b_g_2"],
+        ),
         ("5", "accel_y,mag_x,mag_y", &["b_g_0", "b_g_1", "b_g_2"]),
     ];
     for (test, rows, hidden) in cases {
@@ -92,12 +96,18 @@ fn attitude_marginals(a: &Analysis) -> Vec<f64> {
 fn test5_attitude_is_locally_observable_with_the_gps_and_weak_without() {
     for profile in ["box:1", "rest:2+spin:z+spin:z"] {
         let a = analysis(&format!("accel_y,mag_x,mag_y,{GPS}"), profile);
-        let least = attitude_marginals(&a).into_iter().fold(f64::INFINITY, f64::min);
+        let least = attitude_marginals(&a)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
         eprintln!("test 5 with GPS, {profile}: least attitude marginal σ {least:.2}");
         assert!(least > 5.0, "{profile}: attitude marginal σ {least}");
     }
     let a = analysis("accel_y,mag_x,mag_y", "box:1");
-    let d = a.coords.iter().position(|c| c == "q_rot_d").expect("q_rot_d");
+    let d = a
+        .coords
+        .iter()
+        .position(|c| c == "q_rot_d")
+        .expect("q_rot_d");
     let yaw: Vec<f64> = verdicts(&a).iter().map(|v| v.marginal[d]).collect();
     eprintln!("test 5 without GPS, q_rot_d marginal σ per window: {yaw:.3?}");
     let weak = yaw.iter().filter(|&&m| m < 1.0).count();
@@ -110,7 +120,10 @@ fn test5_attitude_is_locally_observable_with_the_gps_and_weak_without() {
 #[test]
 fn the_quaternion_norm_is_projected_out() {
     let a = analysis("gyro,accel,mag,gps_pos,gps_vel", "box:1");
-    assert!(a.coords.iter().all(|c| !c.starts_with("q_") || c.starts_with("q_rot_")));
+    assert!(a
+        .coords
+        .iter()
+        .all(|c| !c.starts_with("q_") || c.starts_with("q_rot_")));
     assert_eq!(a.quaternions, ["q"]);
     assert_eq!(verdict(&a.whole, &a.coords, 1.0).rank, a.coords.len());
     let text = super::text::render(&a);
@@ -131,7 +144,10 @@ fn bad_options_are_refused_with_what_was_expected() {
         analyse(&spec, &traj, &log, &opts).map(|_| ()).unwrap_err()
     };
     let e = with(&["gyro_w"], 5.0);
-    assert!(e.contains("`gyro_w` is no row of `tracking`") && e.contains("gyro_x"), "{e}");
+    assert!(
+        e.contains("`gyro_w` is no row of `tracking`") && e.contains("gyro_x"),
+        "{e}"
+    );
     let e = with(&[], 0.0);
     assert!(e.contains("--window: 0 is not a positive duration"), "{e}");
     let e = trajectory(&spec, &Source::Profile("box:x", 1)).unwrap_err();

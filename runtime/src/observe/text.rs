@@ -63,7 +63,10 @@ pub fn render(a: &Analysis) -> String {
     }
     let _ = writeln!(out, "rows: {}", a.rows.join(", "));
     for s in &a.silent {
-        let _ = writeln!(out, "warning: no `{s}` sample in the log: its rows add nothing");
+        let _ = writeln!(
+            out,
+            "warning: no `{s}` sample in the log: its rows add nothing"
+        );
     }
     let _ = writeln!(
         out,
@@ -124,8 +127,10 @@ fn least_known(v: &Verdict, names: &[String]) -> String {
 /// marginal σ over the windows (the smallest with its window's start).
 fn summary(a: &Analysis, verdicts: &[Verdict]) -> String {
     let mut out = String::from(
-        "\nalong the trajectory: per coordinate, marginal σ (least at t, most), unobservable, weak\n",
+        "\nalong the trajectory: per coordinate, marginal σ (whole trajectory; per window: \
+         least at t, most), unobservable, weak\n",
     );
+    let whole = verdict(&a.whole, &a.coords, a.options.weak);
     let n = verdicts.len();
     for (i, name) in a.coords.iter().enumerate() {
         let hidden = verdicts.iter().filter(|v| v.hides(name)).count();
@@ -138,7 +143,11 @@ fn summary(a: &Analysis, verdicts: &[Verdict]) -> String {
             }
             hi = hi.max(m);
         }
-        let _ = write!(out, "  {name:>9}  {lo:9.3} (t {at:6.1})  {hi:9.3}");
+        let all = whole.marginal[i];
+        let _ = write!(
+            out,
+            "  {name:>9}  {all:9.3}  {lo:9.3} (t {at:6.1})  {hi:9.3}"
+        );
         if hidden > 0 {
             let _ = write!(out, "  unobservable in {hidden}/{n} windows");
         }

@@ -101,11 +101,14 @@ pub fn verdict(w: &Window, names: &[String], weak: f64) -> Verdict {
     };
     let weak = (nulls..w.sigma.len())
         .take_while(|&j| w.sigma[j] <= weak)
-        .map(|j| (w.sigma[j], direction(&w.directions.column(j).into_owned(), names)))
+        .map(|j| {
+            (
+                w.sigma[j],
+                direction(&w.directions.column(j).into_owned(), names),
+            )
+        })
         .collect();
-    let marginal = (0..names.len())
-        .map(|i| marginal(w, nulls, i))
-        .collect();
+    let marginal = (0..names.len()).map(|i| marginal(w, nulls, i)).collect();
     Verdict {
         marginal,
         rank: names.len() - nulls,
