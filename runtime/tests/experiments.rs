@@ -546,3 +546,74 @@ fn the_localisation_delay_rows_fed_the_late_gps_do_what_the_horizon_does() {
         );
     }
 }
+
+/// The orientation sub-filter's log: `sim`'s, with the true NED acceleration as its input
+/// `a_in` at every tick (what the localisation sub-filter would hand it).
+fn with_true_acceleration(sim: &estimator_runtime::sim::Simulation) -> SensorLog {
+    let mut log = sim.log.clone();
+    let cols: Vec<usize> = (0..3)
+        .map(|i| sim.truth.column(&format!("a_{i}")).expect("a"))
+        .collect();
+    for (row, &t) in sim.truth.rows.iter().zip(&sim.truth.t) {
+        log.push(t, "a_in", [row[cols[0]], row[cols[1]], row[cols[2]]]);
+    }
+    log.sort_by_time();
+    log
+}
+
+/// The 40-, 9- and 10-state filters in closed loop on simulated data (no gate, as the
+/// report's experiments). Measured at seed 1:
+/// - `full` (40 states), box ×2 with the calibration sensors (gains, misalignments and
+///   biases injected): attitude RMS after 20 s 1.18°, final gyro-bias errors ≤ 0.05°/s;
+/// - `localisation` (9 states), two 60 s flights, the default GPS (2 m, 0.2 m/s): position
+///   and velocity RMS after 20 s 1.18 m and 0.61 m/s;
+/// - `orientation` (10 states), box ×1, the true acceleration as its input: attitude RMS
+///   after 20 s 0.75°, final gyro-bias errors ≤ 0.03°/s.
+///
+/// Bounds: the attitude filters as test 1 (1.5°, the Euler step's ≈ 0.9° lag while
+/// turning with margin; biases within 0.1°/s, a tenth of the injected); localisation
+/// within the GPS's own σ in position (2 m) and under 1 m/s in velocity (the acceleration
+/// random walk lags the flight between 1 Hz fixes: 0.63 m/s mean over six seeds in
+/// `the_localisation_delay_rows_fed_the_late_gps_do_what_the_horizon_does`).
+#[test]
+fn the_40_9_and_10_state_filters_close_the_loop() {
+    let ungated = "[gate]\ngyro = inf\naccel = inf\nmag = inf\ngps_pos = inf\ngps_vel = inf";
+    let full = {
+        let sim = simulate(
+            &box_profile(2),
+            &estimator_runtime::experiments::calibration_sensors(),
+            1,
+        )
+        .expect("sim");
+        let r = run_on("full", &sim.log, ungated);
+        score(&r.estimates, &sim.truth, 20.0).expect("score")
+    };
+    let loc = {
+        let p = parse_profile("rest:5+flight:60+flight:60", 1).expect("profile");
+        let sim = simulate(&p, &Sensors::default(), 1).expect("sim");
+        let r = run_on(
+            "localisation",
+            &sim.log,
+            "[gate]\ngps_pos = inf\ngps_vel = inf",
+        );
+        position_velocity_rms(&r.estimates, &sim.truth)
+    };
+    let ori = {
+        let sim = simulate(&box_profile(1), &Sensors::default(), 1).expect("sim");
+        let r = run_on(
+            "orientation",
+            &with_true_acceleration(&sim),
+            "[gate]\ngyro = inf\naccel = inf\nmag = inf",
+        );
+        score(&r.estimates, &sim.truth, 20.0).expect("score")
+    };
+    eprintln!("full {full:?}\nlocalisation {loc:?}\norientation {ori:?}");
+    for (name, s) in [("full", &full), ("orientation", &ori)] {
+        assert!(s.attitude_rms_deg < 1.5, "{name}: {s:?}");
+        assert!(
+            s.bias_error.iter().all(|e| e.abs().to_degrees() < 0.1),
+            "{name}: {s:?}"
+        );
+    }
+    assert!(loc.0 < 2.0 && loc.1 < 1.0, "localisation: {loc:?}");
+}
