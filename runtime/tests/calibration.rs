@@ -157,3 +157,47 @@ fn tests11_to_13_gyro_calibration_with_fewer_axes_and_real_data_twins() {
         assert!(o.score.attitude_rms_deg < 1.5, "{slug}: {:?}", o.score);
     }
 }
+
+/// The largest final error of the gyro misalignments (`s_g` off the diagonal) of a run,
+/// and the largest ratio of an error to its element's final σ.
+fn misalignment_error(o: &Outcome) -> (f64, f64) {
+    let (mut err, mut ratio) = (0.0f64, 0.0f64);
+    for i in [1, 2, 3, 5, 6, 7] {
+        let (est, sd, truth) = final_value(o, &format!("s_g_{i}"));
+        err = err.max((est - truth).abs());
+        ratio = ratio.max((est - truth).abs() / sd);
+    }
+    (err, ratio)
+}
+
+/// Test 10's gyro misalignments (injected 0.003–0.008): how far they are identified.
+/// Measured at seed 1, the largest error of the six and its ratio to the element's own
+/// final σ: box ×4 (342 s) 0.0047 (2.7σ), box ×12 (1030 s) 0.0031 (3.0σ; σ ≈ 0.001).
+/// The error follows the filter's σ down as the run grows (≈ 1/√T): the misalignments
+/// are observable but weakly — `estc observe` finds each one unobservable in the windows
+/// without a turn about its axis (half of the 20 s windows of the box profile) and known
+/// three times less well than the gains when seen (marginal σ ≈ 10 against ≈ 32 per
+/// window); and the rates' random walk (1 rad/s/√s) leaves little of the attitude's
+/// information to them. Neither a slower rate walk (0.1 or 0.01: the same 0.0047–0.0052
+/// at box ×4, attitude worse) nor an aligned accelerometer (0.0043) identifies them
+/// faster. Bounds: box ×12's error below 0.8 of box ×4's (measured 0.66), and every error
+/// within 4σ of the filter's own σ at both lengths.
+#[test]
+fn test10_gyro_misalignments_converge_slowly_with_the_run_length() {
+    let runs: Vec<(f64, f64)> = [4, 12]
+        .iter()
+        .map(|&n| {
+            let s = estimator_runtime::experiments::Scenario {
+                profile: estimator_runtime::sim::box_profile(n),
+                ..calibration("gyro_calibration", 1)
+            };
+            misalignment_error(&run_scenario(&s).expect("runs"))
+        })
+        .collect();
+    eprintln!(
+        "gyro misalignment error (largest, ratio to σ): box ×4 {:?}, box ×12 {:?}",
+        runs[0], runs[1]
+    );
+    assert!(runs[1].0 < 0.8 * runs[0].0, "{runs:?}");
+    assert!(runs.iter().all(|r| r.1 < 4.0), "{runs:?}");
+}
