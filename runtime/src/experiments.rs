@@ -373,6 +373,7 @@ pub fn report(
             }
         }
     }
+    md.push_str(OBSERVABILITY_NOTE);
     if !calib.is_empty() {
         md.push_str(
             "\nCalibration terms at the end of the run (largest error over the elements; \
@@ -385,6 +386,18 @@ pub fn report(
     md.push_str(&figures);
     Ok(md)
 }
+
+/// Why tests 5 and 5b do not do what the report says, in `estc observe`'s terms
+/// (`runtime/src/observe/tests.rs`, `docs/observability.md`).
+const OBSERVABILITY_NOTE: &str =
+    "\nTests 5 and 5b (accelerometer y, magnetometer x, y, the gyro off) \
+do not reproduce the report: the box profile does not converge (no tuning tried does) and the \
+spins do not diverge. `estc observe estimator-spec/specs/tracking.est --rows \
+accel_y,mag_x,mag_y,gps_pos,gps_vel` finds the attitude locally observable in every 5 s window \
+of both motions (marginal σ ≥ 13.8 times the prior's): the failure is not a rank loss but the \
+nonlinear problem of three rows for three angles and three unknown rates. Without the GPS \
+(`--rows accel_y,mag_x,mag_y`) a direction mixing the tilt with the horizontal acceleration \
+(0.94 a_1 + 0.30 q_rot_d + 0.15 q_rot_n) is weak in every window of the box profile.\n";
 
 /// Writes `dir/view.html`, the run's 3-D attitude replay against the simulated truth;
 /// `false` (nothing written) when the filter has no attitude quaternion.
