@@ -390,7 +390,7 @@ pub fn observe_cmd(
         estimator_spec::load_file(spec).map_err(|d| spec_failure(SpecError(d.render(false))))?;
     let (traj, log) = trajectory(&spec, source).map_err(fail)?;
     let analysis = analyse(&spec, &traj, &log, options).map_err(fail)?;
-    print!("{}", render(&analysis));
+    put!("{}", render(&analysis));
     Ok(())
 }
 

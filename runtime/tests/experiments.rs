@@ -11,6 +11,7 @@
 //!   shrinks more than 100-fold [1e-3 → 9e-7].
 //! - "degrades" (test 3): rate-r RMS error > 5× rate-p's [0.19 vs 0.01 rad/s].
 //! - "poor but observable" (test 4): attitude RMS between 3× test 1's and 15° [6.9°].
+//!
 //! Tests 5 and 5b (the gyro off) and the real-data twins of tests 6–9: see their docs.
 
 use estimator_runtime::cost::ops_per_second;
