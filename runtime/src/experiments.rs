@@ -397,7 +397,8 @@ accel_y,mag_x,mag_y,gps_pos,gps_vel` finds the attitude locally observable in ev
 of both motions (marginal σ ≥ 13.8 times the prior's): the failure is not a rank loss but the \
 nonlinear problem of three rows for three angles and three unknown rates. Without the GPS \
 (`--rows accel_y,mag_x,mag_y`) a direction mixing the tilt with the horizontal acceleration \
-(0.94 a_1 + 0.30 q_rot_d + 0.15 q_rot_n) is weak in every window of the box profile.\n";
+(0.94 a_1 + 0.30 q_rot_d + 0.15 q_rot_n) is weak or unobservable in every window of the box \
+profile.\n";
 
 /// Writes `dir/view.html`, the run's 3-D attitude replay against the simulated truth;
 /// `false` (nothing written) when the filter has no attitude quaternion.

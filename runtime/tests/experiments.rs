@@ -117,8 +117,8 @@ fn report_run(slug: &str) -> Outcome {
 /// (`observe::tests::test5_attitude_is_locally_observable_with_the_gps_and_weak_without`):
 /// with the GPS the rows are locally observable in every window, so the failure is not a
 /// rank loss but the nonlinear problem (three rows for three angles and three unknown
-/// rates); without the GPS a direction mixing tilt and horizontal acceleration is weak in
-/// almost every window. Bound: over 30° (a filter that converged stays at a few degrees).
+/// rates); without the GPS a direction mixing tilt and horizontal acceleration is weak or
+/// unobservable in every window. Bound: over 30° (a filter that converged stays at a few degrees).
 #[test]
 fn test5_without_gyros_the_box_motion_does_not_converge_here() {
     let o = report_run("test5");

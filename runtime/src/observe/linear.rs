@@ -64,9 +64,13 @@ impl Linear {
         }
     }
 
-    /// `F` and every row's `H` (per measurement, per row) at state `x`, inputs `u` and
-    /// period `dt`, dense, in the spec's state coordinates.
-    pub fn at(&self, x: &[f64], u: &[f64], dt: f64) -> (DMatrix<f64>, Vec<Vec<DVector<f64>>>) {
+    /// `f(x)`: the model's next state from `x` (inputs `u`, period `dt`).
+    pub fn next(&self, x: &[f64], u: &[f64], dt: f64) -> Vec<f64> {
+        let env = self.env(x, u, dt);
+        self.model.graph.eval_many(&self.model.next_state, &env)
+    }
+
+    fn env(&self, x: &[f64], u: &[f64], dt: f64) -> Vec<f64> {
         let mut env = self.base_env.clone();
         for (&s, &v) in self.state_slots.iter().zip(x) {
             env[s] = v;
@@ -75,6 +79,13 @@ impl Linear {
             env[s] = v;
         }
         env[self.dt_slot] = dt;
+        env
+    }
+
+    /// `F` and every row's `H` (per measurement, per row) at state `x`, inputs `u` and
+    /// period `dt`, dense, in the spec's state coordinates.
+    pub fn at(&self, x: &[f64], u: &[f64], dt: f64) -> (DMatrix<f64>, Vec<Vec<DVector<f64>>>) {
+        let env = self.env(x, u, dt);
         let values = self.model.graph.eval_many(&self.roots, &env);
         let mut values = values.into_iter();
         let n = x.len();

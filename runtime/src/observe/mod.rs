@@ -266,8 +266,13 @@ pub fn analyse(
                 win.fuse(&hr, r.variance);
             }
         }
-        if let Some(x1) = xs.get(k + 1) {
-            let step = coords.cotangent(x1) * f * &tangent;
+        if k + 1 < xs.len() {
+            // The step's end in the model's own frame: the quaternion `f(x)` reaches, not
+            // the trajectory's next one (a truth the Euler model does not follow exactly
+            // would otherwise leak a little information into directions no row sees).
+            let mut x1 = linear.next(x, &u, dt);
+            coords.normalised(&mut x1);
+            let step = coords.cotangent(&x1) * f * &tangent;
             whole.phi = &step * &whole.phi;
             win.phi = &step * &win.phi;
         }

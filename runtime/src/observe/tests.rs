@@ -83,12 +83,12 @@ fn attitude_marginals(a: &Analysis) -> Vec<f64> {
 ///   model shows no rank loss along the poor motion: test 6's divergence is not a local
 ///   one (three scalar rows for three angles admit several attitudes; the filter,
 ///   started with a wide prior, can settle on another);
-/// - without the GPS (the report's orientation-only sensors), one direction mixing the
-///   east acceleration with the attitude, ≈ 0.94 a_1 + 0.30 q_rot_d + 0.15 q_rot_n, is
-///   weak (σ 0.001–0.76) in every window of the box profile: the accelerometer's one row
-///   cannot tell a tilt from a horizontal acceleration. The heading's marginal σ is below
-///   the prior's (< 1) in 16 of the 18 windows, 2.4 and 1.1 in the other two (30–35 s
-///   and 50–55 s): the attitude is known only in the windows of the richest motion.
+/// - without the GPS (the report's orientation-only sensors), the accelerometer's one row
+///   cannot tell a tilt from a horizontal acceleration: a direction mixing the east
+///   acceleration with the attitude (≈ 0.94 a_1 + 0.30 q_rot_d + 0.15 q_rot_n) is weak or
+///   unobservable in every window of the box profile. The heading's marginal σ is below
+///   the prior's (< 1) in 17 of the 18 windows (0, unobservable, in 3 of them) and 2.2 in
+///   the other (30–35 s): the attitude is known only in the window of the richest motion.
 ///
 /// Bounds: attitude marginals above 5 with the GPS (a third of the least measured); without it,
 /// the heading's below 1 in at least three quarters of the windows and below 5 in all.
@@ -152,4 +152,36 @@ fn bad_options_are_refused_with_what_was_expected() {
     assert!(e.contains("--window: 0 is not a positive duration"), "{e}");
     let e = trajectory(&spec, &Source::Profile("box:x", 1)).unwrap_err();
     assert!(e.starts_with("--profile:"), "{e}");
+}
+
+/// The squared norm of the projection of `v` (unit, scaled coordinates) onto `w`'s
+/// unobservable subspace: 1 when `v` is unobservable.
+fn hidden_fraction(w: &super::Window, v: &nalgebra::DVector<f64>) -> f64 {
+    let max = w.sigma.last().copied().unwrap_or(0.0);
+    let nulls = w
+        .sigma
+        .iter()
+        .take_while(|&&s| s <= super::verdict::RELATIVE_ZERO * max)
+        .count();
+    let null = w.directions.columns(0, nulls);
+    (null.transpose() * v).norm_squared()
+}
+
+/// With the magnetometer alone, the rotation about the field (m_ned: 63° below north) is
+/// unobservable by construction, along any motion: checked in every window of the box
+/// profile, whose turns move the field through the body axes. The step's frame taken from
+/// the model's own prediction keeps it exact (hidden fraction above 0.999; taken from the
+/// truth's next quaternion instead, the Euler step's mismatch made it weak, σ 0.01–0.1).
+#[test]
+fn the_rotation_about_the_field_is_unobservable_with_the_magnetometer_alone() {
+    let a = analysis("mag", "box:1");
+    let dip = 63f64.to_radians();
+    let mut v = nalgebra::DVector::zeros(a.coords.len());
+    for (name, c) in [("q_rot_n", dip.cos()), ("q_rot_d", dip.sin())] {
+        v[a.coords.iter().position(|n| n == name).expect("angle")] = c;
+    }
+    for w in a.windows.iter().chain([&a.whole]) {
+        let f = hidden_fraction(w, &v);
+        assert!(f > 0.999, "{:.0}–{:.0} s: {f}", w.from, w.to);
+    }
 }
