@@ -8,7 +8,7 @@ use codegen::lower::LoweredFilter;
 use crate::run::RunResult;
 
 /// Floating-point operations per second of the built-in filter `filter` in `result`:
-/// `predict` once per tick, each row per accepted sample (filter arithmetic,
+/// `predict` per call (`RunResult::predictions`), each row per accepted sample (filter arithmetic,
 /// renormalisation and checks), over `seconds` of log.
 pub fn ops_per_second(filter: &str, result: &RunResult, seconds: f64) -> Result<f64, String> {
     let source = crate::filter::builtin_source(filter)
