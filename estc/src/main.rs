@@ -13,6 +13,8 @@
 //! - `estc compare EST REF [--from S] [--to S] [--plot PNG]`: attitude and position errors.
 //! - `estc view EST [--truth TRUTH] -o view.html`: a self-contained HTML page replaying
 //!   the attitude history on a 3-D airframe.
+//! - `estc observe SPEC [--rows LIST] [--log LOG | --profile P]`: local observability of
+//!   the chosen rows along a trajectory (rank, unobservable and weak directions by name).
 //! - `estc demo`: simulate the box profile, run the tracking filter, print the errors.
 //! - `estc new DIR [--firmware] [--path REPO]`: a project of your own around a filter
 //!   (host binary or Cortex-M4F firmware), built with the build API.
@@ -227,8 +229,11 @@ enum Command {
         #[arg(long, default_value_t = 9.81)]
         g0: f64,
     },
-    /// PNG figures of an estimate CSV (attitude, rates, gyro drifts, variances; gains
-    /// and misalignments for calibration filters), against the truth if given.
+    /// PNG figures of an estimate CSV: against the truth if given, the attitude error in
+    /// degrees (roll, pitch, yaw, angle), the rate and gyro-drift errors in °/s with ±3σ
+    /// from the variances; else roll, pitch, yaw, rates and drifts as estimated; log10
+    /// variances; gains and misalignments for calibration filters. (The attitude's ±3σ
+    /// needs P's off-diagonal terms: `estc demo` and `estc experiments` draw it.)
     Plot {
         estimate: PathBuf,
         #[arg(long)]
@@ -250,8 +255,36 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// Run the report's experiments (tests 1-6, 9-11): DIR/report.md with a table of
-    /// the results and the figures of each.
+    /// Local observability of the chosen measurement rows along a trajectory: the rank,
+    /// the unobservable directions by state name, the weakly observable ones with their
+    /// singular values, whole and per window (method: docs/observability.md).
+    Observe {
+        /// The spec (`.est`).
+        spec: PathBuf,
+        /// The rows to analyse, comma-separated: row names (`accel_y`, `mag_x`) or whole
+        /// measurements (`gyro`); default every row.
+        #[arg(long, value_delimiter = ',')]
+        rows: Vec<String>,
+        /// A sensor log to run the spec on: its estimate is the trajectory.
+        #[arg(long, conflicts_with = "profile")]
+        log: Option<PathBuf>,
+        /// A motion profile to simulate (`estc simulate`'s): its truth is the trajectory.
+        #[arg(long, default_value = "box:1")]
+        profile: String,
+        /// The simulation's seed (with --profile).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Window length [s].
+        #[arg(long, default_value_t = 5.0)]
+        window: f64,
+        /// Singular values at or below this are reported as weak (1: the window knows
+        /// the direction no better than the prior, init_var).
+        #[arg(long, default_value_t = 1.0)]
+        weak: f64,
+    },
+    /// Run the report's experiments (tests 1-13, 5b): DIR/report.md with a table of
+    /// the results, a consistency table (NEES, NIS per sensor, against their chi-square
+    /// bands) and the figures of each.
     Experiments {
         #[arg(short, long, default_value = "estc-experiments")]
         output: PathBuf,
@@ -259,6 +292,28 @@ enum Command {
         /// (only that filter's experiments run).
         #[arg(long)]
         spec: Option<PathBuf>,
+    },
+    /// Monte Carlo consistency: the demo (or one experiment) over RUNS seeds, in parallel
+    /// on every core (rayon; `RAYON_NUM_THREADS` sets the threads); the NEES averaged over
+    /// the runs at each tick against its band χ²(RUNS·n)/RUNS, the NIS per sensor pooled
+    /// over the runs; writes DIR/montecarlo.md and DIR/nees.png. The same bits whatever
+    /// the number of threads.
+    Montecarlo {
+        #[arg(long, default_value_t = 20)]
+        runs: u64,
+        /// The first seed (the runs take SEED, SEED+1, …).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// An experiment of `estc experiments` (test1, test2, …, test11) instead of the
+        /// demo's scenario.
+        #[arg(long)]
+        experiment: Option<String>,
+        /// A run config (`estc run --config`'s TOML) in place of the scenario's, e.g. a
+        /// tuning to check (`[params]` q_w = 1e-3, q_a = 0.1: the simulator's motion).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(short, long, default_value = "estc-montecarlo")]
+        output: PathBuf,
     },
     /// Simulate the box profile, run the tracking filter, print its errors.
     Demo {
@@ -484,9 +539,37 @@ fn run(cli: Cli) -> Result<(), ExitCode> {
             truth,
             output,
         } => runtime_cmds::view_cmd(&estimate, truth.as_deref(), &output)?,
+        Command::Observe {
+            spec,
+            rows,
+            log,
+            profile,
+            seed,
+            window,
+            weak,
+        } => {
+            let options = estimator_runtime::observe::Options { rows, window, weak };
+            let source = match &log {
+                Some(file) => estimator_runtime::observe::source::Source::Log(file),
+                None => estimator_runtime::observe::source::Source::Profile(&profile, seed),
+            };
+            runtime_cmds::observe_cmd(&spec, &source, &options)?
+        }
         Command::Experiments { output, spec } => {
             runtime_cmds::experiments_cmd(&output, spec.as_deref())?;
         }
+        Command::Montecarlo {
+            runs,
+            seed,
+            experiment,
+            config,
+            output,
+        } => runtime_cmds::montecarlo_cmd(
+            (runs, seed),
+            experiment.as_deref(),
+            config.as_deref(),
+            &output,
+        )?,
         Command::Demo { seed, output, spec } => {
             runtime_cmds::demo_cmd(seed, &output, spec.as_deref())?;
         }
