@@ -20,8 +20,10 @@ use core::hint::black_box;
 
 #[cfg(c_filter)]
 use crate::c_filter::{Filter, Innovation, Inputs, Reject};
-#[cfg(not(c_filter))]
+#[cfg(all(not(c_filter), not(error_state)))]
 use generated::f32::tracking::{Filter, Innovation, Inputs, Reject};
+#[cfg(all(not(c_filter), error_state))]
+use generated::f32::tracking_es::{Filter, Innovation, Inputs, Reject};
 
 use crate::log::{Sample, TE};
 
@@ -120,8 +122,8 @@ pub struct Report {
     pub gps_steps: u32,
     /// Rows fused.
     pub accepted: u32,
-    /// Rows rejected: non-finite measurement, non-positive variance, gate, disabled, out
-    /// of range.
+    /// Rows rejected: non-finite measurement, non-positive or negative variance (the health
+    /// check), gate, disabled, out of range.
     pub rejected: [u32; 5],
     /// Per function, in [`FUNCTIONS`] order.
     pub cost: [FnCost; 6],
@@ -150,6 +152,7 @@ impl Report {
                     Reject::Gate => 2,
                     Reject::Disabled => 3,
                     Reject::OutOfRange => 4,
+                    Reject::NegativeVariance => 1,
                 };
                 if let Some(n) = self.rejected.get_mut(i) {
                     *n += 1;

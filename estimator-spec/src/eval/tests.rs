@@ -44,6 +44,7 @@ fn block(name: &str, ty: Type, offset: usize) -> StateBlock {
         init_var: vec![1.0; ty.len()],
         noise: None,
         renormalize: ty == Type::Quat,
+        error_state: false,
         span: Span::default(),
     }
 }
@@ -413,6 +414,7 @@ fn measurement_value_and_errors() {
         bound: None,
         delay: 0.0,
         compass: None,
+        health: false,
         span: Span::default(),
     };
     m.measurements = vec![
