@@ -211,7 +211,8 @@ const Q_A: &str = "q_a = 0.1";
 
 /// The documented exceptions: the gyro of every spec with the rate random walk of density
 /// 1 (`R` = 1e-4: 0.0050); the accelerometer of the specs whose `a` is a random walk of
-/// density 1 (`R` = 0.01: 0.33); the AHRS's accelerometer, whose variance 0.04 also holds
+/// density 1 and observed by it (`R` = 0.01: 0.33; the error-state twin `tracking_es`
+/// as its additive spec); the AHRS's accelerometer, whose variance 0.04 also holds
 /// a hovering vehicle's accelerations, against the simulator's 0.01 (0.25); the GPS
 /// velocity of the localisation filters, whose velocity is driven by the same loose `a`
 /// between 1 Hz fixes (no formula: checked by its cure).
@@ -229,7 +230,13 @@ fn exceptions() -> Vec<Exception> {
             });
         }
     }
-    for spec in ["tracking", "calibration", "gyro_calibration", "full"] {
+    for spec in [
+        "tracking",
+        "tracking_es",
+        "calibration",
+        "gyro_calibration",
+        "full",
+    ] {
         let predicted = Some(slack(0.01, 1.0));
         out.push(Exception {
             spec,
