@@ -69,6 +69,7 @@ pub fn heading_error<S: Scalar>(q: [S; 4], field: [S; 3], reference: [S; 3]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frames::to_body;
 
     /// The quaternion of yaw ψ, pitch θ, roll φ (ZYX), scalar first, NED to body.
     fn euler(yaw: f64, pitch: f64, roll: f64) -> [f64; 4] {
@@ -81,29 +82,6 @@ mod tests {
             cr * sp * cy + sr * cp * sy,
             cr * cp * sy - sr * sp * cy,
         ]
-    }
-
-    /// `C(q) v` (NED to body).
-    fn to_body(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-        let [q0, q1, q2, q3] = q;
-        let c = [
-            [
-                q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3,
-                2.0 * (q1 * q2 + q0 * q3),
-                2.0 * (q1 * q3 - q0 * q2),
-            ],
-            [
-                2.0 * (q1 * q2 - q0 * q3),
-                q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3,
-                2.0 * (q2 * q3 + q0 * q1),
-            ],
-            [
-                2.0 * (q1 * q3 + q0 * q2),
-                2.0 * (q2 * q3 - q0 * q1),
-                q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3,
-            ],
-        ];
-        core::array::from_fn(|i| c[i][0] * v[0] + c[i][1] * v[1] + c[i][2] * v[2])
     }
 
     const DIP: f64 = 63.0 * core::f64::consts::PI / 180.0;

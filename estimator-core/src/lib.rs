@@ -12,6 +12,7 @@
 //!   arrive late, fused at their own time), and [`compass::heading_error`]: a
 //!   magnetometer sample as the yaw error it measures (heading-only fusion, `compass =
 //!   …;` in a spec);
+//! - [`frames::dcm`]: MODEL.md's `C(q)`, NED to body, once;
 //! - [`safeguard`]: covariance safeguards (a block reset, variances reset after a long
 //!   prediction, floors and ceilings), each keeping P positive semi-definite;
 //! - [`Filter`]: the object-safe view of any filter — a generated module or the
@@ -23,6 +24,7 @@
 pub mod compass;
 pub mod correct;
 pub mod filter;
+pub mod frames;
 pub mod horizon;
 mod include;
 pub mod mask;

@@ -63,27 +63,8 @@ pub fn euler_deg(q: Quat) -> [f64; 3] {
     [roll, pitch, yaw].map(f64::to_degrees)
 }
 
-/// `C(q)` of MODEL.md: NED to body.
-pub fn dcm(q: Quat) -> M3 {
-    let [q0, q1, q2, q3] = q;
-    [
-        [
-            q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3,
-            2.0 * (q1 * q2 + q0 * q3),
-            2.0 * (q1 * q3 - q0 * q2),
-        ],
-        [
-            2.0 * (q1 * q2 - q0 * q3),
-            q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3,
-            2.0 * (q2 * q3 + q0 * q1),
-        ],
-        [
-            2.0 * (q1 * q3 + q0 * q2),
-            2.0 * (q2 * q3 - q0 * q1),
-            q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3,
-        ],
-    ]
-}
+/// `C(q)` of MODEL.md: NED to body (`estimator_core`'s, the one copy).
+pub use estimator_core::frames::dcm;
 
 pub fn mat_vec(m: &M3, v: V3) -> V3 {
     [
