@@ -685,17 +685,7 @@ impl RunConfig {
         let meas = f.measurements();
         for (m, sensor) in &self.feed {
             let key = format!("feed.{m}");
-            let k = meas.iter().position(|r| r.name == *m).ok_or_else(|| {
-                let names: Vec<&str> = meas.iter().map(|r| r.name.as_str()).collect();
-                self.name_error(
-                    key.clone(),
-                    format!(
-                        "`{}` has no measurement `{m}` (known: {})",
-                        f.name(),
-                        names.join(", ")
-                    ),
-                )
-            })?;
+            let k = self.measurement_index(f, &meas, m, &key)?;
             if sensor.trim().is_empty() {
                 return Err(self.error(key, "an empty name: expected a sensor of the log"));
             }
@@ -718,17 +708,7 @@ impl RunConfig {
                 &format!("a delay in [0, {MAX_DELAY}] s"),
             )
             .map_err(|e| self.error(key.clone(), e))?;
-            let k = meas.iter().position(|r| r.name == *m).ok_or_else(|| {
-                let names: Vec<&str> = meas.iter().map(|r| r.name.as_str()).collect();
-                self.name_error(
-                    key.clone(),
-                    format!(
-                        "`{}` has no measurement `{m}` (known: {})",
-                        f.name(),
-                        names.join(", ")
-                    ),
-                )
-            })?;
+            let k = self.measurement_index(f, &meas, m, &key)?;
             if let Some(slot) = plan.delays.get_mut(k) {
                 *slot = d;
             }
@@ -864,22 +844,34 @@ impl RunConfig {
         Ok(())
     }
 
+    /// The index of measurement `m` of `f` (`meas`, its measurements), or an error at `key`
+    /// naming the known ones.
+    fn measurement_index(
+        &self,
+        f: &dyn DynFilter,
+        meas: &[Range],
+        m: &str,
+        key: &str,
+    ) -> Result<usize, ConfigError> {
+        meas.iter().position(|r| r.name == m).ok_or_else(|| {
+            let names: Vec<&str> = meas.iter().map(|r| r.name.as_str()).collect();
+            self.name_error(
+                key.to_owned(),
+                format!(
+                    "`{}` has no measurement `{m}` (known: {})",
+                    f.name(),
+                    names.join(", ")
+                ),
+            )
+        })
+    }
+
     fn apply_bounds(&self, f: &dyn DynFilter, plan: &mut Plan) -> Result<(), ConfigError> {
         let meas = f.measurements();
         for (m, &b) in &self.bound {
             let key = format!("bound.{m}");
             positive_or_inf(b).map_err(|e| self.error(key.clone(), e))?;
-            let k = meas.iter().position(|r| r.name == *m).ok_or_else(|| {
-                let names: Vec<&str> = meas.iter().map(|r| r.name.as_str()).collect();
-                self.name_error(
-                    key.clone(),
-                    format!(
-                        "`{}` has no measurement `{m}` (known: {})",
-                        f.name(),
-                        names.join(", ")
-                    ),
-                )
-            })?;
+            let k = self.measurement_index(f, &meas, m, &key)?;
             if let Some(slot) = plan.bounds.get_mut(k) {
                 *slot = b;
             }
