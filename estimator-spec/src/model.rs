@@ -179,6 +179,14 @@ pub struct StateBlock {
     /// quaternion's vector part `q_1..q_3`; the index of `q_0` has no covariance), and a
     /// correction applies `q ← q ⊗ (1, δθ/2)` (renormalised) and resets P.
     pub error_state: bool,
+    /// Variance floor per element (`floor = …;`, ≥ 0): after every predict, a variance below
+    /// it is raised to it (`P ← P + D`, D diagonal ≥ 0). `None`: no floor. An error-state
+    /// quaternion's entry at `q_0` (no covariance) is unused.
+    pub floor: Option<Vec<f64>>,
+    /// Variance ceiling per element (`ceiling = …;`, > 0, ≥ the floor): after every
+    /// predict, a finite variance above it has its row and column scaled by
+    /// `√(ceiling / P_ii)` (`P ← D P D`), so it equals the ceiling. `None`: no ceiling.
+    pub ceiling: Option<Vec<f64>>,
     pub span: Span,
 }
 
@@ -347,6 +355,11 @@ pub struct Transition {
 pub struct Process {
     pub lets: Vec<Let>,
     pub transitions: Vec<Transition>,
+    /// The maximum prediction interval in seconds (`prediction_limit = …;`): once the
+    /// filter has been predicted longer than this since its last accepted row, every
+    /// state whose variance grew past its initial variance (or is not finite, or negative)
+    /// is reset to it, its row and column zeroed. `None`: no limit.
+    pub prediction_limit: Option<f64>,
 }
 
 /// A measurement: a vector- or scalar-valued function of the state, fused row by row.

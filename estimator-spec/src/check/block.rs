@@ -125,6 +125,7 @@ pub fn process(bodies: &[&Body], names: &Names, diags: &mut Vec<Diagnostic>) -> 
     let mut transitions: Vec<Transition> = Vec::new();
     let mut seen: HashMap<usize, Span> = HashMap::new();
     let mut lets: Option<Lets> = None;
+    let (mut prediction_limit, mut limit_at) = (None, None);
     for body in bodies {
         let lets = match &mut lets {
             Some(l) => {
@@ -136,6 +137,18 @@ pub fn process(bodies: &[&Body], names: &Names, diags: &mut Vec<Diagnostic>) -> 
         for stmt in &body.stmts {
             match stmt {
                 Stmt::Let { name, value } => lets.define(name, value, diags),
+                Stmt::Assign {
+                    key, sub, value, ..
+                } if sub.is_none() && is_limit_key(key, names) => {
+                    prediction_limit = super::variance_bounds::prediction_limit(
+                        key,
+                        value,
+                        &mut limit_at,
+                        names,
+                        diags,
+                    )
+                    .or(prediction_limit);
+                }
                 Stmt::Assign {
                     key, sub, value, ..
                 } => {
@@ -188,7 +201,13 @@ pub fn process(bodies: &[&Body], names: &Names, diags: &mut Vec<Diagnostic>) -> 
     Process {
         lets: lets.map(|l| l.lets).unwrap_or_default(),
         transitions,
+        prediction_limit,
     }
+}
+
+/// `prediction_limit = …;` in a process body (an equation when a state block has that name).
+fn is_limit_key(key: &Name, names: &Names) -> bool {
+    key.text == "prediction_limit" && !matches!(names.get(&key.text), Some((Global::State(..), _)))
 }
 
 /// The state block an equation is for.

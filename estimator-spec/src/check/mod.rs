@@ -10,6 +10,7 @@ mod names;
 mod state;
 mod types;
 mod values;
+mod variance_bounds;
 
 use crate::ast::{self, Body, ItemKind, Name};
 use crate::diag::Diagnostic;
@@ -267,6 +268,8 @@ fn default_state(name: &Name, ty: Type, doc: String) -> StateBlock {
         noise: None,
         renormalize: ty == Type::Quat,
         error_state: false,
+        floor: None,
+        ceiling: None,
         span: name.span,
     }
 }

@@ -1,5 +1,5 @@
 //! State block bodies: `init`, `init_var`, `noise density|variance`, `renormalize`,
-//! `error_state`.
+//! `error_state`, `floor`, `ceiling` (the last two: [`super::variance_bounds`]).
 
 use std::collections::HashMap;
 
@@ -10,18 +10,27 @@ use crate::model::{NoiseKind, ProcessNoise, Span, StateBlock, Type};
 use super::names::{suggest, Names};
 use super::values::{constant, exact, per_element, positive};
 
-const KEYS: [&str; 5] = ["init", "init_var", "noise", "renormalize", "error_state"];
+const KEYS: [&str; 7] = [
+    "init",
+    "init_var",
+    "noise",
+    "renormalize",
+    "error_state",
+    "floor",
+    "ceiling",
+];
 
 /// Fills `block` (which holds the defaults) from its body.
 pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mut Vec<Diagnostic>) {
     let mut seen: HashMap<String, Span> = HashMap::new();
+    let mut bounds = super::variance_bounds::Pending::default();
     for stmt in &body.stmts {
         let (key, sub, value) = match stmt {
             Stmt::Let { name, .. } => {
                 diags.push(
                     Diagnostic::new(name.span, "`let` is not allowed in a state block")
                         .label("unexpected `let`")
-                        .note("expected one of: init, init_var, noise density, noise variance, renormalize, error_state"),
+                        .note("expected one of: init, init_var, noise density, noise variance, renormalize, error_state, floor, ceiling"),
                 );
                 continue;
             }
@@ -58,6 +67,7 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
                     block.init_var = v;
                 }
             }
+            "floor" | "ceiling" => bounds.read(&key.text, value, names, diags),
             "noise" => {
                 let kind = match sub.as_ref().map(|s| s.text.as_str()) {
                     Some("density") => NoiseKind::Density,
@@ -99,6 +109,7 @@ pub fn state_body(block: &mut StateBlock, body: &Body, names: &Names, diags: &mu
             }
         }
     }
+    bounds.resolve(block, diags);
 }
 
 fn per_element_positive(

@@ -45,6 +45,8 @@ fn block(name: &str, ty: Type, offset: usize) -> StateBlock {
         noise: None,
         renormalize: ty == Type::Quat,
         error_state: false,
+        floor: None,
+        ceiling: None,
         span: Span::default(),
     }
 }
