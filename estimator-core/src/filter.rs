@@ -108,6 +108,13 @@ pub trait Filter {
     /// Freezes state `i` (its gain forced to zero) or releases it.
     fn set_inhibited(&mut self, i: usize, on: bool);
 
+    /// How many times the spec's prediction limit (`prediction_limit = …;` in its
+    /// `process` block) has reset the uncertain states since the filter was created: a
+    /// caller compares it before and after `predict` to learn that P was reset. Always 0
+    /// for a spec without a limit (the default).
+    fn prediction_resets(&self) -> u32 {
+        0
+    }
     /// The number of scalar rows.
     fn row_count(&self) -> usize {
         (0..).take_while(|&r| self.row_name(r).is_some()).count()

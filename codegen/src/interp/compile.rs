@@ -19,6 +19,8 @@ pub(super) enum Src {
     Input(u32),
     Measured(u32),
     Dt,
+    /// The prediction limit's clock: 0 seconds since the last accepted row, 1 resets.
+    Clock(u32),
 }
 
 /// A resolved condition.
@@ -29,6 +31,7 @@ pub(super) enum Test {
     PositiveFinite(Reg),
     Greater(Reg, Reg),
     Outside(Reg, Reg),
+    NotWithin(Reg, Reg),
     RowDisabled(u32),
     Inhibiting,
     Inhibited(u32),
@@ -57,6 +60,7 @@ pub(super) enum Op {
     Select(Box<(Reg, Test, Reg, Reg)>),
     StoreState(u32, Reg),
     StoreCov(u32, Reg),
+    StoreClock(u32, Reg),
     UpdateState(BinOp, u32, Reg),
     UpdateCov(BinOp, u32, Reg),
     Block(Box<[Op]>),
@@ -204,6 +208,8 @@ impl<S: Scalar> Compiler<'_, S> {
                 match *place {
                     Place::State(i) => Op::StoreState(i as u32, v),
                     Place::Cov(k) => Op::StoreCov(k as u32, v),
+                    Place::Since => Op::StoreClock(0, v),
+                    Place::Resets => Op::StoreClock(1, v),
                     _ => Op::Block(Box::new([])),
                 }
             }
@@ -291,6 +297,8 @@ impl<S: Scalar> Compiler<'_, S> {
             Place::Input(k) => Src::Input(k as u32),
             Place::Measured(k) => Src::Measured(k as u32),
             Place::Dt => Src::Dt,
+            Place::Since => Src::Clock(0),
+            Place::Resets => Src::Clock(1),
         }
     }
 
@@ -301,6 +309,7 @@ impl<S: Scalar> Compiler<'_, S> {
             Cond::PositiveFinite(a) => Test::PositiveFinite(self.reg(a)),
             Cond::Greater(a, b) => Test::Greater(self.reg(a), self.reg(b)),
             Cond::Outside(y, b) => Test::Outside(self.reg(y), self.reg(b)),
+            Cond::NotWithin(a, b) => Test::NotWithin(self.reg(a), self.reg(b)),
             Cond::RowDisabled(r) => Test::RowDisabled(*r as u32),
             Cond::Inhibiting => Test::Inhibiting,
             Cond::Inhibited(i) => Test::Inhibited(*i as u32),
@@ -326,7 +335,7 @@ fn count_reads(ops: &[Op], uses: &mut [u32]) {
 fn reads(op: &Op) -> Vec<Reg> {
     let test = |t: &Test| match *t {
         Test::NotFinite(a) | Test::NotPositiveFinite(a) | Test::PositiveFinite(a) => vec![a],
-        Test::Greater(a, b) | Test::Outside(a, b) => vec![a, b],
+        Test::Greater(a, b) | Test::Outside(a, b) | Test::NotWithin(a, b) => vec![a, b],
         Test::RowDisabled(_) | Test::Inhibiting | Test::Inhibited(_) => Vec::new(),
     };
     match op {
@@ -343,6 +352,7 @@ fn reads(op: &Op) -> Vec<Reg> {
         }
         Op::StoreState(_, a)
         | Op::StoreCov(_, a)
+        | Op::StoreClock(_, a)
         | Op::UpdateState(_, _, a)
         | Op::UpdateCov(_, _, a) => {
             vec![*a]

@@ -20,6 +20,8 @@ pub(super) struct Memory<S> {
     pub inputs: Vec<S>,
     pub inhibit: Vec<u64>,
     pub rows: Vec<u64>,
+    /// The prediction limit's clock: seconds since the last accepted row, resets.
+    pub clock: [S; 2],
     u: Vec<S>,
     k: Vec<S>,
 }
@@ -37,6 +39,7 @@ impl<S: Scalar> Memory<S> {
             inputs: vec![S::ZERO; inputs],
             inhibit: vec![0; n.div_ceil(64).max(1)],
             rows: row_bits,
+            clock: [S::ZERO; 2],
             u: vec![S::ZERO; n],
             k: vec![S::ZERO; n],
         }
@@ -147,6 +150,7 @@ impl<S: Scalar> Interpreter<S> {
                 }
                 Op::StoreState(i, a) => self.memory.x[*i as usize] = regs.get(*a),
                 Op::StoreCov(k, a) => self.memory.p[*k as usize] = regs.get(*a),
+                Op::StoreClock(k, a) => self.memory.clock[*k as usize] = regs.get(*a),
                 Op::UpdateState(o, i, a) => {
                     let x = &mut self.memory.x[*i as usize];
                     *x = binary(*o, *x, regs.get(*a));
@@ -206,6 +210,7 @@ impl<S: Scalar> Interpreter<S> {
             Src::Input(k) => m.inputs[k as usize],
             Src::Measured(k) => call.measured[k as usize],
             Src::Dt => call.dt,
+            Src::Clock(k) => m.clock[k as usize],
         }
     }
 
@@ -217,6 +222,7 @@ impl<S: Scalar> Interpreter<S> {
             Test::PositiveFinite(a) => r(a) > S::ZERO && r(a).is_finite(),
             Test::Greater(a, b) => r(a) > r(b),
             Test::Outside(y, b) => !(r(y) <= r(b) && r(y) >= -r(b)),
+            Test::NotWithin(a, b) => !(r(a) >= S::ZERO && r(a) <= r(b)),
             Test::RowDisabled(row) => !bit(&self.memory.rows, *row as usize),
             Test::Inhibiting => !is_empty(&self.memory.inhibit),
             Test::Inhibited(i) => bit(&self.memory.inhibit, *i as usize),

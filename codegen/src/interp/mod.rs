@@ -102,6 +102,9 @@ impl<S: Scalar> Filter for Interpreter<S> {
     fn covariance_slot(&self, i: usize, j: usize) -> Option<usize> {
         self.model.slot(i, j)
     }
+    fn prediction_resets(&self) -> u32 {
+        self.memory.clock[1].to_f64() as u32
+    }
     fn param_name(&self, k: usize) -> Option<&str> {
         self.model.params.get(k).map(|f| f.name.as_str())
     }

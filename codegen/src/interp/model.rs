@@ -203,5 +203,13 @@ fn param_table<S: Scalar>(
             vec![ParamRef::Bound { measurement }],
         );
     }
+    for (bound, s, defaults) in crate::lower::program::safeguard_fields(spec) {
+        let refs = (0..s.len()).map(|i| bound.param(s.offset + i)).collect();
+        field(format!("{}_{}", bound.key(), s.name), defaults, refs);
+    }
+    if let Some(limit) = spec.process.prediction_limit {
+        let refs = vec![ParamRef::PredictionLimit];
+        field("prediction_limit".to_owned(), &[limit], refs);
+    }
     (fields, values, index)
 }

@@ -69,6 +69,12 @@ pub enum ParamRef {
     Gate { measurement: usize },
     /// The plausibility bound of measurement `measurement`.
     Bound { measurement: usize },
+    /// The variance floor of state element `state` (`floor = …;`).
+    Floor { state: usize },
+    /// The variance ceiling of state element `state` (`ceiling = …;`).
+    Ceiling { state: usize },
+    /// The maximum prediction interval (`prediction_limit = …;`).
+    PredictionLimit,
 }
 
 /// A memory place or a read-only argument.
@@ -86,6 +92,12 @@ pub enum Place {
     Measured(usize),
     /// The prediction period.
     Dt,
+    /// Seconds predicted since the last accepted row (read-write; a filter with a
+    /// prediction limit only).
+    Since,
+    /// How many times the prediction limit reset the uncertain states (read-write, counted
+    /// in the filter's scalar type; a filter with a prediction limit only).
+    Resets,
 }
 
 /// A binary operation.
@@ -110,6 +122,8 @@ pub enum Cond {
     Greater(Operand, Operand),
     /// `y` is not within `[-b, b]` (`!(y <= b && y >= -b)`).
     Outside(Operand, Operand),
+    /// `a` is not within `[0, b]` (`!(a >= 0 && a <= b)`: true for NaN).
+    NotWithin(Operand, Operand),
     /// Row `row` is switched off in the filter's row mask.
     RowDisabled(usize),
     /// Some state is inhibited.
@@ -140,7 +154,7 @@ pub enum Cost {
     Core,
     /// Quaternion renormalisation.
     Renormalize,
-    /// Rejection checks (the gate's products).
+    /// Rejection checks (the gate's products) and covariance safeguards.
     Check,
 }
 
@@ -205,7 +219,7 @@ impl Stmt {
     pub fn operands(&self) -> Vec<Operand> {
         let cond = |c: &Cond| match *c {
             Cond::NotFinite(a) | Cond::NotPositiveFinite(a) | Cond::PositiveFinite(a) => vec![a],
-            Cond::Greater(a, b) | Cond::Outside(a, b) => vec![a, b],
+            Cond::Greater(a, b) | Cond::Outside(a, b) | Cond::NotWithin(a, b) => vec![a, b],
             Cond::RowDisabled(_) | Cond::Inhibiting | Cond::Inhibited(_) => Vec::new(),
         };
         match self {

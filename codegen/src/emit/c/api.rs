@@ -379,9 +379,16 @@ impl<'a> Api<'a> {
                 "the rows update_row and the vector updates fuse (bit r: row r).".to_owned(),
             ],
         );
+        let clock = if self.lf.spec.process.prediction_limit.is_some() {
+            format!(
+                "    /* Seconds predicted since the last accepted row; prediction-limit resets. */\n    {scalar} since_accepted;\n    {scalar} prediction_resets;\n"
+            )
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             h,
-            "typedef struct {0} {{\n    {scalar} x[{1}];\n    {scalar} p[{2}];\n    {3} params;\n    uint64_t inhibit[{words_s}];\n    uint64_t rows[{words_r}];\n}} {0};\n",
+            "typedef struct {0} {{\n    {scalar} x[{1}];\n    {scalar} p[{2}];\n    {3} params;\n    uint64_t inhibit[{words_s}];\n    uint64_t rows[{words_r}];\n{clock}}} {0};\n",
             self.item("filter"),
             self.constant("n_states"),
             self.constant("n_cov"),
@@ -776,7 +783,30 @@ fn fields(lf: &LoweredFilter) -> Vec<Field> {
             ),
         });
     }
+    safeguard_fields(spec, &mut out);
     out
+}
+
+/// `floor_<block>`, `ceiling_<block>` and `prediction_limit`, for a spec that has them.
+fn safeguard_fields(spec: &estimator_spec::model::Estimator, out: &mut Vec<Field>) {
+    for (bound, s, values) in crate::lower::program::safeguard_fields(spec) {
+        out.push(Field {
+            name: format!("{}_{}", bound.key(), s.name),
+            len: s.len(),
+            scalar: false,
+            defaults: values.to_vec(),
+            doc: format!("Variance {} of each element of `{}`.", bound.key(), s.name),
+        });
+    }
+    if let Some(limit) = spec.process.prediction_limit {
+        out.push(Field {
+            name: "prediction_limit".to_owned(),
+            len: 1,
+            scalar: true,
+            defaults: vec![limit],
+            doc: "Maximum prediction interval [s] without an accepted row before the uncertain states are reset.".to_owned(),
+        });
+    }
 }
 
 /// `text` broken at spaces into lines of at most `width` characters (longer words kept).

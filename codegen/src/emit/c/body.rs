@@ -434,6 +434,10 @@ impl<'a> BodyPrinter<'a> {
                 let (y, b) = (self.operand_in(y, SUM), self.operand_in(b, ATOM));
                 format!("!({y} <= {b} && {y} >= -{b})")
             }
+            Cond::NotWithin(a, b) => {
+                let (a, b) = (self.operand_in(a, SUM), self.operand_in(b, SUM));
+                format!("!({a} >= {} && {a} <= {b})", self.zero())
+            }
             Cond::RowDisabled(row) => format!(
                 "!{}(f->rows, {})",
                 self.names.item("bit"),
@@ -588,14 +592,7 @@ impl<'a> BodyPrinter<'a> {
                     format!("f->params.{}[{element}]", p.name)
                 }
             }
-            Place::Param(ParamRef::Noise { state }) => {
-                let block = spec
-                    .states
-                    .iter()
-                    .find(|b| state >= b.offset && state < b.offset + b.len());
-                let (name, k) = block.map_or(("", 0), |b| (b.name.as_str(), state - b.offset));
-                format!("f->params.q_{name}[{k}]")
-            }
+            Place::Param(ParamRef::Noise { state }) => self.per_state("q", state),
             Place::Param(ParamRef::Variance { measurement, row }) => {
                 format!("f->params.r_{}[{row}]", spec.measurements[measurement].name)
             }
@@ -608,7 +605,24 @@ impl<'a> BodyPrinter<'a> {
             Place::Input(k) => self.input(k),
             Place::Measured(k) => self.measured(k),
             Place::Dt => "dt".to_owned(),
+            Place::Since => "f->since_accepted".to_owned(),
+            Place::Resets => "f->prediction_resets".to_owned(),
+            Place::Param(ParamRef::Floor { state }) => self.per_state("floor", state),
+            Place::Param(ParamRef::Ceiling { state }) => self.per_state("ceiling", state),
+            Place::Param(ParamRef::PredictionLimit) => "f->params.prediction_limit".to_owned(),
         }
+    }
+
+    /// A per-state parameter field element: `f->params.<prefix>_<block>[k]`.
+    fn per_state(&self, prefix: &str, state: usize) -> String {
+        let block = self
+            .lf
+            .spec
+            .states
+            .iter()
+            .find(|b| state >= b.offset && state < b.offset + b.len());
+        let (name, k) = block.map_or(("", 0), |b| (b.name.as_str(), state - b.offset));
+        format!("f->params.{prefix}_{name}[{k}]")
     }
 
     fn input(&self, k: usize) -> String {

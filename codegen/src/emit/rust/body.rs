@@ -387,6 +387,10 @@ impl<'a> BodyPrinter<'a> {
                 let (y, b) = (self.operand_in(y, SUM), self.operand_in(b, ATOM));
                 format!("!({y} <= {b} && {y} >= -{b})")
             }
+            Cond::NotWithin(a, b) => {
+                let (a, b) = (self.operand_in(a, SUM), self.operand_in(b, SUM));
+                format!("!({a} >= 0.0 && {a} <= {b})")
+            }
             Cond::RowDisabled(row) => {
                 let v = super::module::row_variant(&self.lf.rows[*row].name);
                 format!("!self.rows.contains(Row::{v})")
@@ -515,14 +519,7 @@ impl<'a> BodyPrinter<'a> {
                     format!("self.params.{}[{element}]", p.name)
                 }
             }
-            Place::Param(ParamRef::Noise { state }) => {
-                let block = spec
-                    .states
-                    .iter()
-                    .find(|b| state >= b.offset && state < b.offset + b.len());
-                let (name, k) = block.map_or(("", 0), |b| (b.name.as_str(), state - b.offset));
-                format!("self.params.q_{name}[{k}]")
-            }
+            Place::Param(ParamRef::Noise { state }) => self.per_state("q", state),
             Place::Param(ParamRef::Variance { measurement, row }) => {
                 format!(
                     "self.params.r_{}[{row}]",
@@ -538,7 +535,24 @@ impl<'a> BodyPrinter<'a> {
             Place::Input(k) => self.input(k),
             Place::Measured(k) => self.measured(k),
             Place::Dt => "dt".to_owned(),
+            Place::Since => "self.since_accepted".to_owned(),
+            Place::Resets => "self.prediction_resets".to_owned(),
+            Place::Param(ParamRef::Floor { state }) => self.per_state("floor", state),
+            Place::Param(ParamRef::Ceiling { state }) => self.per_state("ceiling", state),
+            Place::Param(ParamRef::PredictionLimit) => "self.params.prediction_limit".to_owned(),
         }
+    }
+
+    /// A per-state parameter field element: `self.params.<prefix>_<block>[k]`.
+    fn per_state(&self, prefix: &str, state: usize) -> String {
+        let block = self
+            .lf
+            .spec
+            .states
+            .iter()
+            .find(|b| state >= b.offset && state < b.offset + b.len());
+        let (name, k) = block.map_or(("", 0), |b| (b.name.as_str(), state - b.offset));
+        format!("self.params.{prefix}_{name}[{k}]")
     }
 
     fn input(&self, k: usize) -> String {

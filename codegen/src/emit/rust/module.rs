@@ -73,6 +73,7 @@ impl<'a> Module<'a> {
         let measurement_dispatch = self.measurement_dispatch_fn();
         let renormalize = self.renormalize_fn();
         let filter_impl = self.filter_trait_impl();
+        let clock_fields = self.clock_fields();
         quote! {
             #doc
             #[doc = #blocks_doc]
@@ -116,6 +117,7 @@ impl<'a> Module<'a> {
                 pub inhibit: StateMask,
                 /// Rows that [`Filter::update_row`] and the vector updates fuse.
                 pub rows: RowMask,
+                #clock_fields
             }
             impl Default for Filter {
                 fn default() -> Self {
@@ -459,6 +461,7 @@ impl<'a> Module<'a> {
             let b = self.scalar_lit(m.bound.unwrap_or(f64::INFINITY));
             defaults.extend(quote!(#bound: #b,));
         }
+        self.safeguard_params(&mut fields, &mut defaults, &mut field_names);
         let n_params = k;
         let names: Vec<&str> = field_names.iter().map(|(n, _)| n.as_str()).collect();
         let get_arms: Vec<TokenStream> = field_names
@@ -616,6 +619,11 @@ impl<'a> Module<'a> {
             .map(|&(i, j)| if i == j { var[i] } else { 0.0 })
             .collect();
         let p = self.scalar_array(&p);
+        let clock = if self.spec.process.prediction_limit.is_some() {
+            quote!(since_accepted: 0.0, prediction_resets: 0.0,)
+        } else {
+            TokenStream::new()
+        };
         quote! {
             /// The spec's initial state, diagonal initial covariance and default parameters.
             pub fn new() -> Self {
@@ -625,8 +633,51 @@ impl<'a> Module<'a> {
                     params: Params::default(),
                     inhibit: StateMask::NONE,
                     rows: ALL_ROWS,
+                    #clock
                 }
             }
+        }
+    }
+
+    /// The safeguards' parameter fields (`floor_<block>`, `ceiling_<block>`,
+    /// `prediction_limit`), for a spec that has them.
+    fn safeguard_params(
+        &self,
+        fields: &mut TokenStream,
+        defaults: &mut TokenStream,
+        names: &mut Vec<(String, bool)>,
+    ) {
+        for (bound, s, values) in crate::lower::program::safeguard_fields(self.spec) {
+            let kind = bound.key();
+            let name = format!("{kind}_{}", s.name);
+            let ident = format_ident!("{}", name);
+            let what = format!("Variance {kind} of each element of `{}`.", s.name);
+            let n = values.len();
+            fields.extend(quote!(#[doc = #what] pub #ident: [Scalar; #n],));
+            let v = self.scalar_array(values);
+            defaults.extend(quote!(#ident: #v,));
+            names.push((name, false));
+        }
+        if let Some(limit) = self.spec.process.prediction_limit {
+            let what = "Maximum prediction interval [s] without an accepted row before the uncertain states are reset.";
+            fields.extend(quote!(#[doc = #what] pub prediction_limit: Scalar,));
+            let v = self.scalar_lit(limit);
+            defaults.extend(quote!(prediction_limit: #v,));
+            names.push(("prediction_limit".to_owned(), true));
+        }
+    }
+
+    /// The prediction limit's clock, for a spec with `prediction_limit = …;`.
+    fn clock_fields(&self) -> TokenStream {
+        if self.spec.process.prediction_limit.is_none() {
+            return TokenStream::new();
+        }
+        quote! {
+            /// Seconds predicted since the last accepted row (the prediction limit's clock).
+            pub since_accepted: Scalar,
+            /// How many times the prediction limit reset the uncertain states (counted in
+            /// `Scalar`; see [`estimator_core::Filter::prediction_resets`]).
+            pub prediction_resets: Scalar,
         }
     }
 
@@ -816,6 +867,15 @@ impl<'a> Module<'a> {
 
     /// `estimator_core::Filter`: the filter by names and indices.
     fn filter_trait_impl(&self) -> TokenStream {
+        let resets = if self.spec.process.prediction_limit.is_some() {
+            quote! {
+                fn prediction_resets(&self) -> u32 {
+                    self.prediction_resets as u32
+                }
+            }
+        } else {
+            TokenStream::new()
+        };
         quote! {
             impl estimator_core::Filter for Filter {
                 type Scalar = Scalar;
@@ -861,6 +921,7 @@ impl<'a> Module<'a> {
                 fn param_name(&self, k: usize) -> Option<&str> {
                     Params::FIELDS.get(k).copied()
                 }
+                #resets
                 fn param(&self, name: &str) -> Option<&[Scalar]> {
                     self.params.field(name)
                 }

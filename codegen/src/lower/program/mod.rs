@@ -6,14 +6,18 @@
 //! - `predict`: `x ← f(x)`, `P ← F P Fᵀ + Qd` step by step, renormalisation, stores;
 //! - `row`: one scalar row: guards, `h`, `u = P Hᵀ`, `s`, gate, gain, corrections;
 //! - `vector`: one measurement's rows, fused (one pass over P) or one after the other;
+//! - `safeguard`: the spec's covariance safeguards at the end of `predict`, and the
+//!   prediction limit's clock restarted by every accepted row;
 //! - `scope`: the function builder shared by the three.
 
 mod inject;
 mod predict;
 mod row;
+mod safeguard;
 mod scope;
 mod vector;
 
+pub use safeguard::{safeguard_fields, VarianceBound};
 pub(crate) use scope::used_symbols;
 
 use crate::ir::{FilterIr, MeasurementEntry};
@@ -53,7 +57,7 @@ impl Default for RankOneStyle {
 pub fn build(lf: &LoweredFilter, style: RankOneStyle) -> FilterIr {
     let places = scope::Places::new(lf);
     let predict = predict::build(lf, &places);
-    let rows = lf
+    let mut rows: Vec<_> = lf
         .rows
         .iter()
         .map(|r| row::build(lf, &places, r, style))
@@ -79,6 +83,11 @@ pub fn build(lf: &LoweredFilter, style: RankOneStyle) -> FilterIr {
             }
         })
         .collect();
+    if lf.spec.process.prediction_limit.is_some() {
+        rows.iter_mut()
+            .chain(vectors.iter_mut())
+            .for_each(safeguard::mark_accepted);
+    }
     FilterIr {
         predict,
         rows,

@@ -27,13 +27,19 @@ pub(super) fn build(lf: &LoweredFilter, places: &Places) -> Function {
         .collect();
     renormalize(&mut fb, &moved, &mut new_state);
     store_state(&mut fb, &new_state);
+    super::safeguard::predict_tail(&mut fb);
     let doc = format!(
-        "Prediction over one period: x ← f(x), P ← F P Fᵀ + Qd on the {} stored entries{}.",
+        "Prediction over one period: x ← f(x), P ← F P Fᵀ + Qd on the {} stored entries{}{}.",
         lf.covariance.stored(),
         if pred.renormalize.is_empty() {
             ""
         } else {
             ", then quaternion renormalisation"
+        },
+        if super::safeguard::any(lf) {
+            ", then the covariance safeguards (prediction limit, variance floors and ceilings)"
+        } else {
+            ""
         }
     );
     fb.finish("predict".to_owned(), FunctionKind::Predict, doc)
