@@ -29,6 +29,7 @@ pub const SHIPPED: &[ShippedSpec] = shipped![
     "full",
     "gyro_calibration",
     "localisation",
+    "localisation_guarded",
     "orientation",
     "orientation_es",
     "tracking",

@@ -135,6 +135,17 @@ const CASES: &[Case] = &[
         params: &["T"],
         inputs: &[],
     },
+    // Localisation with the generated covariance safeguards (issue 16), no delayed rows.
+    Case {
+        file: "localisation_guarded.est",
+        name: "localisation_guarded",
+        states: 9,
+        layout: &[kin(0), kin(1), kin(2)],
+        measurements: &["gps_pos", "gps_vel"],
+        other_rows: &[],
+        params: &[],
+        inputs: &[],
+    },
     Case {
         file: "orientation.est",
         name: "orientation",

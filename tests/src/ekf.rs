@@ -32,6 +32,11 @@ pub struct ReferenceEkf {
     /// Inhibited (frozen) states: `update_scalar` zeroes their gain and updates P with
     /// that sub-optimal gain in Joseph form, whatever `form` says.
     pub inhibit: Vec<bool>,
+    /// Seconds predicted since the last accepted update (the prediction limit's clock,
+    /// [`crate::safeguard`]).
+    pub since: f64,
+    /// How many times the prediction limit reset the uncertain states.
+    pub resets: u32,
 }
 
 impl ReferenceEkf {
@@ -50,6 +55,8 @@ impl ReferenceEkf {
             inputs,
             form: UpdateForm::Joseph,
             inhibit,
+            since: 0.0,
+            resets: 0,
         }
     }
 
@@ -103,6 +110,7 @@ impl ReferenceEkf {
     /// `x ← x ⊕ δ` after a correction, then P reset (error-state quaternions; plain
     /// `x += δ` otherwise).
     pub(crate) fn apply_correction(&mut self, dx: &DVector<f64>) {
+        self.since = 0.0;
         let blocks = crate::manifold::error_blocks(&self.model);
         if blocks.is_empty() {
             self.x += dx;
@@ -115,13 +123,15 @@ impl ReferenceEkf {
     /// `x ← f(x)`, `P ← F P Fᵀ + Qd` with F at the prior state (on the tangent space of
     /// error-state quaternions: [`crate::manifold`]), then every block with
     /// `renormalize` is scaled to unit norm (x only: P is left as propagated, which is what
-    /// the generated code does too). On error nothing changes.
+    /// the generated code does too), then the spec's covariance safeguards
+    /// ([`crate::safeguard`]). On error nothing changes.
     pub fn predict(&mut self, dt: f64, inputs: &[f64]) -> Result<(), EvalError> {
         let lin = self.linearize_process(dt, inputs)?;
         let f = lin.jacobian;
         self.p = &f * &self.p * f.transpose() + self.process_noise(dt);
         self.x = lin.value;
         self.renormalize();
+        self.safeguard(dt);
         Ok(())
     }
 

@@ -3,7 +3,8 @@
 //!
 //! [`ReferenceEkf`] runs any checked [`Estimator`](estimator_spec::model::Estimator):
 //! `predict` (x ← f(x), P ← F P Fᵀ + Qd), scalar updates that mirror what the generated
-//! code does (rejection rules included), and the batch vector update for comparison.
+//! code does (rejection rules included), and the batch vector update for comparison;
+//! [`safeguard`]: the spec's covariance safeguards after each prediction.
 //! [`random`] builds seeded random test cases.
 
 pub mod ekf;
@@ -11,6 +12,7 @@ pub mod harness;
 pub mod jacobian;
 pub mod manifold;
 pub mod random;
+pub mod safeguard;
 pub mod specs;
 pub mod update;
 

@@ -143,9 +143,11 @@ pub struct Claim {
 /// (the generated module's own names first, owner 0). Mirrors the emitter:
 /// - states: `idx::<BLOCK>`, `idx::<BLOCK>_LEN`, `idx::<BLOCK>_<i>` (non-scalar), the
 ///   element names `<block>_<i>` (a scalar block: its name), and `Params::q_<block>`
-///   when the block has process noise; the estimate columns `<element>` and
+///   when the block has process noise, `Params::floor_<block>` / `Params::ceiling_<block>`
+///   when it has a variance floor / ceiling; the estimate columns `<element>` and
 ///   `var_<element>` (`t` is the time column);
-/// - parameters: `Params::<name>`;
+/// - parameters: `Params::<name>`, and the module's `Params::prediction_limit` when the
+///   process has a prediction limit;
 /// - measurements: `Params::r_<m>`, `Params::gate_<m>`, `Params::bound_<m>`, and `Filter::update_<m>` when it
 ///   has more than one row;
 /// - rows (`<m>_<row>`, a scalar measurement's row is `<m>`): `Filter::update_<row>`,
@@ -160,6 +162,9 @@ pub fn claims(spec: &Estimator) -> (Vec<Owner>, Vec<Claim>) {
         table.claim(Space::RowVariant, item.to_string(), module);
     }
     table.claim(Space::EstimateColumn, "t".to_string(), module);
+    if spec.process.prediction_limit.is_some() {
+        table.claim(Space::ParamsField, "prediction_limit".to_string(), module);
+    }
     let mut decls: Vec<(Span, Decl)> = Vec::new();
     decls.extend(spec.states.iter().map(|s| (s.span, Decl::State(s))));
     decls.extend(spec.params.iter().map(|p| (p.span, Decl::Param(&p.name))));
@@ -210,6 +215,12 @@ fn state_claims(s: &crate::model::StateBlock, span: Span, t: &mut Table) {
     }
     if s.noise.is_some() {
         t.claim(Space::ParamsField, format!("q_{}", s.name), o);
+    }
+    if s.floor.is_some() {
+        t.claim(Space::ParamsField, format!("floor_{}", s.name), o);
+    }
+    if s.ceiling.is_some() {
+        t.claim(Space::ParamsField, format!("ceiling_{}", s.name), o);
     }
 }
 

@@ -314,7 +314,10 @@ impl Api<'_> {
         let _ = writeln!(c, "    {}(&f->params);", self.item("params_default"));
         if spec.process.prediction_limit.is_some() {
             let zero = self.lit(0.0);
-            let _ = writeln!(c, "    f->since_accepted = {zero};\n    f->prediction_resets = {zero};");
+            let _ = writeln!(
+                c,
+                "    f->since_accepted = {zero};\n    f->prediction_resets = {zero};"
+            );
         }
         for w in 0..self.state_words() {
             let _ = writeln!(c, "    f->inhibit[{w}] = 0u;");

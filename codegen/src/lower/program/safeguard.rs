@@ -86,7 +86,10 @@ pub(super) fn predict_tail(fb: &mut FnBuilder<'_>) {
                 continue;
             };
             let floor = block.floor.as_ref().map(|_| ParamRef::Floor { state: i });
-            let ceiling = block.ceiling.as_ref().map(|_| ParamRef::Ceiling { state: i });
+            let ceiling = block
+                .ceiling
+                .as_ref()
+                .map(|_| ParamRef::Ceiling { state: i });
             if floor.is_some() || ceiling.is_some() {
                 bound_variance(fb, i, slot, floor, ceiling);
             }
@@ -101,14 +104,26 @@ fn check(fb: &mut FnBuilder<'_>, name: LocalName, rhs: Rhs) -> Operand {
 fn prediction_limit(fb: &mut FnBuilder<'_>) {
     let since = check(fb, LocalName::Fixed("since"), Rhs::Load(Place::Since));
     let dt = check(fb, LocalName::Fixed("dt_since"), Rhs::Load(Place::Dt));
-    let since_new = fb.binary(LocalName::Fixed("since_new"), BinOp::Add, since, dt, Cost::Check);
+    let since_new = fb.binary(
+        LocalName::Fixed("since_new"),
+        BinOp::Add,
+        since,
+        dt,
+        Cost::Check,
+    );
     let limit = Rhs::Load(Place::Param(ParamRef::PredictionLimit));
     let limit = check(fb, LocalName::Fixed("limit"), limit);
     fb.open();
     store(fb, Place::Since, Operand::Const(0.0));
     let resets = check(fb, LocalName::Fixed("resets"), Rhs::Load(Place::Resets));
     let one = Operand::Const(1.0);
-    let resets = fb.binary(LocalName::Fixed("resets_new"), BinOp::Add, resets, one, Cost::Check);
+    let resets = fb.binary(
+        LocalName::Fixed("resets_new"),
+        BinOp::Add,
+        resets,
+        one,
+        Cost::Check,
+    );
     store(fb, Place::Resets, resets);
     let lf = fb.lf;
     let initial = lf.spec.initial_variance();
@@ -131,7 +146,11 @@ fn prediction_limit(fb: &mut FnBuilder<'_>) {
 
 /// `if !(0 ≤ P_ii ≤ v0) { row and column i of P zeroed, P_ii = v0 }`.
 fn reset_if_uncertain(fb: &mut FnBuilder<'_>, i: usize, slot: usize, v0: f64) {
-    let p = check(fb, LocalName::Indexed("p_reset", i), Rhs::Load(Place::Cov(slot)));
+    let p = check(
+        fb,
+        LocalName::Indexed("p_reset", i),
+        Rhs::Load(Place::Cov(slot)),
+    );
     let mut then: Vec<Stmt> = row_slots(fb.lf, i)
         .into_iter()
         .map(|k| Stmt::Store {
@@ -158,22 +177,48 @@ fn bound_variance(
     floor: Option<ParamRef>,
     ceiling: Option<ParamRef>,
 ) {
-    let mut p = check(fb, LocalName::Indexed("p_bound", i), Rhs::Load(Place::Cov(slot)));
+    let mut p = check(
+        fb,
+        LocalName::Indexed("p_bound", i),
+        Rhs::Load(Place::Cov(slot)),
+    );
     if let Some(r) = floor {
-        let f = check(fb, LocalName::Indexed("floor", i), Rhs::Load(Place::Param(r)));
+        let f = check(
+            fb,
+            LocalName::Indexed("floor", i),
+            Rhs::Load(Place::Param(r)),
+        );
         let raised = Rhs::Select(Cond::Greater(f, p), f, p);
         p = check(fb, LocalName::Indexed("p_floored", i), raised);
         store(fb, Place::Cov(slot), p);
     }
     let Some(r) = ceiling else { return };
-    let c = check(fb, LocalName::Indexed("ceiling", i), Rhs::Load(Place::Param(r)));
+    let c = check(
+        fb,
+        LocalName::Indexed("ceiling", i),
+        Rhs::Load(Place::Param(r)),
+    );
     fb.open();
     let row = row_slots(fb.lf, i);
     if !row.is_empty() {
-        let ratio = fb.binary(LocalName::Indexed("ratio", i), BinOp::Div, c, p, Cost::Check);
-        let scale = check(fb, LocalName::Indexed("scale", i), Rhs::Call(Func::Sqrt, ratio));
+        let ratio = fb.binary(
+            LocalName::Indexed("ratio", i),
+            BinOp::Div,
+            c,
+            p,
+            Cost::Check,
+        );
+        let scale = check(
+            fb,
+            LocalName::Indexed("scale", i),
+            Rhs::Call(Func::Sqrt, ratio),
+        );
         for k in row {
-            let v = check(fb, LocalName::Indexed2("p_row", i, k), Rhs::Load(Place::Cov(k)));
+            let v = check(
+                fb,
+                LocalName::Indexed2("p_row", i, k),
+                Rhs::Load(Place::Cov(k)),
+            );
             let name = LocalName::Indexed2("p_scaled", i, k);
             let scaled = fb.binary(name, BinOp::Mul, v, scale, Cost::Check);
             store(fb, Place::Cov(k), scaled);
