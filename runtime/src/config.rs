@@ -436,11 +436,14 @@ fn toml_error(e: &toml::de::Error, positions: Option<&Positions>, text: &str) ->
 }
 
 /// What a `Params` field is, by its name: the generated `q_<block>` (noise density),
-/// `r_<measurement>` (variance), `gate_<measurement>`, or a spec parameter.
+/// `r_<measurement>` (variance), `gate_<measurement>`, the safeguards' `floor_<block>`,
+/// `ceiling_<block>` and `prediction_limit`, or a spec parameter.
 enum ParamKind {
     NoiseDensity,
     Variance,
     Gate,
+    Floor,
+    Ceiling,
     Spec,
 }
 
@@ -456,6 +459,10 @@ fn param_kind(f: &dyn DynFilter, field: &str) -> ParamKind {
         ParamKind::Variance
     } else if is("gate_", &f.measurements()) {
         ParamKind::Gate
+    } else if is("floor_", &f.blocks()) {
+        ParamKind::Floor
+    } else if is("ceiling_", &f.blocks()) || field == "prediction_limit" {
+        ParamKind::Ceiling
     } else {
         ParamKind::Spec
     }
@@ -747,7 +754,8 @@ impl RunConfig {
             let rule = match param_kind(f, field) {
                 ParamKind::NoiseDensity => non_negative_finite,
                 ParamKind::Variance => positive_finite,
-                ParamKind::Gate => positive_or_inf,
+                ParamKind::Gate | ParamKind::Ceiling => positive_or_inf,
+                ParamKind::Floor => non_negative_finite,
                 ParamKind::Spec => finite,
             };
             let slot = f.param_mut(field).ok_or_else(|| {

@@ -4,7 +4,10 @@
 //! (`estimator_tests::harness::lockstep`: predictions, scalar rows and vector updates
 //! with realistic measurements, some rows switched off, some states inhibited, non-finite
 //! measurements, tight gates — after every call the results, the state and the packed
-//! covariance must be the same bits).
+//! covariance must be the same bits). `safeguards`: the generated covariance
+//! safeguards, scenario by scenario, on both and on the dense reference.
+
+mod safeguards;
 
 use codegen::interp::Interpreter;
 use codegen::lower::program::{self, RankOneStyle};

@@ -463,6 +463,8 @@ impl<'a> Module<'a> {
         }
         self.safeguard_params(&mut fields, &mut defaults, &mut field_names);
         let n_params = k;
+        // A spec without runtime parameters reads nothing from the argument.
+        let v_arg = format_ident!("{}", if n_params == 0 { "_v" } else { "v" });
         let names: Vec<&str> = field_names.iter().map(|(n, _)| n.as_str()).collect();
         let get_arms: Vec<TokenStream> = field_names
             .iter()
@@ -505,7 +507,7 @@ impl<'a> Module<'a> {
                     [#(#flat_get),*]
                 }
                 /// Sets the spec's parameters from their flat form (see [`Params::model`]).
-                pub fn set_model(&mut self, v: &[Scalar; #n_params]) {
+                pub fn set_model(&mut self, #v_arg: &[Scalar; #n_params]) {
                     #(#flat_set)*
                 }
                 /// The names of every field, for configuration by name.

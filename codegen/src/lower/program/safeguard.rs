@@ -12,8 +12,10 @@
 //!    column scaled by `√(ceiling / P_ii)` and is set to the ceiling (`D P D`).
 //!
 //! Only after `predict`: a correction only lowers variances (so never passes a ceiling),
-//! and a floor there would break the `P − K H P` structure the health check protects; PX4
-//! EKF2 constrains its variances at the end of the covariance prediction in the same way.
+//! and the variances a correction leaves are checked by the next predict; PX4 EKF2 too
+//! constrains its variances at the end of its covariance prediction (`predictCovariance`
+//! calls `constrainStateVariances`; its ceiling fuses a zero innovation where this one
+//! scales, `D P D`, both keeping P PSD).
 //! Their arithmetic counts as checks ([`Cost::Check`]), the actions as taken (the
 //! printed text's count). A spec without these keys gets none of these statements.
 
