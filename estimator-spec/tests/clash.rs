@@ -30,6 +30,33 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        lines: &["state x: scalar { floor = 1e-3; }", "param floor_x: scalar = 1;", M],
+        message: "parameter `floor_x` clashes with state `x` in the generated code",
+        at: 4,
+        first: Some(3),
+    },
+    Case {
+        lines: &[
+            "state x: scalar { ceiling = 1e3; }",
+            "param ceiling_x: scalar = 1;",
+            M,
+        ],
+        message: "parameter `ceiling_x` clashes with state `x` in the generated code",
+        at: 4,
+        first: Some(3),
+    },
+    Case {
+        lines: &[
+            "state x: scalar;",
+            "param prediction_limit: scalar = 1;",
+            "process { prediction_limit = 10; }",
+            M,
+        ],
+        message: "parameter `prediction_limit` clashes with a name of the generated module",
+        at: 4,
+        first: None,
+    },
+    Case {
         lines: &["state x: scalar;", "param r_m: scalar = 1;", M],
         message: "measurement `m` clashes with parameter `r_m` in the generated code",
         at: 5,
@@ -299,6 +326,13 @@ const DISTINCT: &[&[&str]] = &[
         "param s: scalar = 1;",
         "input t0: scalar;",
         "measurement m: scalar { model = x_new + h * s * t0; variance = 1; }",
+    ],
+    // Without a floor or a prediction limit, `floor_x` and `prediction_limit` are free.
+    &[
+        "state x: scalar;",
+        "param floor_x: scalar = 1;",
+        "param prediction_limit: scalar = 1;",
+        "measurement m: scalar { model = x * floor_x * prediction_limit; variance = 1; }",
     ],
 ];
 
