@@ -32,6 +32,9 @@ pub struct ReferenceEkf {
     /// Inhibited (frozen) states: `update_scalar` zeroes their gain and updates P with
     /// that sub-optimal gain in Joseph form, whatever `form` says.
     pub inhibit: Vec<bool>,
+    /// Inside [`with_deferred_reset`](Self::with_deferred_reset): the sum of the
+    /// corrections applied so far, whose error-state reset is still to be done.
+    deferred: Option<DVector<f64>>,
 }
 
 impl ReferenceEkf {
@@ -50,7 +53,23 @@ impl ReferenceEkf {
             inputs,
             form: UpdateForm::Joseph,
             inhibit,
+            deferred: None,
         }
+    }
+
+    /// Runs `rows` (scalar updates, one after the other) with the error-state reset of P
+    /// deferred to the end and done once, by the sum of the accepted rows' δθ: the
+    /// semantics of a vector update whose rows correct an error-state quaternion. Each
+    /// row's gain then sees P as the earlier rows corrected it, not reset. Without
+    /// error-state quaternions, the same as running `rows`.
+    pub fn with_deferred_reset<R>(&mut self, rows: impl FnOnce(&mut Self) -> R) -> R {
+        self.deferred = Some(DVector::zeros(self.state_len()));
+        let out = rows(self);
+        if let Some(sum) = self.deferred.take() {
+            let blocks = crate::manifold::error_blocks(&self.model);
+            crate::manifold::reset(&mut self.p, &sum, &blocks);
+        }
+        out
     }
 
     pub fn state_len(&self) -> usize {
@@ -109,7 +128,10 @@ impl ReferenceEkf {
             return;
         }
         crate::manifold::correct(&mut self.x, dx, &blocks);
-        crate::manifold::reset(&mut self.p, dx, &blocks);
+        match &mut self.deferred {
+            Some(sum) => *sum += dx,
+            None => crate::manifold::reset(&mut self.p, dx, &blocks),
+        }
     }
 
     /// `x ← f(x)`, `P ← F P Fᵀ + Qd` with F at the prior state (on the tangent space of

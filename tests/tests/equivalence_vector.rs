@@ -4,7 +4,9 @@
 //!
 //! Where the rows share their `u` support the generated code fuses them (each row's gain
 //! against P less the earlier rows' pending corrections, P corrected once at the end), so
-//! this is the test of that algebra: same verdicts row by row, same state, same P. The
+//! this is the test of that algebra: same verdicts row by row, same state, same P. Rows
+//! that correct an error-state quaternion reset P once, after the last row, by the sum of
+//! their δθ (`ReferenceEkf::with_deferred_reset`), fused or not. The
 //! cases cover a row rejected in the middle of the vector (a non-finite value, a gate
 //! failure) and a row switched off, which the later rows must not see; and every other
 //! case with states inhibited (frozen in the reference too), where the vector update
@@ -13,8 +15,9 @@
 use estimator_core::{Filter, Reject};
 use estimator_tests::harness::cases::{frozen_states, measurement, spec_for};
 use estimator_tests::harness::compare::filter_deviation;
-use estimator_tests::harness::view::{self, precision, reject_of_reference, round};
+use estimator_tests::harness::view::{self, precision, reject_of_reference, round, unit_roundoff};
 use estimator_tests::harness::{Deviation, EquivCase, RowRef, Tolerance, Verdict};
+use estimator_tests::ReferenceEkf;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 
@@ -42,6 +45,7 @@ fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
     let (model, pattern, _) = spec_for(name, fresh).unwrap_or_else(|e| panic!("{e}"));
     let rows = RowRef::all(fresh, &model).unwrap_or_else(|e| panic!("{e}"));
     let round = round::<F::Scalar>;
+    let n_rounding = model.state_len() as f64 * unit_roundoff::<F::Scalar>();
     for (m, (first, len)) in view::measurement_rows(fresh).into_iter().enumerate() {
         if len < 2 {
             continue;
@@ -104,28 +108,34 @@ fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
                 "{name} {} {meas_name} seed {case_seed} ({middle:?}, frozen {frozen:?})",
                 precision(fresh)
             );
-            // The reference: the rows one after the other.
-            let want: Vec<Verdict> = (0..len)
-                .map(|k| {
-                    if k == 1 && matches!(middle, Middle::Disabled) {
-                        return Err(Reject::Disabled);
-                    }
-                    let r = case.r[m][k];
-                    match reference.update_scalar(m, k, y[k], r, gate) {
-                        Ok(i) => Ok((i.nu, i.s)),
-                        Err(e) => Err(reject_of_reference(&e)
-                            .unwrap_or_else(|| panic!("{what}: reference error {e}"))),
-                    }
-                })
-                .collect();
+            // The reference: the rows one after the other (an error-state reset once,
+            // after the last row).
+            let scales = rounding_scales(&reference, m, &case.r[m]);
+            let run = |reference: &mut ReferenceEkf| -> Vec<Verdict> {
+                (0..len)
+                    .map(|k| {
+                        if k == 1 && matches!(middle, Middle::Disabled) {
+                            return Err(Reject::Disabled);
+                        }
+                        let r = case.r[m][k];
+                        match reference.update_scalar(m, k, y[k], r, gate) {
+                            Ok(i) => Ok((i.nu, i.s)),
+                            Err(e) => Err(reject_of_reference(&e)
+                                .unwrap_or_else(|| panic!("{what}: reference error {e}"))),
+                        }
+                    })
+                    .collect()
+            };
+            let want = reference.with_deferred_reset(run);
             let got = view::update_measurement(&mut gen, m, &y, &case.inputs)
                 .unwrap_or_else(|e| panic!("{what}: {e}"));
             for (k, (g, w)) in got.iter().zip(&want).enumerate() {
                 match (g, w) {
                     (Ok((gnu, gs)), Ok((wnu, ws))) => {
                         let nu_scale = y[k].abs().max(ws.sqrt());
+                        let s_bound = tol.0 * ws + n_rounding * scales[k];
                         assert!(
-                            (gnu - wnu).abs() <= tol.0 * nu_scale && (gs - ws).abs() <= tol.0 * ws,
+                            (gnu - wnu).abs() <= tol.0 * nu_scale && (gs - ws).abs() <= s_bound,
                             "{what}: row {k}: (ν, s) = ({gnu}, {gs}), reference ({wnu}, {ws})"
                         );
                         verdicts[0] += 1;
@@ -160,6 +170,28 @@ fn check_vectors<F: Filter + Clone>(name: &str, fresh: &F, tol: Tolerance) {
             verdicts[1]
         );
     }
+}
+
+/// Per row of measurement `m`, `|Hₖ| |P| |Hₖ|ᵀ + rₖ` at the prior: the magnitude of the
+/// terms whose sum is the row's `s`. A later row's `s` is what the earlier rows leave of
+/// it; when they measured nearly the same direction, that is a small difference of large
+/// terms, and no evaluation order computes it to better than the unit roundoff times this
+/// magnitude (the textbook dot-product bound `γₙ |x|ᵀ|y|`, n the state length). Measured:
+/// orientation_es f32, accel seed 7001160 — the third row's `s` falls from 10.96 before the
+/// vector to 0.0131 after two rows; the fused f32 value is 1.4e-4 off relative (1.9e-6
+/// absolute), within `18 · 6e-8 · 11.2 = 1.2e-5` of this bound and far outside 1e-4·s.
+/// In f64 the bound is negligible.
+fn rounding_scales(reference: &ReferenceEkf, m: usize, r: &[f64]) -> Vec<f64> {
+    let lin = reference
+        .linearize_measurement(m)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let p = reference.p.abs();
+    (0..lin.value.len())
+        .map(|k| {
+            let h = lin.jacobian.rows(k, 1).abs();
+            (&h * &p * h.transpose())[(0, 0)] + r[k]
+        })
+        .collect()
 }
 
 macro_rules! vector_tests {

@@ -16,7 +16,9 @@
 //! A row's correction `δθ = K ν` is applied as `q ← q ⊗ (1, δθ/2)`, renormalised (the
 //! exponential map to first order: the rotation angle is `2·atan(|δθ|/2)`, `|δθ|` less
 //! `|δθ|³/12`), then the covariance is reset, `P ← G P Gᵀ` with the first-order reset
-//! Jacobian `G = I − [δθ/2]×` on the `δθ` block ([`reset_step`]).
+//! Jacobian `G = I − [δθ/2]×` on the `δθ` block ([`reset_step`]) — after each row in a
+//! row's own function, once after the last row in a vector update (by the sum of the rows'
+//! `δθ`: `crate::lower::program`'s `deferred`).
 
 use crate::elaborate::SparseRow;
 use crate::lower::{LoweredFilter, Step, Target};

@@ -298,13 +298,7 @@ impl LoweredFilter {
                     return None;
                 }
                 let support = |k: usize| lowered.rows[k].u.iter().map(|&(a, _)| a);
-                // An error-state correction resets P after each row, a health check
-                // reads P as the earlier rows left it: not fusable.
-                let resets = rows
-                    .iter()
-                    .any(|&k| !lowered.rows[k].error_state.is_empty())
-                    || spec.measurements[m].health;
-                let fused = !resets && rows.iter().all(|&k| support(k).eq(support(rows[0])));
+                let fused = rows.iter().all(|&k| support(k).eq(support(rows[0])));
                 Some(VectorFn {
                     measurement: m,
                     rows,

@@ -65,6 +65,10 @@ const NUMBERED: &[&str] = &[
     "uk",
     "result",
     "row",
+    "row_dtheta",
+    "sum_dtheta",
+    "pvk",
+    "pvar",
 ];
 
 /// Whether `name` could clash with a printed local (`t3_12`, `k3`, `norm9`, `x_new`,

@@ -3,9 +3,11 @@
 //! the row's other blocks), then the reset `P ← G P Gᵀ` — straight-line after the
 //! unrolled rank-one correction, or after the shared loop while states are inhibited
 //! (`δθ_j` zero for an inhibited `j`; the loop's own correction of `q` is overwritten).
+//! A row's function resets P itself; in a vector update the reset is deferred to the end
+//! (see [`super::deferred`]), so these return the `δθ` they applied.
 
 use super::predict::{renormalize, store_state};
-use super::row::{masked, Accepted};
+use super::row::{masked as row_masked, Accepted};
 use super::scope::FnBuilder;
 use crate::ir::{BinOp, Cond, Cost, LocalName, Operand, Rhs};
 use crate::lower::{ErrorCorrection, Renormalize, RowFn};
@@ -46,7 +48,7 @@ fn apply(fb: &mut FnBuilder<'_>, o: usize, theta: [Operand; 3], state: &mut [Opt
     }
 }
 
-/// The reset step with `δθ` bound.
+/// The reset step of one block with `δθ` bound.
 fn reset(fb: &mut FnBuilder<'_>, c: &ErrorCorrection, theta: [Operand; 3]) {
     for (&s, &v) in c.theta.iter().zip(&theta) {
         fb.bind(s, v);
@@ -55,29 +57,43 @@ fn reset(fb: &mut FnBuilder<'_>, c: &ErrorCorrection, theta: [Operand; 3]) {
     fb.step(&c.reset, &mut none);
 }
 
-/// After the unrolled correction (`dx`: each corrected state's `u·(ν/s)`): apply every
-/// block's `δθ` into `state`, then reset P.
+/// `P ← G P Gᵀ` for every block of `corrections`, with its `δθ` of `thetas` (same order).
+pub(super) fn reset_all(
+    fb: &mut FnBuilder<'_>,
+    corrections: &[ErrorCorrection],
+    thetas: &[[Operand; 3]],
+) {
+    for (c, &theta) in corrections.iter().zip(thetas) {
+        reset(fb, c, theta);
+    }
+}
+
+/// After the unrolled correction (`dx`: each corrected state's `u·(ν/s)`): every block's
+/// `δθ` applied into `state`; the `δθ`, one per block of the row (the caller resets P).
 pub(super) fn unrolled(
     fb: &mut FnBuilder<'_>,
     row: &RowFn,
     dx: &[Option<Operand>],
     state: &mut [Option<Operand>],
-) {
+) -> Vec<[Operand; 3]> {
+    let mut thetas = Vec::new();
     for c in &row.error_state {
         let theta = [0, 1, 2].map(|j| dx[c.offset + 1 + j].unwrap_or(Operand::Const(0.0)));
         apply(fb, c.offset, theta, state);
-        reset(fb, c, theta);
+        thetas.push(theta);
     }
+    thetas
 }
 
 /// The shared correction, then every block's `δθ` (inhibited elements zero) applied to
-/// `q` as it was before it, renormalised and stored, and P reset.
-pub(super) fn masked_with_reset(
+/// `q` as it was before it, renormalised and stored; the `δθ`, one per block of the row
+/// (the caller resets P).
+pub(super) fn masked(
     fb: &mut FnBuilder<'_>,
     row: &RowFn,
     u: &[Operand],
     acc: &Accepted,
-) {
+) -> Vec<[Operand; 3]> {
     let mut thetas = Vec::new();
     let mut state = vec![None; fb.lf.spec.state_len()];
     for c in &row.error_state {
@@ -103,7 +119,7 @@ pub(super) fn masked_with_reset(
         });
         thetas.push(theta);
     }
-    let stmt = masked(fb.lf, row, u, acc);
+    let stmt = row_masked(fb.lf, row, u, acc);
     fb.push(stmt);
     let mut blocks = Vec::new();
     for (c, &theta) in row.error_state.iter().zip(&thetas) {
@@ -115,7 +131,5 @@ pub(super) fn masked_with_reset(
     }
     renormalize(fb, &blocks, &mut state);
     store_state(fb, &state);
-    for (c, &theta) in row.error_state.iter().zip(&thetas) {
-        reset(fb, c, theta);
-    }
+    thetas
 }

@@ -8,6 +8,7 @@
 //! - `vector`: one measurement's rows, fused (one pass over P) or one after the other;
 //! - `scope`: the function builder shared by the three.
 
+mod deferred;
 mod inject;
 mod predict;
 mod row;

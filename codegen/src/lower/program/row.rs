@@ -26,7 +26,7 @@ pub(super) fn build(
     style: RankOneStyle,
 ) -> Function {
     let mut fb = FnBuilder::new(lf, places);
-    let (acc, u) = gain(&mut fb, 0, row);
+    let (acc, u) = gain(&mut fb, 0, row, &[]);
     let looped = style.looped(row.rank_one.len());
     let accept = accept(&acc);
     if looped {
@@ -43,7 +43,8 @@ pub(super) fn build(
         });
         let (mut state, dx) = correct_state(&mut fb, row, &u, acc.nu_over_s);
         rank_one(&mut fb, row, &u, acc.inv_s);
-        inject::unrolled(&mut fb, row, &dx, &mut state);
+        let thetas = inject::unrolled(&mut fb, row, &dx, &mut state);
+        inject::reset_all(&mut fb, &row.error_state, &thetas);
         renormalize(&mut fb, &row.renormalize, &mut state);
         store_state(&mut fb, &state);
     }
@@ -72,9 +73,14 @@ pub(super) fn build(
 }
 
 /// Measured value `slot` of the call, `h`, the H entries, `u = P Hᵀ` and `s`, and the
-/// checks (rejects exit with no values).
-fn gain(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) -> (Accepted, Vec<Operand>) {
-    let y = measured(fb, slot, row.measurement, &[]);
+/// checks (rejects exit with `reject_values`).
+pub(super) fn gain(
+    fb: &mut FnBuilder<'_>,
+    slot: usize,
+    row: &RowFn,
+    reject_values: &[Operand],
+) -> (Accepted, Vec<Operand>) {
+    let y = measured(fb, slot, row.measurement, reject_values);
     let gate = load_gate(fb, row.measurement);
     let mut no_state = vec![None; fb.lf.spec.state_len()];
     for step in &row.steps {
@@ -82,25 +88,37 @@ fn gain(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) -> (Accepted, Vec<Oper
     }
     let h = fb.symbol(row.h);
     let s = fb.symbol(row.s);
-    let acc = checks(fb, y, h, s, gate, &[]);
+    let acc = checks(fb, y, h, s, gate, reject_values);
     let u: Vec<Operand> = row.u.iter().map(|&(_, sym)| fb.symbol(sym)).collect();
     if fb.lf.spec.measurements[row.measurement].health {
-        health(fb, row, &u, acc.inv_s);
+        health(fb, row, &u, acc.inv_s, reject_values, &mut stored_variance);
     }
     (acc, u)
 }
 
-/// The health check: exits with [`Reject::NegativeVariance`] when `u_a²·(1/s) > P_aa` for
-/// some state `a` of the row's `u` (the correction would make that variance negative).
-fn health(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
-    for (&ua, &(a, _)) in u.iter().zip(&row.u) {
-        let Some(slot) = fb.lf.covariance.slot(a, a) else {
+/// `P_aa` as stored (`None`: not stored); `pos` is `a`'s position in the row's `u`.
+pub(super) fn stored_variance(fb: &mut FnBuilder<'_>, _pos: usize, a: usize) -> Option<Operand> {
+    let slot = fb.lf.covariance.slot(a, a)?;
+    let p = fb.lf.model.graph.symbol_id(fb.lf.cov_symbols[slot])?;
+    Some(fb.symbol(p))
+}
+
+/// The health check: exits with [`Reject::NegativeVariance`] (and `reject_values`) when
+/// `u_a²·(1/s) > P_aa` for some state `a` of the row's `u` (the correction would make that
+/// variance negative), `P_aa` as `variance` gives it (the stored one, or in a fused vector
+/// update the one the earlier rows' pending corrections leave).
+pub(super) fn health(
+    fb: &mut FnBuilder<'_>,
+    row: &RowFn,
+    u: &[Operand],
+    inv_s: Operand,
+    reject_values: &[Operand],
+    variance: &mut dyn FnMut(&mut FnBuilder<'_>, usize, usize) -> Option<Operand>,
+) {
+    for (pos, (&ua, &(a, _))) in u.iter().zip(&row.u).enumerate() {
+        let Some(paa) = variance(fb, pos, a) else {
             continue;
         };
-        let Some(p) = fb.lf.model.graph.symbol_id(fb.lf.cov_symbols[slot]) else {
-            continue;
-        };
-        let paa = fb.symbol(p);
         let sq = fb.binary(LocalName::Indexed("uu", a), BinOp::Mul, ua, ua, Cost::Check);
         let drop = fb.binary(
             LocalName::Indexed("drop", a),
@@ -112,18 +130,23 @@ fn health(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
         fb.guard(
             Cond::Greater(drop, paa),
             Exit::Reject(Reject::NegativeVariance),
-            Vec::new(),
+            reject_values.to_vec(),
         );
     }
 }
 
-fn accept(acc: &Accepted) -> Stmt {
+pub(super) fn accept(acc: &Accepted) -> Stmt {
+    accept_with(acc, Vec::new())
+}
+
+/// Accepted, binding the enclosing row scope's outputs to `values`.
+pub(super) fn accept_with(acc: &Accepted, values: Vec<Operand>) -> Stmt {
     Stmt::Exit {
         exit: Exit::Accept {
             nu: acc.nu,
             s: acc.s,
         },
-        values: Vec::new(),
+        values,
     }
 }
 
@@ -137,7 +160,7 @@ pub(super) fn inhibited_scope(fb: &mut FnBuilder<'_>, slot: usize, row: &RowFn) 
         Exit::Reject(Reject::Disabled),
         Vec::new(),
     );
-    let (acc, u) = gain(fb, slot, row);
+    let (acc, u) = gain(fb, slot, row, &[]);
     shared_correction(fb, row, &u, &acc);
     fb.push(accept(&acc));
     Stmt::RowScope {
@@ -233,7 +256,8 @@ fn shared_correction(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], acc: &A
         let stmt = masked(fb.lf, row, u, acc);
         fb.push(stmt);
     } else {
-        inject::masked_with_reset(fb, row, u, acc);
+        let thetas = inject::masked(fb, row, u, acc);
+        inject::reset_all(fb, &row.error_state, &thetas);
     }
 }
 
@@ -266,7 +290,7 @@ pub(super) fn correct_state(
 }
 
 /// `k = u/s`, then `P −= u kᵀ` in place on the stored entries the row touches.
-fn rank_one(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
+pub(super) fn rank_one(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], inv_s: Operand) {
     let k: Vec<Operand> = u
         .iter()
         .zip(&row.u)

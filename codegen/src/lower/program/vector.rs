@@ -4,10 +4,15 @@
 //! (`P⁽ʳ⁾ Hᵣᵀ = P Hᵣᵀ − Σₚ uₚ (kₚ·Hᵣ)`) and corrects the state; P is then corrected once,
 //! in one pass, in column tiles so a tile's gains stay in registers. While states are
 //! inhibited, each row does what its own function does then (the shared correction), in a
-//! scope of its own. Otherwise the rows' own functions run one after the other.
+//! scope of its own. Otherwise the rows' own functions run one after the other. Rows that
+//! correct an error-state quaternion reset P once, at the end, in every one of these forms
+//! ([`super::deferred`]).
 
+use super::deferred::{self, Blocks};
+use super::inject;
 use super::predict::{renormalize, store_state};
-use super::row::{checks, correct_state, inhibited_scope, load_gate, measured};
+use super::row::stored_variance;
+use super::row::{checks, correct_state, health, inhibited_scope, load_gate, measured};
 use super::scope::{FnBuilder, Places};
 use super::RankOneStyle;
 use crate::ir::{BinOp, Cond, Cost, Exit, Function, FunctionKind, Local, LocalName, Operand};
@@ -29,15 +34,21 @@ pub(super) fn build(
     let rows: Vec<&RowFn> = v.rows.iter().map(|&k| &lf.rows[k]).collect();
     let touched = rows[0].rank_one.len();
     let fused = v.fused && !style.looped(touched);
+    let blocks = Blocks::of(&rows);
     let doc = if fused {
         fb.open();
-        for (slot, r) in rows.iter().enumerate() {
-            let scope = inhibited_scope(&mut fb, slot, r);
-            fb.push(scope);
+        match &blocks {
+            Some(blocks) => deferred::rows(&mut fb, &rows, blocks, |_| true),
+            None => {
+                for (slot, r) in rows.iter().enumerate() {
+                    let scope = inhibited_scope(&mut fb, slot, r);
+                    fb.push(scope);
+                }
+            }
         }
         let inhibited = fb.close();
         fb.open();
-        fused_body(&mut fb, &rows);
+        fused_body(&mut fb, &rows, blocks.as_ref());
         let body = fb.close();
         fb.push(Stmt::If {
             cond: Cond::Inhibiting,
@@ -55,8 +66,15 @@ pub(super) fn build(
             meas.name
         )
     } else {
-        for (slot, r) in rows.iter().enumerate() {
-            fb.push(Stmt::CallRow { slot, row: r.index });
+        match &blocks {
+            Some(blocks) => {
+                deferred::rows(&mut fb, &rows, blocks, |r| style.looped(r.rank_one.len()));
+            }
+            None => {
+                for (slot, r) in rows.iter().enumerate() {
+                    fb.push(Stmt::CallRow { slot, row: r.index });
+                }
+            }
         }
         format!(
             "Fuses the {} rows of `{}` in order, one scalar update each (rows switched off in \
@@ -64,6 +82,13 @@ pub(super) fn build(
             rows.len(),
             meas.name
         )
+    };
+    let doc = match blocks {
+        Some(_) => format!(
+            "{doc} The error-state reset of P is done once, after the last row, with the sum \
+             of the accepted rows' δθ."
+        ),
+        None => doc,
     };
     let mut f = fb.finish(
         format!("update_{}", meas.name),
@@ -78,13 +103,15 @@ pub(super) fn build(
     f
 }
 
-/// The gains of one fused row: `u` and `k` on the shared support.
+/// The gains of one fused row: `u` and `k` on the shared support, and its `δθ` when the
+/// rows correct an error-state quaternion.
 struct Gains {
     u: Vec<Local>,
     k: Vec<Local>,
+    dtheta: Vec<Local>,
 }
 
-fn fused_body(fb: &mut FnBuilder<'_>, rows: &[&RowFn]) {
+fn fused_body(fb: &mut FnBuilder<'_>, rows: &[&RowFn], blocks: Option<&Blocks>) {
     let support: Vec<usize> = rows[0].u.iter().map(|&(a, _)| a).collect();
     let mut gains: Vec<Gains> = Vec::with_capacity(rows.len());
     for (r, row) in rows.iter().enumerate() {
@@ -95,25 +122,40 @@ fn fused_body(fb: &mut FnBuilder<'_>, rows: &[&RowFn]) {
             k: (0..support.len())
                 .map(|p| fb.fresh(LocalName::Indexed2("gain_k", r, p)))
                 .collect(),
+            dtheta: blocks.map_or_else(Vec::new, |b| b.outputs(fb, r)),
         };
         fb.open();
-        fused_row(fb, r, row, &support, &gains);
+        fused_row(fb, r, row, &support, &gains, blocks);
         let body = fb.close();
+        let mut groups = vec![support.len(), support.len()];
+        groups.extend(blocks.map_or_else(Vec::new, Blocks::groups));
         fb.push(Stmt::RowScope {
             slot: r,
             row: row.index,
-            outputs: g.u.iter().chain(&g.k).copied().collect(),
-            groups: vec![support.len(), support.len()],
+            outputs: g.u.iter().chain(&g.k).chain(&g.dtheta).copied().collect(),
+            groups,
             body,
         });
         gains.push(g);
     }
     single_pass(fb, rows[0], &gains);
+    if let Some(blocks) = blocks {
+        let outputs: Vec<&[Local]> = gains.iter().map(|g| g.dtheta.as_slice()).collect();
+        deferred::finish(fb, blocks, &outputs);
+    }
 }
 
 /// One row in its scope: checks, `u` less the pending corrections, state correction.
-fn fused_row(fb: &mut FnBuilder<'_>, r: usize, row: &RowFn, support: &[usize], earlier: &[Gains]) {
-    let zeros = vec![Operand::Const(0.0); 2 * support.len()];
+fn fused_row(
+    fb: &mut FnBuilder<'_>,
+    r: usize,
+    row: &RowFn,
+    support: &[usize],
+    earlier: &[Gains],
+    blocks: Option<&Blocks>,
+) {
+    let outputs = 2 * support.len() + blocks.map_or(0, Blocks::len);
+    let zeros = vec![Operand::Const(0.0); outputs];
     fb.guard(
         Cond::RowDisabled(row.index),
         Exit::Reject(Reject::Disabled),
@@ -155,7 +197,13 @@ fn fused_row(fb: &mut FnBuilder<'_>, r: usize, row: &RowFn, support: &[usize], e
     }
     let h = fb.symbol(row.h);
     let acc = checks(fb, y, h, s, gate, &zeros);
-    let (mut state, _) = correct_state(fb, row, &u, acc.nu_over_s);
+    if fb.lf.spec.measurements[row.measurement].health {
+        let mut pending =
+            |fb: &mut FnBuilder<'_>, pos: usize, a: usize| pending_variance(fb, pos, a, earlier);
+        health(fb, row, &u, acc.inv_s, &zeros, &mut pending);
+    }
+    let (mut state, dx) = correct_state(fb, row, &u, acc.nu_over_s);
+    let thetas = inject::unrolled(fb, row, &dx, &mut state);
     renormalize(fb, &row.renormalize, &mut state);
     store_state(fb, &state);
     let k: Vec<Operand> = u
@@ -171,8 +219,41 @@ fn fused_row(fb: &mut FnBuilder<'_>, r: usize, row: &RowFn, support: &[usize], e
             nu: acc.nu,
             s: acc.s,
         },
-        values: u.into_iter().chain(k).collect(),
+        values: u
+            .into_iter()
+            .chain(k)
+            .chain(blocks.map_or_else(Vec::new, |b| b.values(row, &thetas)))
+            .collect(),
     });
+}
+
+/// `P_aa` less the earlier rows' pending corrections `Σₚ uₚ[a]·kₚ[a]`: the variance the
+/// earlier rows leave, which the health check compares with (`pos`: `a` in the support).
+fn pending_variance(
+    fb: &mut FnBuilder<'_>,
+    pos: usize,
+    a: usize,
+    earlier: &[Gains],
+) -> Option<Operand> {
+    let mut v = stored_variance(fb, pos, a)?;
+    for (p, g) in earlier.iter().enumerate() {
+        let (u, k) = (Operand::Local(g.u[pos]), Operand::Local(g.k[pos]));
+        let term = fb.binary(
+            LocalName::Indexed2("pvk", p, a),
+            BinOp::Mul,
+            u,
+            k,
+            Cost::Check,
+        );
+        v = fb.binary(
+            LocalName::Indexed2("pvar", p, a),
+            BinOp::Sub,
+            v,
+            term,
+            Cost::Check,
+        );
+    }
+    Some(v)
 }
 
 /// `Σ Hᵣ[c]·v[c]` over this row's H entries on the support (a unit entry multiplies
