@@ -16,6 +16,7 @@ fn layout() -> ErrorMap {
     let mut parts = vec![Part::Attitude {
         offset: 0,
         truth: [0, 1, 2, 3],
+        error_state: false,
     }];
     parts.extend((4..10).map(|i| Part::Plain { state: i, truth: i }));
     ErrorMap { parts }
@@ -150,6 +151,30 @@ fn the_recorder_agrees_with_the_run_statistics() {
     }
     assert_eq!(sum.nis.len(), 5);
     assert!(sum.nees.is_some() && sum.attitude.is_some());
+}
+
+/// The error-state twin's NEES maps its δθ block as it is (no 4×4 quaternion block to
+/// map): on the same run it must agree with the additive filter's, which estimates the
+/// same attitude as accurately (RMS 0.861° against 0.866° on the demo) — a mean attitude
+/// NEES within 10 % and the same 18 degrees of freedom. (Read through the additive map, the
+/// twin's zero `q_0` row made the mean attitude NEES about 6e12.)
+#[test]
+fn the_error_state_twin_has_the_nees_of_the_additive_filter() {
+    let run = |name: &'static str| {
+        let mut s = crate::experiments::Scenario {
+            filter: name,
+            ..demo(1)
+        };
+        s.profile = parse_profile("rest:2+box:1", 1).expect("profile");
+        let (_, c) = run_builtin_checked(&s).expect("runs");
+        (c.dof, c.summary(5.0))
+    };
+    let (dof, additive) = run("tracking");
+    let (dof_es, twin) = run("tracking_es");
+    assert_eq!((dof, dof_es), (18, 18));
+    let mean = |s: &Summary| s.attitude.as_ref().expect("attitude NEES").mean;
+    let (a, b) = (mean(&additive), mean(&twin));
+    assert!((b / a - 1.0).abs() < 0.1, "attitude NEES {b} against {a}");
 }
 
 /// The scenario of spec `name` on `estc simulate`'s default sensors (the calibration
