@@ -196,16 +196,15 @@ pub(crate) fn reset_support(n: usize, blocks: &[usize]) -> Vec<Vec<usize>> {
     rows
 }
 
-/// The symbols a row's correction of block `o` binds: `δθ_x, δθ_y, δθ_z`.
-pub(crate) fn theta_symbols(g: &mut Graph, o: usize) -> [ExprId; 3] {
-    [0, 1, 2].map(|j| g.symbol(&format!("dtheta{o}_{j}")))
+/// The symbols a row's correction of block `o` binds for the reset: `δθ/2` (x, y, z).
+pub(crate) fn half_theta_symbols(g: &mut Graph, o: usize) -> [ExprId; 3] {
+    [0, 1, 2].map(|j| g.symbol(&format!("half_dtheta{o}_{j}")))
 }
 
-/// `P ← G P Gᵀ`, `G = I − [δθ/2]×` on block `o`'s `δθ` rows: every stored entry in those
-/// rows, read as the correction left it.
-pub(crate) fn reset_step(lf: &mut LoweredFilter, o: usize, theta: [ExprId; 3]) -> Step {
+/// `P ← G P Gᵀ`, `G = I − [h]×` with `h = δθ/2` on block `o`'s `δθ` rows: every stored
+/// entry in those rows, read as the correction left it.
+pub(crate) fn reset_step(lf: &mut LoweredFilter, o: usize, h: [ExprId; 3]) -> Step {
     let g = &mut lf.model.graph;
-    let h: Vec<ExprId> = theta.iter().map(|&t| g.scale(t, 0.5)).collect();
     let one = g.one();
     // G = I − [h]×: [[1, h2, −h1], [−h2, 1, h0], [h1, −h0, 1]].
     let nh: Vec<ExprId> = h.iter().map(|&x| g.neg(x)).collect();

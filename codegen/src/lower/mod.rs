@@ -92,12 +92,13 @@ pub struct RowFn {
 }
 
 /// How a row corrects one error-state quaternion: its `δθ = u·(ν/s)` on the block's vector
-/// indices, bound to `theta`, applied as `q ← q ⊗ (1, δθ/2)`, then `reset` (`P ← G P Gᵀ`).
+/// indices, applied as `q ← q ⊗ (1, δθ/2)`, then `reset` (`P ← G P Gᵀ`) with `δθ/2` bound
+/// to `half_theta`.
 #[derive(Clone, Debug)]
 pub struct ErrorCorrection {
     /// Offset of the quaternion block (`δθ` at `offset + 1 .. offset + 4`).
     pub offset: usize,
-    pub theta: [SymbolId; 3],
+    pub half_theta: [SymbolId; 3],
     pub reset: Step,
 }
 

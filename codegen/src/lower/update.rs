@@ -114,11 +114,11 @@ pub(super) fn lower(
         .into_iter()
         .filter(|&o| u.iter().any(|&(a, _)| a > o && a < o + 4))
         .map(|o| {
-            let theta = super::error_state::theta_symbols(&mut lf.model.graph, o);
-            let reset = super::error_state::reset_step(lf, o, theta);
+            let half = super::error_state::half_theta_symbols(&mut lf.model.graph, o);
+            let reset = super::error_state::reset_step(lf, o, half);
             ErrorCorrection {
                 offset: o,
-                theta: theta.map(|t| symbol_id(lf, t)),
+                half_theta: half.map(|t| symbol_id(lf, t)),
                 reset,
             }
         })

@@ -65,8 +65,8 @@ const NUMBERED: &[&str] = &[
     "uk",
     "result",
     "row",
-    "row_dtheta",
-    "sum_dtheta",
+    "row_half_dtheta",
+    "sum_half_dtheta",
     "pvk",
     "pvar",
 ];

@@ -7,8 +7,8 @@
 //! Every later row's gain is computed against P as the earlier rows corrected it, not reset.
 //! The nominal quaternion is still corrected (and renormalised) row by row.
 //!
-//! Each row's scope outputs its `δθ`, one triple per block ([`Blocks`]), zero when the row
-//! is rejected or does not correct that block; [`finish`] sums them and resets P. The same
+//! Each row's scope outputs its `δθ/2`, one triple per block ([`Blocks`]), zero when the
+//! row is rejected or does not correct that block; [`finish`] sums them and resets P. The same
 //! semantics hold fused or not, with states inhibited or not.
 
 use super::inject;
@@ -41,25 +41,25 @@ impl Blocks {
         3 * self.corrections.len()
     }
 
-    /// Output groups of a row scope's `δθ` (one triple per block).
+    /// Output groups of a row scope's `δθ/2` (one triple per block).
     pub(super) fn groups(&self) -> Vec<usize> {
         vec![3; self.corrections.len()]
     }
 
-    /// Fresh locals for row slot `slot`'s `δθ` outputs.
+    /// Fresh locals for row slot `slot`'s `δθ/2` outputs.
     pub(super) fn outputs(&self, fb: &mut FnBuilder<'_>, slot: usize) -> Vec<Local> {
         (0..self.len())
-            .map(|k| fb.fresh(LocalName::Indexed2("row_dtheta", slot, k)))
+            .map(|k| fb.fresh(LocalName::Indexed2("row_half_dtheta", slot, k)))
             .collect()
     }
 
-    /// A row's `δθ` (one triple per block it corrects, in its order) as this update's
+    /// A row's `δθ/2` (one triple per block it corrects, in its order) as this update's
     /// outputs: zero for the blocks the row does not correct.
-    pub(super) fn values(&self, row: &RowFn, thetas: &[[Operand; 3]]) -> Vec<Operand> {
+    pub(super) fn values(&self, row: &RowFn, halves: &[[Operand; 3]]) -> Vec<Operand> {
         let mut out = Vec::with_capacity(self.len());
         for c in &self.corrections {
             let k = row.error_state.iter().position(|d| d.offset == c.offset);
-            out.extend(k.map_or([Operand::Const(0.0); 3], |k| thetas[k]));
+            out.extend(k.map_or([Operand::Const(0.0); 3], |k| halves[k]));
         }
         out
     }
@@ -86,7 +86,7 @@ pub(super) fn rows(
 /// Row `row` as call slot `slot`: what its own function does (the shared correction
 /// when `masked_only` — states known to be inhibited, or the looped form — otherwise the
 /// unrolled correction unless states are inhibited), in a scope whose outputs are its
-/// `δθ`, P not reset.
+/// `δθ/2`, P not reset.
 pub(super) fn row_scope(
     fb: &mut FnBuilder<'_>,
     slot: usize,
@@ -135,7 +135,7 @@ pub(super) fn row_scope(
     (scope, outputs)
 }
 
-/// `Δθ = Σᵣ δθᵣ` over the rows' outputs (in row order), then `P ← G P Gᵀ` per block.
+/// `Δθ/2 = Σᵣ δθᵣ/2` over the rows' outputs (in row order), then `P ← G P Gᵀ` per block.
 pub(super) fn finish(fb: &mut FnBuilder<'_>, blocks: &Blocks, rows: &[&[Local]]) {
     let mut sums = Vec::with_capacity(blocks.corrections.len());
     for b in 0..blocks.corrections.len() {
@@ -143,7 +143,7 @@ pub(super) fn finish(fb: &mut FnBuilder<'_>, blocks: &Blocks, rows: &[&[Local]])
             let k = 3 * b + j;
             let mut sum = Operand::Local(rows[0][k]);
             for (r, out) in rows.iter().enumerate().skip(1) {
-                let name = LocalName::Indexed2("sum_dtheta", r, k);
+                let name = LocalName::Indexed2("sum_half_dtheta", r, k);
                 sum = fb.binary(name, BinOp::Add, sum, Operand::Local(out[k]), Cost::Core);
             }
             sum

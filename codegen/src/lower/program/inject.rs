@@ -4,7 +4,7 @@
 //! unrolled rank-one correction, or after the shared loop while states are inhibited
 //! (`δθ_j` zero for an inhibited `j`; the loop's own correction of `q` is overwritten).
 //! A row's function resets P itself; in a vector update the reset is deferred to the end
-//! (see [`super::deferred`]), so these return the `δθ` they applied.
+//! (see [`super::deferred`]), so these return the `δθ/2` they applied.
 
 use super::predict::{renormalize, store_state};
 use super::row::{masked as row_masked, Accepted};
@@ -19,8 +19,13 @@ pub(super) fn is_theta(row: &RowFn, a: usize) -> bool {
         .any(|c| a > c.offset && a < c.offset + 4)
 }
 
-/// `q ⊗ (1, h)`, `h = δθ/2`, from the current `q`, into `state`.
-fn apply(fb: &mut FnBuilder<'_>, o: usize, theta: [Operand; 3], state: &mut [Option<Operand>]) {
+/// `q ⊗ (1, h)`, `h = δθ/2`, from the current `q`, into `state`; returns `h`.
+fn apply(
+    fb: &mut FnBuilder<'_>,
+    o: usize,
+    theta: [Operand; 3],
+    state: &mut [Option<Operand>],
+) -> [Operand; 3] {
     let q: Vec<Operand> = (o..o + 4).map(|i| fb.state(i)).collect();
     let h: Vec<Operand> = (0..3)
         .map(|j| {
@@ -46,47 +51,48 @@ fn apply(fb: &mut FnBuilder<'_>, o: usize, theta: [Operand; 3], state: &mut [Opt
         }
         state[o + i] = Some(acc);
     }
+    [h[0], h[1], h[2]]
 }
 
-/// The reset step of one block with `δθ` bound.
-fn reset(fb: &mut FnBuilder<'_>, c: &ErrorCorrection, theta: [Operand; 3]) {
-    for (&s, &v) in c.theta.iter().zip(&theta) {
+/// The reset step of one block with `δθ/2` bound (halving is exact in binary floating
+/// point, so a sum of halves is the half of the sum, bit for bit).
+fn reset(fb: &mut FnBuilder<'_>, c: &ErrorCorrection, half: [Operand; 3]) {
+    for (&s, &v) in c.half_theta.iter().zip(&half) {
         fb.bind(s, v);
     }
     let mut none = vec![None; fb.lf.spec.state_len()];
     fb.step(&c.reset, &mut none);
 }
 
-/// `P ← G P Gᵀ` for every block of `corrections`, with its `δθ` of `thetas` (same order).
+/// `P ← G P Gᵀ` for every block of `corrections`, with its `δθ/2` of `halves` (same order).
 pub(super) fn reset_all(
     fb: &mut FnBuilder<'_>,
     corrections: &[ErrorCorrection],
-    thetas: &[[Operand; 3]],
+    halves: &[[Operand; 3]],
 ) {
-    for (c, &theta) in corrections.iter().zip(thetas) {
-        reset(fb, c, theta);
+    for (c, &half) in corrections.iter().zip(halves) {
+        reset(fb, c, half);
     }
 }
 
 /// After the unrolled correction (`dx`: each corrected state's `u·(ν/s)`): every block's
-/// `δθ` applied into `state`; the `δθ`, one per block of the row (the caller resets P).
+/// `δθ` applied into `state`; the `δθ/2`, one per block of the row (the caller resets P).
 pub(super) fn unrolled(
     fb: &mut FnBuilder<'_>,
     row: &RowFn,
     dx: &[Option<Operand>],
     state: &mut [Option<Operand>],
 ) -> Vec<[Operand; 3]> {
-    let mut thetas = Vec::new();
+    let mut halves = Vec::new();
     for c in &row.error_state {
         let theta = [0, 1, 2].map(|j| dx[c.offset + 1 + j].unwrap_or(Operand::Const(0.0)));
-        apply(fb, c.offset, theta, state);
-        thetas.push(theta);
+        halves.push(apply(fb, c.offset, theta, state));
     }
-    thetas
+    halves
 }
 
 /// The shared correction, then every block's `δθ` (inhibited elements zero) applied to
-/// `q` as it was before it, renormalised and stored; the `δθ`, one per block of the row
+/// `q` as it was before it, renormalised and stored; the `δθ/2`, one per block of the row
 /// (the caller resets P).
 pub(super) fn masked(
     fb: &mut FnBuilder<'_>,
@@ -122,8 +128,9 @@ pub(super) fn masked(
     let stmt = row_masked(fb.lf, row, u, acc);
     fb.push(stmt);
     let mut blocks = Vec::new();
+    let mut halves = Vec::new();
     for (c, &theta) in row.error_state.iter().zip(&thetas) {
-        apply(fb, c.offset, theta, &mut state);
+        halves.push(apply(fb, c.offset, theta, &mut state));
         blocks.push(Renormalize {
             offset: c.offset,
             len: 4,
@@ -131,5 +138,5 @@ pub(super) fn masked(
     }
     renormalize(fb, &blocks, &mut state);
     store_state(fb, &state);
-    thetas
+    halves
 }
