@@ -104,8 +104,8 @@ pub(super) fn row_scope(
     );
     let (acc, u) = gain(fb, slot, row, &zeros);
     fb.open();
-    let thetas = inject::masked(fb, row, &u, &acc);
-    fb.push(accept_with(&acc, blocks.values(row, &thetas)));
+    let halves = inject::masked(fb, row, &u, &acc);
+    fb.push(accept_with(&acc, blocks.values(row, &halves)));
     let masked = fb.close();
     if masked_only {
         for stmt in masked {
@@ -119,10 +119,10 @@ pub(super) fn row_scope(
         });
         let (mut state, dx) = correct_state(fb, row, &u, acc.nu_over_s);
         rank_one(fb, row, &u, acc.inv_s);
-        let thetas = inject::unrolled(fb, row, &dx, &mut state);
+        let halves = inject::unrolled(fb, row, &dx, &mut state);
         renormalize(fb, &row.renormalize, &mut state);
         store_state(fb, &state);
-        fb.push(accept_with(&acc, blocks.values(row, &thetas)));
+        fb.push(accept_with(&acc, blocks.values(row, &halves)));
     }
     let body = fb.close();
     let scope = Stmt::RowScope {

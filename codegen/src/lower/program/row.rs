@@ -43,8 +43,8 @@ pub(super) fn build(
         });
         let (mut state, dx) = correct_state(&mut fb, row, &u, acc.nu_over_s);
         rank_one(&mut fb, row, &u, acc.inv_s);
-        let thetas = inject::unrolled(&mut fb, row, &dx, &mut state);
-        inject::reset_all(&mut fb, &row.error_state, &thetas);
+        let halves = inject::unrolled(&mut fb, row, &dx, &mut state);
+        inject::reset_all(&mut fb, &row.error_state, &halves);
         renormalize(&mut fb, &row.renormalize, &mut state);
         store_state(&mut fb, &state);
     }
@@ -256,8 +256,8 @@ fn shared_correction(fb: &mut FnBuilder<'_>, row: &RowFn, u: &[Operand], acc: &A
         let stmt = masked(fb.lf, row, u, acc);
         fb.push(stmt);
     } else {
-        let thetas = inject::masked(fb, row, u, acc);
-        inject::reset_all(fb, &row.error_state, &thetas);
+        let halves = inject::masked(fb, row, u, acc);
+        inject::reset_all(fb, &row.error_state, &halves);
     }
 }
 

@@ -203,7 +203,7 @@ fn fused_row(
         health(fb, row, &u, acc.inv_s, &zeros, &mut pending);
     }
     let (mut state, dx) = correct_state(fb, row, &u, acc.nu_over_s);
-    let thetas = inject::unrolled(fb, row, &dx, &mut state);
+    let halves = inject::unrolled(fb, row, &dx, &mut state);
     renormalize(fb, &row.renormalize, &mut state);
     store_state(fb, &state);
     let k: Vec<Operand> = u
@@ -222,7 +222,7 @@ fn fused_row(
         values: u
             .into_iter()
             .chain(k)
-            .chain(blocks.map_or_else(Vec::new, |b| b.values(row, &thetas)))
+            .chain(blocks.map_or_else(Vec::new, |b| b.values(row, &halves)))
             .collect(),
     });
 }
