@@ -37,6 +37,9 @@ pub struct ReferenceEkf {
     pub since: f64,
     /// How many times the prediction limit reset the uncertain states.
     pub resets: u32,
+    /// Inside [`with_deferred_reset`](Self::with_deferred_reset): the sum of the
+    /// corrections applied so far, whose error-state reset is still to be done.
+    deferred: Option<DVector<f64>>,
 }
 
 impl ReferenceEkf {
@@ -57,7 +60,23 @@ impl ReferenceEkf {
             inhibit,
             since: 0.0,
             resets: 0,
+            deferred: None,
         }
+    }
+
+    /// Runs `rows` (scalar updates, one after the other) with the error-state reset of P
+    /// deferred to the end and done once, by the sum of the accepted rows' δθ: the
+    /// semantics of a vector update whose rows correct an error-state quaternion. Each
+    /// row's gain then sees P as the earlier rows corrected it, not reset. Without
+    /// error-state quaternions, the same as running `rows`.
+    pub fn with_deferred_reset<R>(&mut self, rows: impl FnOnce(&mut Self) -> R) -> R {
+        self.deferred = Some(DVector::zeros(self.state_len()));
+        let out = rows(self);
+        if let Some(sum) = self.deferred.take() {
+            let blocks = crate::manifold::error_blocks(&self.model);
+            crate::manifold::reset(&mut self.p, &sum, &blocks);
+        }
+        out
     }
 
     pub fn state_len(&self) -> usize {
@@ -117,7 +136,10 @@ impl ReferenceEkf {
             return;
         }
         crate::manifold::correct(&mut self.x, dx, &blocks);
-        crate::manifold::reset(&mut self.p, dx, &blocks);
+        match &mut self.deferred {
+            Some(sum) => *sum += dx,
+            None => crate::manifold::reset(&mut self.p, dx, &blocks),
+        }
     }
 
     /// `x ← f(x)`, `P ← F P Fᵀ + Qd` with F at the prior state (on the tangent space of

@@ -10,6 +10,7 @@
 //!   prediction limit's clock restarted by every accepted row;
 //! - `scope`: the function builder shared by the three.
 
+mod deferred;
 mod inject;
 mod predict;
 mod row;
