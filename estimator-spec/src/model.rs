@@ -420,6 +420,14 @@ pub struct Estimator {
 }
 
 impl Estimator {
+    /// The block holding state element `i` and the element's index in it.
+    pub fn block_of(&self, i: usize) -> Option<(&StateBlock, usize)> {
+        self.states
+            .iter()
+            .find(|b| i >= b.offset && i < b.offset + b.len())
+            .map(|b| (b, i - b.offset))
+    }
+
     /// Total number of scalar states.
     pub fn state_len(&self) -> usize {
         self.states.iter().map(StateBlock::len).sum()

@@ -615,13 +615,11 @@ impl<'a> BodyPrinter<'a> {
 
     /// A per-state parameter field element: `f->params.<prefix>_<block>[k]`.
     fn per_state(&self, prefix: &str, state: usize) -> String {
-        let block = self
+        let (name, k) = self
             .lf
             .spec
-            .states
-            .iter()
-            .find(|b| state >= b.offset && state < b.offset + b.len());
-        let (name, k) = block.map_or(("", 0), |b| (b.name.as_str(), state - b.offset));
+            .block_of(state)
+            .map_or(("", 0), |(b, k)| (b.name.as_str(), k));
         format!("f->params.{prefix}_{name}[{k}]")
     }
 

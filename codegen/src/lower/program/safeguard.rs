@@ -103,29 +103,20 @@ fn check(fb: &mut FnBuilder<'_>, name: LocalName, rhs: Rhs) -> Operand {
     fb.let_(name, rhs, Cost::Check)
 }
 
+fn add(fb: &mut FnBuilder<'_>, name: &'static str, a: Operand, b: Operand) -> Operand {
+    fb.binary(LocalName::Fixed(name), BinOp::Add, a, b, Cost::Check)
+}
+
 fn prediction_limit(fb: &mut FnBuilder<'_>) {
     let since = check(fb, LocalName::Fixed("since"), Rhs::Load(Place::Since));
     let dt = check(fb, LocalName::Fixed("dt_since"), Rhs::Load(Place::Dt));
-    let since_new = fb.binary(
-        LocalName::Fixed("since_new"),
-        BinOp::Add,
-        since,
-        dt,
-        Cost::Check,
-    );
+    let since_new = add(fb, "since_new", since, dt);
     let limit = Rhs::Load(Place::Param(ParamRef::PredictionLimit));
     let limit = check(fb, LocalName::Fixed("limit"), limit);
     fb.open();
     store(fb, Place::Since, Operand::Const(0.0));
     let resets = check(fb, LocalName::Fixed("resets"), Rhs::Load(Place::Resets));
-    let one = Operand::Const(1.0);
-    let resets = fb.binary(
-        LocalName::Fixed("resets_new"),
-        BinOp::Add,
-        resets,
-        one,
-        Cost::Check,
-    );
+    let resets = add(fb, "resets_new", resets, Operand::Const(1.0));
     store(fb, Place::Resets, resets);
     let lf = fb.lf;
     let initial = lf.spec.initial_variance();
