@@ -239,7 +239,8 @@ const Q_A: &str = "q_a = 0.1";
 /// density 1 and observed by it (`R` = 0.01: 0.33; the error-state twin `tracking_es`
 /// as its additive spec); the AHRS's accelerometer, whose variance 0.04 also holds
 /// a hovering vehicle's accelerations, against the simulator's 0.01 (0.25); the GPS
-/// velocity of the localisation filters, whose velocity is driven by the same loose `a`
+/// velocity of the localisation filters (`localisation_guarded` too, measured 0.31 as
+/// `localisation`), whose velocity is driven by the same loose `a`
 /// between 1 Hz fixes (no formula: checked by its cure).
 fn exceptions() -> Vec<Exception> {
     let mut out = Vec::new();
@@ -277,7 +278,7 @@ fn exceptions() -> Vec<Exception> {
         cause: "r_accel = 0.01",
         predicted,
     });
-    for spec in ["localisation", "tracking_split"] {
+    for spec in ["localisation", "localisation_guarded", "tracking_split"] {
         out.push(Exception {
             spec,
             sensor: "gps_vel",
