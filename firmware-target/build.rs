@@ -5,7 +5,7 @@
 //! gcc's live ranges short), `-Os` for release-size, `-ffp-contract=off -fno-math-errno
 //! -ffreestanding`, warnings as errors, `c/` first
 //! on the include path (its `math.h`: the toolchain ships no C library). Writes
-//! `c_layout.rs` (the C struct's array lengths) and sets `cfg(c_filter)` for `replay.rs`.
+//! `c_layout.rs` (the C struct's array lengths).
 use std::{env, fs, path::PathBuf};
 
 fn main() {
@@ -13,13 +13,6 @@ fn main() {
     fs::copy("memory.x", out.join("memory.x")).expect("memory.x is next to build.rs");
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
-    println!("cargo::rustc-check-cfg=cfg(c_filter)");
-    println!("cargo::rustc-check-cfg=cfg(error_state)");
-    // Feature `error-state`: the error-state twin `tracking_es` (issue 16) in place of
-    // `tracking`, for its figures (`replay.rs` reads the cfg, shared with the host tests).
-    if env::var_os("CARGO_FEATURE_ERROR_STATE").is_some() {
-        println!("cargo:rustc-cfg=error_state");
-    }
     #[cfg(feature = "c-filter")]
     c_filter::build(&out);
 }
@@ -52,7 +45,6 @@ mod c_filter {
     ];
 
     pub fn build(out: &Path) {
-        println!("cargo:rustc-cfg=c_filter");
         let spec_path = Path::new("../estimator-spec/specs/tracking.est");
         println!("cargo:rerun-if-changed={}", spec_path.display());
         println!("cargo:rerun-if-changed=c/math.h");

@@ -5,7 +5,9 @@
 # screenshots at two times of different attitudes differ while two times of the same
 # attitude give the same pixels, the truth ghost is drawn, the slider moves the
 # airframe (the URL fragment `slider=K` sets it and fires its `input` event), playing
-# advances the time at the chosen speed, and `estc demo`'s page loads too.
+# advances the time at the chosen speed, an error-state estimate's σ are those of its
+# rotation error δθ (in degrees, its attitude bound √(Σ var)), and `estc demo`'s page
+# loads too.
 # Usage: bash scripts/view-check.sh   (run by scripts/test.sh; needs chromium: it fails
 # without it). VIEW_CHECK_KEEP=1 keeps the screenshots and pages (kept on failure too).
 set -euo pipefail
@@ -25,11 +27,13 @@ fail() { echo "view-check: FAIL: $*" >&2; failures=$((failures + 1)); }
 # 0–10 s yaw 0→90° (9°/s), 10–12 s held, 12–20 s roll 0→40° (5°/s) at yaw 90°, every
 # 0.04 s: q = q_yaw ⊗ q_roll (Hamilton, scalar first), so C(q) = R1(roll) R3(yaw).
 # The truth is the same motion with 5° more yaw; σ of each component shrinks with time.
-attitudes() { # $1: yaw offset [°], $2: 1 for the variance columns
+attitudes() { # $1: yaw offset [°], $2: 1 for the quaternion's variance columns, 2 for an
+  # error-state filter's (δθ's three, var_dtheta_q_0…2), 0 for none
   awk -v dyaw="$1" -v var="$2" 'BEGIN {
     d = atan2(0, -1) / 360
     printf "t,q_0,q_1,q_2,q_3,w_0,w_1,w_2"
-    if (var) printf ",var_q_0,var_q_1,var_q_2,var_q_3,var_w_0,var_w_1,var_w_2"
+    if (var == 1) printf ",var_q_0,var_q_1,var_q_2,var_q_3,var_w_0,var_w_1,var_w_2"
+    if (var == 2) printf ",var_dtheta_q_0,var_dtheta_q_1,var_dtheta_q_2,var_w_0,var_w_1,var_w_2"
     printf "\n"
     for (k = 0; k <= 500; k++) {
       t = k * 0.04
@@ -37,14 +41,18 @@ attitudes() { # $1: yaw offset [°], $2: 1 for the variance columns
       r = t < 12 ? 0 : 5 * (t - 12)
       cy = cos(y * d); sy = sin(y * d); cr = cos(r * d); sr = sin(r * d)
       printf "%.6f,%.9f,%.9f,%.9f,%.9f,0,0,0", t, cy * cr, cy * sr, sy * sr, sy * cr
-      if (var) { v = (1e-2 * exp(-t / 5)) ^ 2 + 1e-8; printf ",%.6e,%.6e,%.6e,%.6e,1,1,1", v, v, v, v }
+      v = (1e-2 * exp(-t / 5)) ^ 2 + 1e-8
+      if (var == 1) printf ",%.6e,%.6e,%.6e,%.6e,1,1,1", v, v, v, v
+      if (var == 2) printf ",%.6e,%.6e,%.6e,1,1,1", v, v, v
       printf "\n"
     }
   }'
 }
 attitudes 0 1 >"$work/est.csv"
 attitudes 5 0 >"$work/truth.csv"
+attitudes 0 2 >"$work/est_es.csv"
 "$estc" view "$work/est.csv" --truth "$work/truth.csv" -o "$work/view.html" >/dev/null
+"$estc" view "$work/est_es.csv" -o "$work/view_es.html" >/dev/null
 
 # ---- the browser ----------------------------------------------------------------
 browser_flags=(--headless --no-sandbox --disable-gpu --disable-background-networking
@@ -93,6 +101,17 @@ near page error-deg 5 0.01
 near page nose 0.7071,0.7071,0 2e-4
 [ "$(attr page truth-shown)" = true ] || fail "page: no truth ghost drawn"
 [ -n "$(attr page sd)" ] || fail "page: no σ shown"
+[ "$(attr page sd-kind)" = quaternion ] || fail "page: σ kind '$(attr page sd-kind)'"
+
+# An error-state estimate: three δθ σ, √v each at 5 s, the bound √(3v) in degrees (v as
+# `attitudes` writes it), and no quaternion-component σ.
+browse es "t=5&paused&probe" "$work/view_es.html"
+[ "$(attr es sd-kind)" = rotation ] || fail "es: σ kind '$(attr es sd-kind)'"
+es_v=$(awk 'BEGIN { printf "%.6e", (1e-2 * exp(-1)) ^ 2 + 1e-8 }')
+es_sd=$(awk -v v="$es_v" 'BEGIN { s = sqrt(v); printf "%.6g,%.6g,%.6g", s, s, s }')
+near es sd "$es_sd" 1e-6
+near es sd-bound-deg "$(awk -v v="$es_v" 'BEGIN { printf "%.6f", sqrt(3 * v) * 45 / atan2(1, 1) }')" 1e-3
+grep -q "δθ about body x" "$work/es.dom" || fail "es: the σ are not labelled as δθ"
 
 # The canvas alone (`shot`): two times of different attitude, two of the same.
 browse t5 "t=5&paused&shot&probe"

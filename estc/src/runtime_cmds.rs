@@ -13,10 +13,10 @@ use estimator_runtime::consistency::{Stat, Summary};
 use estimator_runtime::experiments::{
     calibration_sensors, demo, run_builtin_checked, run_scenario_checked,
 };
-use estimator_runtime::filter::DynFilter;
+use estimator_runtime::filter::{estimate_columns_of, DynFilter};
 use estimator_runtime::log::{
-    estimate_columns, read_log, read_table, write_log, write_table, write_table_header,
-    write_table_row, BadRows, SensorLog,
+    read_log, read_table, write_log, write_table, write_table_header, write_table_row, BadRows,
+    SensorLog,
 };
 use estimator_runtime::plot::{figure_files, plot_run, plot_run_checked, plottable};
 use estimator_runtime::run::{run_into, Plan, RunConfig, RunResult};
@@ -188,7 +188,7 @@ fn run_to_file(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunResult, String> {
     let Output { log, out, every } = *target;
-    let columns = estimate_columns(&filter.state_names());
+    let columns = estimate_columns_of(&*filter);
     replace(out, |_, file| {
         let mut w = BufWriter::new(file);
         let mut failed: Option<String> = None;

@@ -1,4 +1,5 @@
-//! Cortex-M4F firmware (QEMU `mps2-an386`) embedding the generated f32 tracking filter.
+//! Cortex-M4F firmware (QEMU `mps2-an386`) embedding the generated f32 tracking filter
+//! (or its error-state twin `tracking_es`, feature `error-state`).
 //!
 //! It replays the sensor log compiled into the image ([`log::LOG`], 20 s of the report's
 //! box motion) through `generated::f32::tracking` ([`replay`]), then prints through
@@ -32,14 +33,21 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
+// The filter the image embeds, as `crate::filter` (what `replay.rs` calls): the generated
+// f32 `tracking`, its C twin (feature `c-filter`) or the error-state twin `tracking_es`
+// (feature `error-state`, Rust only, issue 16).
 #[cfg(feature = "c-filter")]
-use c_filter::Filter;
+use c_filter as filter;
+#[cfg(all(not(feature = "c-filter"), not(feature = "error-state")))]
+use generated::f32::tracking as filter;
+#[cfg(all(not(feature = "c-filter"), feature = "error-state"))]
+use generated::f32::tracking_es as filter;
+
+use filter::Filter;
 #[cfg(not(feature = "error-state"))]
 use generated::f32::tracking::{Covariance, N_STATES};
-#[cfg(all(not(feature = "c-filter"), not(feature = "error-state")))]
-use generated::f32::tracking::Filter;
 #[cfg(feature = "error-state")]
-use generated::f32::tracking_es::{Covariance, Filter, N_STATES};
+use generated::f32::tracking_es::{Covariance, N_STATES};
 
 use replay::Clock;
 

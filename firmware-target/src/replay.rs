@@ -3,29 +3,28 @@
 //! each, fused), the magnetometer update when a magnetometer sample arrived, and the GPS
 //! position and velocity updates when a fix arrived.
 //!
-//! The filter is the generated Rust module, or with the firmware's feature `c-filter`
-//! (`cfg(c_filter)`, set by its build script) the generated C filter of `c_filter.rs`,
-//! whose methods have the same names: the same calls either way.
+//! The filter is the module the including module calls `filter` (`super::filter`): in the
+//! firmware the generated Rust module `tracking`, its error-state twin `tracking_es`
+//! (feature `error-state`) or, with feature `c-filter`, the generated C filter of
+//! `c_filter.rs`, whose methods have the same names: the same calls either way.
 //!
-//! Shared by the firmware and the host test (`tests/tests/firmware_qemu.rs` includes this
-//! file and `log.rs` with `#[path]`), so both run the same calls in the same order.
+//! Shared by the firmware and the host tests (`tests/tests/firmware_qemu.rs` includes this
+//! file and `log.rs` with `#[path]`, once per filter, each under a module that names its
+//! `filter`), so both run the same calls in the same order.
 //!
-//! Each generated function is called through a `#[no_mangle]`, `#[inline(never)]` wrapper
-//! (`filter_predict`, `filter_gyro`, …): the generated body is inlined into its wrapper, so
-//! the ELF has one symbol per filter function to size and disassemble. The vector updates are
+//! Each generated function is called through an `#[inline(never)]` wrapper (`filter_predict`,
+//! `filter_gyro`, …), `#[no_mangle]` on the bare-metal target: the generated body is inlined
+//! into its wrapper, so the ELF has one symbol per filter function to size and disassemble
+//! (on the host the names stay mangled, so that one test binary can include this file for
+//! two filters). The vector updates are
 //! dispatched at run time (through a table indexed behind `black_box`), as a runtime fed
 //! by a sensor queue would.
 
 use core::hint::black_box;
 
-#[cfg(c_filter)]
-use crate::c_filter::{Filter, Innovation, Inputs, Reject};
-#[cfg(all(not(c_filter), not(error_state)))]
-use generated::f32::tracking::{Filter, Innovation, Inputs, Reject};
-#[cfg(all(not(c_filter), error_state))]
-use generated::f32::tracking_es::{Filter, Innovation, Inputs, Reject};
+use super::filter::{Filter, Innovation, Inputs, Reject};
 
-use crate::log::{Sample, TE};
+use super::log::{Sample, TE};
 
 /// A free-running tick counter (SysTick under QEMU `-icount`; none on the host).
 pub trait Clock {
@@ -65,7 +64,7 @@ pub const FUNCTIONS: [&str; 6] = [
 const FIRST_VECTOR: usize = 1;
 
 /// `x ← f(x)`, `P ← F P Fᵀ + Qd` over `dt`.
-#[no_mangle]
+#[cfg_attr(target_os = "none", no_mangle)]
 #[inline(never)]
 pub fn filter_predict(f: &mut Filter, dt: f32) {
     f.predict(dt, &Inputs::default());
@@ -75,7 +74,7 @@ macro_rules! vector_wrappers {
     ($($name:ident = $method:ident),* $(,)?) => {
         $(
             #[doc = concat!("`Filter::", stringify!($method), "` (three rows fused) behind its own symbol.")]
-            #[no_mangle]
+            #[cfg_attr(target_os = "none", no_mangle)]
             #[inline(never)]
             pub fn $name(f: &mut Filter, y: [f32; 3]) -> [Result<Innovation, Reject>; 3] {
                 f.$method(y)

@@ -67,6 +67,56 @@ pub trait DynFilter: Filter<Scalar = f64> + Send {
     }
 }
 
+/// The error-state quaternions of `f` (`error_state = true;`), by first element: the
+/// renormalised blocks of four whose first element has no covariance entry. Their
+/// covariance is that of the rotation error δθ in body axes, at the indices of the other
+/// three; an additive quaternion has a variance on every component.
+pub fn error_state_blocks(f: &dyn DynFilter) -> Vec<usize> {
+    f.quaternion_blocks()
+        .iter()
+        .filter(|&&(o, len)| len == 4 && f.covariance_slot(o, o).is_none())
+        .map(|&(o, _)| o)
+        .collect()
+}
+
+/// One variance column of an estimate file: its name and the state whose variance it is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VarianceColumn {
+    pub name: String,
+    pub state: usize,
+}
+
+/// The variance columns of `f`'s estimate files: `var_<name>` per state element, except
+/// that an error-state quaternion `<block>` ([`error_state_blocks`]) has the three
+/// `var_dtheta_<block>_<l>` (δθ about body axis l, rad²) and none for `<block>_0`.
+pub fn variance_columns(f: &dyn DynFilter) -> Vec<VarianceColumn> {
+    let blocks = f.blocks();
+    let error_state: Vec<(usize, &str)> = error_state_blocks(f)
+        .into_iter()
+        .filter_map(|o| Some((o, blocks.iter().find(|b| b.offset == o)?.name.as_str())))
+        .collect();
+    let names = f.state_names();
+    let column = |(i, name): (usize, &&str)| {
+        let name = match error_state.iter().find(|(o, _)| (*o..*o + 4).contains(&i)) {
+            Some((o, _)) if i == *o => return None,
+            Some((o, block)) => format!("var_dtheta_{block}_{}", i - o - 1),
+            None => format!("var_{name}"),
+        };
+        Some(VarianceColumn { name, state: i })
+    };
+    names.iter().enumerate().filter_map(column).collect()
+}
+
+/// The columns of `f`'s estimate files: the state names, then [`variance_columns`].
+pub fn estimate_columns_of(f: &dyn DynFilter) -> Vec<String> {
+    let vars = variance_columns(f).into_iter().map(|v| v.name);
+    f.state_names()
+        .into_iter()
+        .map(str::to_owned)
+        .chain(vars)
+        .collect()
+}
+
 impl<T: Filter<Scalar = f64> + Clone + Send + 'static> DynFilter for T {
     fn boxed_clone(&self) -> Box<dyn DynFilter + Send> {
         Box::new(self.clone())
@@ -161,6 +211,47 @@ mod tests {
             }
         }
         assert!(by_name("nope").is_none());
+    }
+
+    /// For every shipped spec, compiled and interpreted: the error-state quaternions found
+    /// from the covariance layout are the spec's `error_state = true;` blocks, and its
+    /// estimate columns name δθ's three variances for each of them and no `var_<q>_*`.
+    #[test]
+    fn error_state_quaternions_get_rotation_error_variance_columns() {
+        let mut error_state_specs = 0;
+        for spec in estimator_spec::shipped::SHIPPED {
+            let model = estimator_spec::parse_str(spec.file, spec.source)
+                .unwrap_or_else(|d| panic!("{}: {d:?}", spec.file));
+            let declared: Vec<(usize, &str)> = model
+                .states
+                .iter()
+                .filter(|b| b.error_state)
+                .map(|b| (b.offset, b.name.as_str()))
+                .collect();
+            let offsets: Vec<usize> = declared.iter().map(|d| d.0).collect();
+            error_state_specs += usize::from(!offsets.is_empty());
+            for f in [by_name(spec.name).expect("built-in"), interpreted(&model)] {
+                assert_eq!(error_state_blocks(&*f), offsets, "{}", spec.name);
+                let columns = estimate_columns_of(&*f);
+                let n = f.state_names().len();
+                assert_eq!(columns.len(), 2 * n - offsets.len(), "{}", spec.name);
+                for (_, q) in &declared {
+                    for l in 0..3 {
+                        let c = format!("var_dtheta_{q}_{l}");
+                        assert!(columns.contains(&c), "{}: no {c}", spec.name);
+                    }
+                    let prefix = format!("var_{q}_");
+                    let stray = columns.iter().find(|c| c.starts_with(&prefix));
+                    assert!(stray.is_none(), "{}: {stray:?}", spec.name);
+                }
+            }
+        }
+        assert!(
+            error_state_specs >= 2,
+            "tracking_es and orientation_es at least"
+        );
+        let additive = by_name("tracking").expect("tracking");
+        assert!(estimate_columns_of(&*additive).contains(&"var_q_0".to_owned()));
     }
 
     #[test]

@@ -104,10 +104,21 @@ fn figures(est: &Table) -> Vec<Figure> {
             errors: Some(Errors::DegreesPerSecond("b_g")),
         },
     ];
-    let mut var: Vec<String> = ["q_1", "q_2", "q_3", "b_g_0", "b_g_1", "b_g_2"]
-        .iter()
-        .map(|c| format!("var_{c}"))
-        .collect();
+    // An error-state filter's attitude variances are δθ's (rad², `var_dtheta_q_*`).
+    let mut var: Vec<String> = [
+        "q_1",
+        "q_2",
+        "q_3",
+        "dtheta_q_0",
+        "dtheta_q_1",
+        "dtheta_q_2",
+        "b_g_0",
+        "b_g_1",
+        "b_g_2",
+    ]
+    .iter()
+    .map(|c| format!("var_{c}"))
+    .collect();
     if has("s_g_0") {
         out.push(Figure {
             file: "gyro_gains.png",
@@ -137,7 +148,11 @@ fn figures(est: &Table) -> Vec<Figure> {
     }
     out.push(Figure {
         file: "variances.png",
-        title: "log10 of the variances (diagonal of P)",
+        title: if has("var_dtheta_q_0") {
+            "log10 of the variances (diagonal of P; var_dtheta_q: the error-state attitude's δθ, rad²)"
+        } else {
+            "log10 of the variances (diagonal of P)"
+        },
         columns: var,
         log10: true,
         errors: None,
@@ -316,7 +331,7 @@ pub fn figure_files(est: &Table, dir: &Path) -> Vec<PathBuf> {
 
 /// The columns the figures plot, for a message.
 fn plotted_columns() -> String {
-    "q_0…q_3, w_0…w_2, b_g_0…b_g_2, var_q_1…, s_g_0…s_g_8, l_a_0…l_a_5".to_owned()
+    "q_0…q_3, w_0…w_2, b_g_0…b_g_2, var_q_1…, var_dtheta_q_0…, s_g_0…s_g_8, l_a_0…l_a_5".to_owned()
 }
 
 /// Whether `est` has a column some figure plots; if not, the error lists its columns.

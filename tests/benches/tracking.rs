@@ -6,7 +6,9 @@
 //! - `step_40ms`: predict + 3 gyro + 3 accelerometer + 3 magnetometer rows (one IMU period),
 //!   with the f32 filter, the IR interpreter and the generated C (`generated_c::f64`,
 //!   gcc `-O2 -ffp-contract=off`, called through FFI; checked bit-identical first) as
-//!   further entries.
+//!   further entries;
+//! - `imu_step/<filter>` and `mag_step/<filter>`: additive `tracking` against its
+//!   error-state twin `tracking_es`, f64 and f32 ([`error_state`]).
 //!
 //! Both filters start from the same non-trivial state: a random unit quaternion, non-zero
 //! rates and bias, and the dense, converged covariance of a few hundred steps of the
@@ -28,9 +30,12 @@ const SPEC: &str = "tracking";
 
 include!("common/filter_bench.rs");
 
+#[path = "common/error_state.rs"]
+mod error_state;
+
 criterion_group! {
     name = tracking;
     config = config();
-    targets = benches
+    targets = benches, error_state::benches
 }
 criterion_main!(tracking);

@@ -2,8 +2,9 @@
 //! instructions per step may not grow more than 10% above the figures recorded in
 //! `tests/firmware-budget.toml`, in every build configuration (the Rust module speed-first
 //! opt-level 3 and size-first opt-level "z"; the generated C filter, feature `c-filter`,
-//! at arm-none-eabi-gcc `-O2` and `-Os`); and no panic machinery is reachable from the
-//! filter code.
+//! at arm-none-eabi-gcc `-O2` and `-Os`; the error-state twin `tracking_es` speed-first,
+//! feature `error-state`, section `[es-speed]`); and no panic machinery is reachable from
+//! the filter code.
 //!
 //! `FIRMWARE_RECORD=1` (what `scripts/firmware-figures.sh` sets) rewrites the budget file
 //! with the current figures and prints the README table instead of checking.
@@ -16,6 +17,8 @@ mod firmware;
 #[path = "../../firmware-target/src/log.rs"]
 #[allow(dead_code)]
 mod log;
+/// The filter `replay.rs` calls (only its list of entry points is used here).
+use generated::f32::tracking as filter;
 #[path = "../../firmware-target/src/replay.rs"]
 #[allow(dead_code)]
 mod replay;
@@ -29,7 +32,7 @@ use firmware::Config;
 /// Allowed growth over the recorded figures.
 const SLACK: f64 = 1.10;
 
-/// Both configurations, built, read and run once for every test of this file.
+/// Every configuration, built, read and run once for every test of this file.
 fn all_figures() -> Option<&'static [Figures]> {
     static FIGURES: OnceLock<Option<Vec<Figures>>> = OnceLock::new();
     FIGURES

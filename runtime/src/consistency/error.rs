@@ -9,6 +9,10 @@
 //! the covariance maps exactly through the same tangent-space Jacobian:
 //! `P_δθ = J P_qq Jᵀ` (and `J P_q,x` for the cross-covariances). `J q = 0`: the norm
 //! direction, which the filter's 4×4 block carries but no rotation does, drops out.
+//! An error-state quaternion (`error_state = true;`, [`crate::filter::error_state_blocks`])
+//! has the same error vector, but its covariance is P's δθ block itself (the filter's
+//! rotation error in body axes, `q_true = q̂ ⊗ exp(δθ/2)`: `δθ ≈ −(the error above)` to
+//! first order, the sign common to every element's `x̂ − x`), its `q_0` row unused.
 //! Elements without a truth column are left out (marginalised: their rows and columns
 //! of P are not used).
 
@@ -22,8 +26,13 @@ use crate::log::Table;
 pub enum Part {
     /// State element `state` against truth column `truth`.
     Plain { state: usize, truth: usize },
-    /// The quaternion at state `offset..offset + 4` against truth columns `truth`.
-    Attitude { offset: usize, truth: [usize; 4] },
+    /// The quaternion at state `offset..offset + 4` against truth columns `truth`; with
+    /// `error_state`, P holds δθ at `offset + 1..offset + 4`.
+    Attitude {
+        offset: usize,
+        truth: [usize; 4],
+        error_state: bool,
+    },
 }
 
 impl Part {
@@ -47,6 +56,7 @@ impl ErrorMap {
     pub fn new(f: &dyn DynFilter, truth: &Table) -> Self {
         let names = f.state_names();
         let quats = f.quaternion_blocks().to_vec();
+        let error_state = crate::filter::error_state_blocks(f);
         let mut parts = Vec::new();
         let mut i = 0;
         while i < names.len() {
@@ -56,6 +66,7 @@ impl ErrorMap {
                     parts.push(Part::Attitude {
                         offset: o,
                         truth: [c[0], c[1], c[2], c[3]],
+                        error_state: error_state.contains(&o),
                     });
                 }
                 i += 4;
@@ -84,14 +95,23 @@ impl ErrorMap {
                     e.push(x.get(state).copied().unwrap_or(f64::NAN) - truth(c));
                     rows.push(vec![(state, 1.0)]);
                 }
-                Part::Attitude { offset, truth: c } => {
+                Part::Attitude {
+                    offset,
+                    truth: c,
+                    error_state,
+                } => {
                     let qt = c.map(truth);
                     let qe: Vec<f64> = (0..4)
                         .map(|k| x.get(offset + k).copied().unwrap_or(f64::NAN))
                         .collect();
-                    for j in tangent_jacobian(qt, [qe[0], qe[1], qe[2], qe[3]]) {
+                    let jacobian = tangent_jacobian(qt, [qe[0], qe[1], qe[2], qe[3]]);
+                    for (l, j) in jacobian.iter().enumerate() {
                         e.push((0..4).map(|k| j[k] * qe[k]).sum());
-                        rows.push((0..4).map(|k| (offset + k, j[k])).collect());
+                        rows.push(if error_state {
+                            vec![(offset + 1 + l, 1.0)]
+                        } else {
+                            (0..4).map(|k| (offset + k, j[k])).collect()
+                        });
                     }
                 }
             }

@@ -10,15 +10,20 @@ use super::*;
 use crate::experiments::{demo, run_builtin_checked};
 use crate::sim::parse_profile;
 
-/// The orientation filter's layout: a quaternion at 0..4, then six plain elements, the
-/// truth in the same order.
-fn layout() -> ErrorMap {
+/// The orientation filter's layout: a quaternion at 0..4 (an error state or not), then six
+/// plain elements, the truth in the same order.
+fn layout_of(error_state: bool) -> ErrorMap {
     let mut parts = vec![Part::Attitude {
         offset: 0,
         truth: [0, 1, 2, 3],
+        error_state,
     }];
     parts.extend((4..10).map(|i| Part::Plain { state: i, truth: i }));
     ErrorMap { parts }
+}
+
+fn layout() -> ErrorMap {
+    layout_of(false)
 }
 
 fn rot_x(angle: f64) -> [f64; 4] {
@@ -69,6 +74,37 @@ fn the_nees_of_hand_checked_errors() {
         let truth: Vec<f64> = qt.iter().chain(&[0.0; 6]).copied().collect();
         let p = |i: usize, j: usize| if i == j { s2 } else { 0.0 };
         let (e, c) = map.error(&x, &p, &|k| truth[k]);
+        let got = mahalanobis(&e, c);
+        assert!(
+            (got - want).abs() < 1e-9 * want,
+            "{qt:?} {qe:?}: {got} against {want}"
+        );
+    }
+}
+
+/// The same errors for an error-state quaternion: P's δθ block (indices 1..4, `q_0`'s row
+/// zero) is the attitude error's covariance itself, `σ² I`, so an error of angle `a` about
+/// x (`δθ = (2 sin(a/2), 0, 0)`) has the attitude σ `σ` and the NEES `4 sin²(a/2)/σ²`: four
+/// times the additive case's, whose `J P Jᵀ` is `4σ² I`.
+#[test]
+fn an_error_state_attitude_is_held_to_its_rotation_error_covariance() {
+    let s2 = 1e-4;
+    let yaw90 = [0.5f64.sqrt(), 0.0, 0.0, 0.5f64.sqrt()];
+    let cases: [([f64; 4], [f64; 4]); 3] = [
+        ([1.0, 0.0, 0.0, 0.0], rot_x(0.02)),
+        ([1.0, 0.0, 0.0, 0.0], rot_x(0.02).map(|v| -v)),
+        (yaw90, crate::math::quat_mul(yaw90, rot_x(0.02))),
+    ];
+    let map = layout_of(true);
+    let want = 4.0 * (0.01f64).sin().powi(2) / s2;
+    for (qt, qe) in cases {
+        let x: Vec<f64> = qe.iter().chain(&[0.0; 6]).copied().collect();
+        let truth: Vec<f64> = qt.iter().chain(&[0.0; 6]).copied().collect();
+        let p = |i: usize, j: usize| if i == j && i > 0 { s2 } else { 0.0 };
+        let (e, c) = map.error(&x, &p, &|k| truth[k]);
+        for k in 0..3 {
+            assert_eq!(c[(k, k)], s2, "{qt:?} {qe:?}: attitude variance {k}");
+        }
         let got = mahalanobis(&e, c);
         assert!(
             (got - want).abs() < 1e-9 * want,

@@ -87,12 +87,12 @@ use serde::Deserialize;
 use crate::align::Aligned;
 use crate::config::Imu;
 pub use crate::config::{ConfigError, Every, Plan, RunConfig, Values};
-use crate::filter::{DynFilter, Innovation, Reject};
+use crate::filter::{estimate_columns_of, variance_columns, DynFilter, Innovation, Reject};
 use crate::imu::{
     average_sensor, median_interval, variance_scale, Averaged, ImuMode, SensorAverage,
 };
 use crate::lockout::{GateOutcome, GateWatch};
-use crate::log::{estimate_columns, FileError, Sample, SensorLog, Table};
+use crate::log::{FileError, Sample, SensorLog, Table};
 use crate::spec::Compass;
 use crate::text::num;
 
@@ -463,7 +463,8 @@ fn routes(
 struct Loop<'a> {
     f: &'a mut dyn DynFilter,
     plan: &'a Plan,
-    names: Vec<String>,
+    /// The state of each variance column of the estimate ([`variance_columns`]).
+    var_states: Vec<usize>,
     routes: Vec<Route>,
     tick_id: usize,
     u: Vec<f64>,
@@ -510,7 +511,7 @@ struct Unobserved;
 impl Observer for Unobserved {}
 
 /// Receives each tick's estimate: the time, then the state and the diagonal of P (the
-/// columns of [`estimate_columns`]).
+/// columns of [`estimate_columns_of`]).
 pub type Sink<'a> = &'a mut dyn FnMut(f64, &[f64]) -> std::io::Result<()>;
 
 impl Loop<'_> {
@@ -519,10 +520,11 @@ impl Loop<'_> {
             return Ok(());
         }
         self.observer.tick(t, &*self.f);
-        let n = self.names.len();
         self.row.clear();
         self.row.extend_from_slice(self.f.state());
-        self.row.extend((0..n).map(|i| self.f.variance(i)));
+        let f = &*self.f;
+        self.row
+            .extend(self.var_states.iter().map(|&i| f.variance(i)));
         (self.sink)(t, &self.row).map_err(|e| RunError {
             at: None,
             reason: format!("cannot write the estimate at t = {} s: {e}", num(t)),
@@ -875,7 +877,7 @@ pub fn run_observed(
     progress: &mut dyn FnMut(usize, usize),
     observer: &mut dyn Observer,
 ) -> Result<RunResult, RunError> {
-    let mut table = Table::new(estimate_columns(&f.state_names()));
+    let mut table = Table::new(estimate_columns_of(&*f));
     let mut sink = |t, row: &[f64]| {
         table.t.push(t);
         table.rows.push(row.to_vec());
@@ -1095,10 +1097,9 @@ fn run_loop(
     let mut order: Vec<usize> = (0..log.samples.len()).collect();
     order.sort_by(|&a, &b| log.samples[a].t.total_cmp(&log.samples[b].t));
     let imu = ImuPlan::new(f, log, &order, &routes, plan);
-    let names: Vec<String> = f.state_names().into_iter().map(str::to_owned).collect();
-    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let var_states: Vec<usize> = variance_columns(&*f).iter().map(|v| v.state).collect();
     let result = RunResult {
-        estimates: Table::new(estimate_columns(&name_refs)),
+        estimates: Table::new(estimate_columns_of(&*f)),
         aligned,
         rows: f
             .row_names()
@@ -1118,10 +1119,10 @@ fn run_loop(
     let n_rows = f.row_names().len();
     let mut l = Loop {
         u: vec![0.0; f.n_inputs()],
-        row: Vec::with_capacity(2 * names.len()),
+        row: Vec::with_capacity(f.state().len() + var_states.len()),
         f,
         plan,
-        names,
+        var_states,
         routes,
         tick_id,
         t_tick: None,

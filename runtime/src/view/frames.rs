@@ -3,9 +3,11 @@
 //! unit quaternions), the estimate's rows decimated to at most [`MAX_FRAMES`] (first and
 //! last kept, [`pick`]), the truth resampled onto those times (normalised linear
 //! interpolation, `None` outside the truth's span), quaternion signs made continuous
-//! (and the truth's aligned with the estimate's), and the standard deviations of the
-//! quaternion components from the `var_<block>_<i>` columns. [`Frames::to_json`] prints
-//! it all as the page's JSON.
+//! (and the truth's aligned with the estimate's), and the attitude's standard deviations
+//! ([`Spread`]): of the quaternion components from the `var_<block>_<i>` columns (an
+//! additive filter), or of the rotation error δθ from the `var_dtheta_<block>_<l>` columns
+//! (an error-state filter, `error_state = true;`, whose `q_0` has no variance).
+//! [`Frames::to_json`] prints it all as the page's JSON.
 
 use std::fmt::Write as _;
 
@@ -28,8 +30,44 @@ pub struct QuatColumns {
     pub block: String,
     /// The indices of `<block>_0` … `<block>_3`.
     pub cols: [usize; 4],
-    /// The indices of `var_<block>_0` … `var_<block>_3`, when the table has all four.
-    pub var: Option<[usize; 4]>,
+    /// The attitude's variance columns, when the table has them.
+    pub var: Option<Spread>,
+}
+
+/// The variance columns of a table's attitude.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Spread {
+    /// `var_<block>_0` … `var_<block>_3`: the quaternion components' (an additive filter).
+    Quaternion([usize; 4]),
+    /// `var_dtheta_<block>_0` … `_2`: the rotation error δθ's about the body axes, rad² (an
+    /// error-state filter).
+    Rotation([usize; 3]),
+}
+
+impl Spread {
+    /// The variance columns of `block` in `t`: the quaternion's four, else δθ's three.
+    fn find(t: &Table, block: &str) -> Option<Spread> {
+        if let Some(c) = four_columns(t, "var_", block) {
+            return Some(Spread::Quaternion(c));
+        }
+        let col = |l: usize| t.column(&format!("var_dtheta_{block}_{l}"));
+        Some(Spread::Rotation([col(0)?, col(1)?, col(2)?]))
+    }
+
+    fn columns(&self) -> &[usize] {
+        match self {
+            Spread::Quaternion(c) => c,
+            Spread::Rotation(c) => c,
+        }
+    }
+
+    /// The page's name of the kind.
+    fn kind(&self) -> &'static str {
+        match self {
+            Spread::Quaternion(_) => "quaternion",
+            Spread::Rotation(_) => "rotation",
+        }
+    }
 }
 
 /// The indices of `<block>_0..<block>_3` in `t`, when all four exist and `<block>_4`
@@ -86,7 +124,7 @@ pub fn find_quaternion(t: &Table) -> Result<QuatColumns, String> {
         });
     match found {
         Some((block, cols)) => Ok(QuatColumns {
-            var: four_columns(t, "var_", &block),
+            var: Spread::find(t, &block),
             block,
             cols,
         }),
@@ -218,9 +256,11 @@ pub struct Frames {
     pub q: Vec<Quat>,
     /// The truth at each frame (`None`: outside its span); `None` without a truth.
     pub truth: Option<Vec<Option<Quat>>>,
-    /// `√var_<block>_<i>` at each frame (NaN where a variance is negative); `None`
-    /// without the variance columns.
-    pub sd: Option<Vec<Quat>>,
+    /// The square roots of the attitude's variance columns at each frame (four or three
+    /// a frame, NaN where a variance is negative); `None` without the variance columns.
+    pub sd: Option<Vec<Vec<f64>>>,
+    /// Where `sd` comes from, and the names of its columns.
+    pub spread: Option<(Spread, Vec<String>)>,
 }
 
 impl Frames {
@@ -253,6 +293,10 @@ impl Frames {
             q: Vec::with_capacity(keep.len()),
             truth: truth.as_ref().map(|_| Vec::with_capacity(keep.len())),
             sd: qc.var.map(|_| Vec::with_capacity(keep.len())),
+            spread: qc.var.map(|v| {
+                let names = v.columns().iter().map(|&c| est.columns[c].clone());
+                (v, names.collect())
+            }),
         };
         let mut prev = [1.0, 0.0, 0.0, 0.0];
         for k in keep {
@@ -264,15 +308,19 @@ impl Frames {
                 out.push(tr.at(est.t[k], q)?);
             }
             if let (Some(var), Some(out)) = (qc.var, f.sd.as_mut()) {
-                out.push(row_quat(&est.rows[k], var).map(f64::sqrt));
+                let row = &est.rows[k];
+                let value = |&c: &usize| row.get(c).copied().unwrap_or(f64::NAN).sqrt();
+                out.push(var.columns().iter().map(value).collect());
             }
         }
         Ok(f)
     }
 
     /// The page's JSON: `block`, `rows`, `frames`, `t`, flat `q` (four numbers a frame),
-    /// `truth` (flat, `null`s where missing, or `null`), `sd` (flat or `null`) and
-    /// `sdColumns` (the variance columns the σ come from), plus `estimate` and
+    /// `truth` (flat, `null`s where missing, or `null`), `sd` (flat, as many numbers a
+    /// frame as `sdColumns` has, or `null`), `sdColumns` (the variance columns the σ come
+    /// from) and `sdKind` (`"quaternion"`: σ of the components; `"rotation"`: σ of δθ in
+    /// radians, an error-state filter), plus `estimate` and
     /// `truthFile` (names for the page's title). Strings are escaped so that the text
     /// can sit in a `<script>` element.
     pub fn to_json(&self, estimate: &str, truth_file: Option<&str>) -> String {
@@ -303,18 +351,14 @@ impl Frames {
             }
             None => s.push_str("null"),
         }
-        let cols: Vec<String> = (0..4)
-            .map(|i| json_str(&format!("var_{}_{i}", self.block)))
-            .collect();
-        let _ = write!(
-            s,
-            ",\"sdColumns\":{}}}",
-            if self.sd.is_some() {
-                format!("[{}]", cols.join(","))
-            } else {
-                "null".to_owned()
+        let (columns, kind) = match &self.spread {
+            Some((spread, names)) => {
+                let names: Vec<String> = names.iter().map(|n| json_str(n)).collect();
+                (format!("[{}]", names.join(",")), json_str(spread.kind()))
             }
-        );
+            None => ("null".to_owned(), "null".to_owned()),
+        };
+        let _ = write!(s, ",\"sdColumns\":{columns},\"sdKind\":{kind}}}");
         s
     }
 }

@@ -18,7 +18,7 @@ pub mod frames;
 
 use std::path::Path;
 
-pub use frames::{find_quaternion, pick, Frames, QuatColumns, MAX_FRAMES};
+pub use frames::{find_quaternion, pick, Frames, QuatColumns, Spread, MAX_FRAMES};
 
 use crate::atomic::{refuse_overwriting_inputs, write_bytes};
 use crate::log::{read_table, Table};

@@ -98,6 +98,53 @@ fn the_page_embeds_the_decimated_attitude_and_the_variances() {
     assert!(html.contains("<title>est.csv — attitude replay</title>"));
 }
 
+/// The attitude σ a page embeds, per kind of variance columns: an additive filter's four
+/// quaternion variances, an error-state filter's three δθ variances (it has no `var_q_0`),
+/// or none. Variances `1e-4·(i+1)`; σ embedded to four significant digits.
+#[test]
+fn the_page_embeds_the_attitude_sigma_of_either_kind_of_filter() {
+    let cases: [(&[&str], Option<&str>); 3] = [
+        (
+            &["var_q_0", "var_q_1", "var_q_2", "var_q_3"],
+            Some("quaternion"),
+        ),
+        (
+            &["var_dtheta_q_0", "var_dtheta_q_1", "var_dtheta_q_2"],
+            Some("rotation"),
+        ),
+        (&[], None),
+    ];
+    for (vars, kind) in cases {
+        let mut columns: Vec<String> = ["q_0", "q_1", "q_2", "q_3"].map(String::from).to_vec();
+        columns.extend(vars.iter().map(|c| (*c).to_owned()));
+        let mut t = Table::new(columns);
+        for k in 0..3 {
+            t.t.push(0.04 * k as f64);
+            let mut row = yaw(k as f64).to_vec();
+            row.extend((0..vars.len()).map(|i| 1e-4 * (i + 1) as f64));
+            t.rows.push(row);
+        }
+        let f = Frames::new((&t, "est.csv"), None, MAX_FRAMES).expect("frames");
+        let d = embedded(&page(&f, "est.csv", None));
+        let Some(kind) = kind else {
+            assert!(d["sd"].is_null() && d["sdColumns"].is_null() && d["sdKind"].is_null());
+            continue;
+        };
+        assert_eq!(d["sdKind"], kind);
+        assert_eq!(d["sdColumns"], serde_json::json!(vars), "{kind}");
+        let sd = floats(&d["sd"]);
+        assert_eq!(
+            sd.len(),
+            3 * vars.len(),
+            "{kind}: one σ per column and frame"
+        );
+        for (i, got) in sd.iter().enumerate() {
+            let want = (1e-4 * (i % vars.len() + 1) as f64).sqrt();
+            assert!((got - want).abs() < 1e-3 * want, "{kind}: {sd:?}");
+        }
+    }
+}
+
 #[test]
 fn signs_are_made_continuous_and_the_truth_is_resampled_and_aligned() {
     let mut est = estimate(100, 1.0);

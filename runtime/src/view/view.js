@@ -32,6 +32,9 @@
   const data = JSON.parse($("view-data").textContent);
   const N = data.frames;
   const DEG = 180 / Math.PI;
+  // The attitude's σ columns, and whether they are δθ's (an error-state filter).
+  const SD_COLUMNS = data.sdColumns === null ? [] : data.sdColumns;
+  const ROTATION = data.sdKind === "rotation";
 
   // ---- quaternions and rotations -------------------------------------------------
 
@@ -108,7 +111,7 @@
     const k = frameAt(t);
     const span = k + 1 < N ? data.t[k + 1] - data.t[k] : 0;
     const w = span > 0 ? Math.max(0, Math.min(1, (t - data.t[k]) / span)) : 0;
-    const sd = data.sd === null ? null : [0, 1, 2, 3].map((i) => data.sd[4 * k + i]);
+    const sd = data.sd === null ? null : SD_COLUMNS.map((_, i) => data.sd[SD_COLUMNS.length * k + i]);
     return { k, q: interp(data.q, k, w), truth: interp(data.truth, k, w), sd };
   }
 
@@ -316,13 +319,19 @@
     return e;
   }
 
+  // A σ as the panel shows it: δθ's in degrees, a quaternion component's as a number.
+  const fmtSd = (x) => (x === null ? "—" : ROTATION ? fmtDeg(x * DEG) : x.toPrecision(3));
+
   function showSd(sd) {
     if (sd === null) return;
-    sd.forEach((x, i) => { $("sd-" + i).textContent = x === null ? "—" : x.toPrecision(3); });
+    sd.forEach((x, i) => { $("sd-" + i).textContent = fmtSd(x); });
     const finite = sd.every((x) => x !== null);
-    const bound = finite ? 2 * Math.sqrt(sd.reduce((s, x) => s + x * x, 0)) * DEG : null;
+    // RMS rotation error to first order: √(Σ var δθ), or 2√(Σ var q_i) (δθ ≈ 2 q_v).
+    const rms = Math.sqrt(sd.reduce((s, x) => s + x * x, 0));
+    const bound = finite ? (ROTATION ? 1 : 2) * rms * DEG : null;
     $("sd-att").textContent = "attitude σ ≤ " + fmtDeg(bound);
     status.dataset.sd = finite ? sd.map((x) => x.toPrecision(4)).join(",") : "";
+    status.dataset.sdKind = data.sdKind === null ? "" : data.sdKind;
     status.dataset.sdBoundDeg = bound === null ? "" : bound.toFixed(4);
   }
 
@@ -501,17 +510,25 @@
     for (const id of ["truth-row", "truth-toggle", "error-angle"]) $(id).hidden = !hasTruth;
     $("sd-table").hidden = data.sd === null;
     if (data.sd === null) {
-      $("sd-note").textContent = `No variance columns (var_${data.block}_0…3) in the estimate: no σ shown.`;
+      $("sd-note").textContent = `No variance columns (var_${data.block}_0…3, or ` +
+        `var_dtheta_${data.block}_0…2 of an error-state filter) in the estimate: no σ shown.`;
     } else {
       for (const [i, c] of data.sdColumns.entries()) {
         const row = $("sd-body").insertRow();
-        row.insertCell().textContent = "σ " + c.replace(/^var_/, "");
+        row.insertCell().textContent = ROTATION
+          ? `σ δθ about body ${"xyz"[i]} (rotation error)`
+          : "σ " + c.replace(/^var_/, "");
         row.insertCell().id = "sd-" + i;
       }
-      $("sd-note").textContent = `σ: the square roots of ${data.sdColumns.join(", ")} (the diagonal ` +
-        "of P). The attitude bound 2√(Σ var) holds, to first order, for the RMS rotation " +
-        "error whatever the correlations the file does not keep; roll/pitch/yaw σ would " +
-        "need them.";
+      $("sd-note").textContent = ROTATION
+        ? `σ: the square roots of ${data.sdColumns.join(", ")} (the diagonal of P of an ` +
+          "error-state filter: the rotation error δθ about the body axes, in degrees; its " +
+          "q_0 has no variance). The attitude bound √(Σ var) holds, to first order, for " +
+          "the RMS rotation error whatever the correlations the file does not keep."
+        : `σ: the square roots of ${data.sdColumns.join(", ")} (the diagonal ` +
+          "of P). The attitude bound 2√(Σ var) holds, to first order, for the RMS rotation " +
+          "error whatever the correlations the file does not keep; roll/pitch/yaw σ would " +
+          "need them.";
     }
     $("frames-note").textContent = N < data.rows
       ? `${N} frames of the estimate's ${data.rows} rows (evenly spread, first and last kept).`

@@ -165,7 +165,7 @@ pub fn read_budget() -> BTreeMap<String, BTreeMap<String, u64>> {
     out
 }
 
-/// The budget file's text for `figures` (both configurations).
+/// The budget file's text for `figures` (every configuration).
 pub fn budget_text(figures: &[Figures]) -> String {
     let mut s = String::from(
         "# Firmware figures of the generated f32 tracking filter, recorded by\n\
@@ -173,7 +173,8 @@ pub fn budget_text(figures: &[Figures]) -> String {
          # build exceeds one of them by more than 10%. Flash: code bytes reachable from the\n\
          # filter entry points (predict and the 5 vector updates, which reach the 15 rows);\n\
          # c-speed, c-size: the generated C filter (arm-none-eabi-gcc -O2 with the speed\n\
-         # flags of firmware-target/build.rs, -Os);\n\
+         # flags of firmware-target/build.rs, -Os); es-speed: the error-state twin\n\
+         # tracking_es (feature error-state), speed-first;\n\
          # instructions: executed per step under QEMU -icount.\n",
     );
     for f in figures {

@@ -16,7 +16,8 @@ use std::process::Command;
 
 /// The build configurations the figures are reported for: the generated Rust module and
 /// the generated C filter (feature `c-filter`, compiled by `arm-none-eabi-gcc`), each
-/// speed-first and size-first.
+/// speed-first and size-first, and the error-state twin `tracking_es` speed-first (feature
+/// `error-state`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Config {
     /// `cargo build --release` (opt-level 3).
@@ -27,10 +28,18 @@ pub enum Config {
     CSpeed,
     /// The C filter at `-Os` with the looped correction, the Rust around it as `Size`.
     CSize,
+    /// The error-state twin `tracking_es` in place of `tracking`, built as `Speed`.
+    EsSpeed,
 }
 
 impl Config {
-    pub const ALL: [Config; 4] = [Config::Speed, Config::Size, Config::CSpeed, Config::CSize];
+    pub const ALL: [Config; 5] = [
+        Config::Speed,
+        Config::Size,
+        Config::CSpeed,
+        Config::CSize,
+        Config::EsSpeed,
+    ];
 
     /// Cargo features of the build: size-first also emits the looped rank-one update.
     pub fn features(self) -> &'static [&'static str] {
@@ -39,13 +48,14 @@ impl Config {
             Config::Size => &["--features", "size-first"],
             Config::CSpeed => &["--features", "c-filter"],
             Config::CSize => &["--features", "size-first c-filter"],
+            Config::EsSpeed => &["--features", "error-state"],
         }
     }
 
     /// The cargo profile.
     pub fn profile(self) -> &'static str {
         match self {
-            Config::Speed | Config::CSpeed => "release",
+            Config::Speed | Config::CSpeed | Config::EsSpeed => "release",
             Config::Size | Config::CSize => "release-size",
         }
     }
@@ -57,6 +67,7 @@ impl Config {
             Config::Size => "size",
             Config::CSpeed => "c-speed",
             Config::CSize => "c-size",
+            Config::EsSpeed => "es-speed",
         }
     }
 }
