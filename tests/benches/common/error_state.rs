@@ -59,11 +59,11 @@ macro_rules! bench_filter {
             (g, a)
         };
         let start = f;
-        imu(&mut f);
+        let (g, a) = imu(&mut f);
         let after_imu = f;
         let accepted = |r: &[Result<m::Innovation, m::Reject>]| r.iter().all(|r| r.is_ok());
         assert!(
-            accepted(&f.update_mag(mag)),
+            accepted(&g) && accepted(&a) && accepted(&f.update_mag(mag)),
             "{}: the benchmarked rows are accepted",
             $name
         );
