@@ -16,7 +16,9 @@
 //! A row's correction `δθ = K ν` is applied as `q ← q ⊗ (1, δθ/2)`, renormalised (the
 //! exponential map to first order: the rotation angle is `2·atan(|δθ|/2)`, `|δθ|` less
 //! `|δθ|³/12`), then the covariance is reset, `P ← G P Gᵀ` with the first-order reset
-//! Jacobian `G = I − [δθ/2]×` on the `δθ` block ([`reset_step`]).
+//! Jacobian `G = I − [δθ/2]×` on the `δθ` block ([`reset_step`]) — after each row in a
+//! row's own function, once after the last row in a vector update (by the sum of the rows'
+//! `δθ`: `crate::lower::program`'s `deferred`).
 
 use crate::elaborate::SparseRow;
 use crate::lower::{LoweredFilter, Step, Target};
@@ -194,16 +196,15 @@ pub(crate) fn reset_support(n: usize, blocks: &[usize]) -> Vec<Vec<usize>> {
     rows
 }
 
-/// The symbols a row's correction of block `o` binds: `δθ_x, δθ_y, δθ_z`.
-pub(crate) fn theta_symbols(g: &mut Graph, o: usize) -> [ExprId; 3] {
-    [0, 1, 2].map(|j| g.symbol(&format!("dtheta{o}_{j}")))
+/// The symbols a row's correction of block `o` binds for the reset: `δθ/2` (x, y, z).
+pub(crate) fn half_theta_symbols(g: &mut Graph, o: usize) -> [ExprId; 3] {
+    [0, 1, 2].map(|j| g.symbol(&format!("half_dtheta{o}_{j}")))
 }
 
-/// `P ← G P Gᵀ`, `G = I − [δθ/2]×` on block `o`'s `δθ` rows: every stored entry in those
-/// rows, read as the correction left it.
-pub(crate) fn reset_step(lf: &mut LoweredFilter, o: usize, theta: [ExprId; 3]) -> Step {
+/// `P ← G P Gᵀ`, `G = I − [h]×` with `h = δθ/2` on block `o`'s `δθ` rows: every stored
+/// entry in those rows, read as the correction left it.
+pub(crate) fn reset_step(lf: &mut LoweredFilter, o: usize, h: [ExprId; 3]) -> Step {
     let g = &mut lf.model.graph;
-    let h: Vec<ExprId> = theta.iter().map(|&t| g.scale(t, 0.5)).collect();
     let one = g.one();
     // G = I − [h]×: [[1, h2, −h1], [−h2, 1, h0], [h1, −h0, 1]].
     let nh: Vec<ExprId> = h.iter().map(|&x| g.neg(x)).collect();

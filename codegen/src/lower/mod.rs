@@ -92,12 +92,13 @@ pub struct RowFn {
 }
 
 /// How a row corrects one error-state quaternion: its `δθ = u·(ν/s)` on the block's vector
-/// indices, bound to `theta`, applied as `q ← q ⊗ (1, δθ/2)`, then `reset` (`P ← G P Gᵀ`).
+/// indices, applied as `q ← q ⊗ (1, δθ/2)`, then `reset` (`P ← G P Gᵀ`) with `δθ/2` bound
+/// to `half_theta`.
 #[derive(Clone, Debug)]
 pub struct ErrorCorrection {
     /// Offset of the quaternion block (`δθ` at `offset + 1 .. offset + 4`).
     pub offset: usize,
-    pub theta: [SymbolId; 3],
+    pub half_theta: [SymbolId; 3],
     pub reset: Step,
 }
 
@@ -298,13 +299,7 @@ impl LoweredFilter {
                     return None;
                 }
                 let support = |k: usize| lowered.rows[k].u.iter().map(|&(a, _)| a);
-                // An error-state correction resets P after each row, a health check
-                // reads P as the earlier rows left it: not fusable.
-                let resets = rows
-                    .iter()
-                    .any(|&k| !lowered.rows[k].error_state.is_empty())
-                    || spec.measurements[m].health;
-                let fused = !resets && rows.iter().all(|&k| support(k).eq(support(rows[0])));
+                let fused = rows.iter().all(|&k| support(k).eq(support(rows[0])));
                 Some(VectorFn {
                     measurement: m,
                     rows,
