@@ -289,8 +289,9 @@ const VARIANCE_REL: f64 = 0.01;
 /// generated code, same log, same order, same rejection rules), for each filter: the
 /// additive `tracking` and the error-state `tracking_es` (the reference's manifold error
 /// state, `estimator_tests::manifold`: numerical Jacobians through the exponential map,
-/// one reset per row). Measured: 1.3e-4 σ and 5e-5 relative for both filters, with the
-/// same two rows of `tracking_es` gated on both sides.
+/// a vector update's rows fused and P reset once after them, `with_deferred_reset`, as the
+/// generated vector updates do). Measured: 1.3e-4 σ and 5e-5 relative for `tracking`,
+/// 1.5e-4 σ and 5e-5 for `tracking_es`, whose same two rows are gated on both sides.
 ///
 /// Tolerances: each state may differ by 1% of the reference's own posterior standard
 /// deviation, and each variance by 1%. Rounding in f32 (unit roundoff 6e-8) perturbs
@@ -367,7 +368,8 @@ struct ReferenceRun {
 }
 
 /// The f64 reference EKF of `spec` run over the log in the replay's order: predict, gyro
-/// and accelerometer rows, the magnetometer's when due, the GPS's when due.
+/// and accelerometer rows, the magnetometer's when due, the GPS's when due; each
+/// measurement's rows as one vector update (an error-state reset once, after its rows).
 fn reference_replay(spec: &str) -> ReferenceRun {
     let model = specs::load_spec(spec).unwrap_or_else(|d| panic!("{spec}.est:\n{d}"));
     let mut ekf = ReferenceEkf::new(model);
@@ -390,14 +392,16 @@ fn reference_replay(spec: &str) -> ReferenceRun {
             fused.extend([(gps_pos, s.gps_pos), (gps_vel, s.gps_vel)]);
         }
         for (meas, ys) in fused {
-            for (row, y) in ys.iter().enumerate() {
-                match ekf.fuse(meas, row, f64::from(*y)) {
-                    Ok(_) => rows.accepted += 1,
-                    Err(Reject::Gated { .. }) => rows.gated += 1,
-                    Err(Reject::NegativeVariance) => rows.unhealthy += 1,
-                    Err(e) => panic!("{spec}: measurement {meas} row {row}: {e:?}"),
+            ekf.with_deferred_reset(|ekf| {
+                for (row, y) in ys.iter().enumerate() {
+                    match ekf.fuse(meas, row, f64::from(*y)) {
+                        Ok(_) => rows.accepted += 1,
+                        Err(Reject::Gated { .. }) => rows.gated += 1,
+                        Err(Reject::NegativeVariance) => rows.unhealthy += 1,
+                        Err(e) => panic!("{spec}: measurement {meas} row {row}: {e:?}"),
+                    }
                 }
-            }
+            });
         }
     }
     ReferenceRun { ekf, rows }

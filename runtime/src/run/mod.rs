@@ -1251,6 +1251,36 @@ mod tests {
         assert!(by("gyro_x").mean_nis().is_finite());
     }
 
+    /// Each variance column of an estimate holds its state's variance: `var_q_1` the
+    /// additive filter's P of `q_1`, `var_dtheta_q_0` the error-state twin's P of δθ_x (at
+    /// `q_1`'s index), which has no `var_q_*` column (19 + 18 columns).
+    #[test]
+    fn the_variance_columns_hold_their_states_variances() {
+        let cases = [
+            ("tracking", "var_q_1", 10, 38),
+            ("tracking_es", "var_dtheta_q_0", 10, 37),
+        ];
+        for (name, column, state, n_columns) in cases {
+            let mut log = SensorLog::default();
+            for k in 0..10 {
+                let t = f64::from(k) * 0.04;
+                log.push(t, "gyro", [0.01, 0.0, 0.0]);
+                log.push(t, "accel", [0.0, 0.0, -9.81]);
+            }
+            let mut f = by_name(name).expect("built-in");
+            let plan = RunConfig::from_toml("").expect("config");
+            let plan = plan.apply(&mut *f).expect("applies");
+            let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
+            let e = &r.estimates;
+            assert_eq!(e.columns.len(), n_columns, "{name}");
+            let c = e.column(column).unwrap_or_else(|| panic!("{name}: no {column}"));
+            let last = e.rows.last().expect("rows");
+            assert_eq!(last[c], f.variance(state), "{name}: {column}");
+            let q_variances = e.columns.iter().filter(|c| c.starts_with("var_q_")).count();
+            assert_eq!(q_variances, if n_columns == 38 { 4 } else { 0 }, "{name}");
+        }
+    }
+
     /// A log of gyro ticks at `times` (lines 2, 3, …, as in a file).
     fn ticks(times: &[f64]) -> SensorLog {
         let mut log = SensorLog::default();
