@@ -28,6 +28,7 @@ mod log;
 use generated::f32::tracking as filter;
 #[path = "../../firmware-target/src/replay.rs"]
 #[allow(dead_code)]
+#[allow(clippy::duplicate_mod)] // on purpose: the same replay over two filters (see `es`)
 mod replay;
 
 /// The error-state twin of the firmware's feature `error-state`, through the same replay.

@@ -1273,7 +1273,9 @@ mod tests {
             let r = run(&mut *f, &log, &plan, &mut |_, _| {}).expect("runs");
             let e = &r.estimates;
             assert_eq!(e.columns.len(), n_columns, "{name}");
-            let c = e.column(column).unwrap_or_else(|| panic!("{name}: no {column}"));
+            let c = e
+                .column(column)
+                .unwrap_or_else(|| panic!("{name}: no {column}"));
             let last = e.rows.last().expect("rows");
             assert_eq!(last[c], f.variance(state), "{name}: {column}");
             let q_variances = e.columns.iter().filter(|c| c.starts_with("var_q_")).count();

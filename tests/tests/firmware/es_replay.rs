@@ -9,4 +9,5 @@ use super::log;
 
 #[path = "../../../firmware-target/src/replay.rs"]
 #[allow(dead_code)]
+#[allow(clippy::duplicate_mod)] // on purpose: the same replay as the additive filter's
 pub mod replay;
