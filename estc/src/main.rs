@@ -243,10 +243,11 @@ enum Command {
     },
     /// A self-contained HTML page replaying the attitude history of an estimate CSV on a
     /// 3-D airframe (the truth as a ghost if given): play/pause, time slider, speed, the
-    /// roll/pitch/yaw and the attitude standard deviations.
+    /// roll/pitch/yaw and the attitude standard deviations (of the quaternion's components,
+    /// or, for an error-state filter, of its rotation error δθ, in degrees).
     View {
         /// The estimate CSV (`estc run`, `estc demo`): `t`, the state (with a quaternion
-        /// block, `q_0..q_3`), `var_…`.
+        /// block, `q_0..q_3`), `var_…` (an error-state filter: `var_dtheta_q_0..2`).
         estimate: PathBuf,
         /// The truth CSV (`estc simulate`), drawn as a translucent ghost.
         #[arg(long)]
