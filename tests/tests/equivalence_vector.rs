@@ -212,3 +212,37 @@ macro_rules! vector_tests {
 }
 
 generated::for_each_filter!(vector_tests);
+
+/// The forms of an error-state vector update the shipped specs do not compile (their
+/// vectors all fuse): the rows one after the other with the unrolled correction (fusing
+/// switched off), and with the shared loop (`RankOneStyle::Looped`, the size-first form),
+/// each with its one deferred reset — through the interpreter of the same IR, against the
+/// same reference semantics.
+mod error_state_forms {
+    use super::*;
+    use codegen::interp::Interpreter;
+    use codegen::lower::program::{self, RankOneStyle};
+    use codegen::lower::LoweredFilter;
+
+    fn interpreter(name: &str, style: RankOneStyle, fuse: bool) -> Interpreter<f64> {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../estimator-spec/specs")
+            .join(format!("{name}.est"));
+        let spec = estimator_spec::load_file(&path).expect("shipped spec");
+        let mut lf = LoweredFilter::new(&spec);
+        for v in &mut lf.vectors {
+            v.fused &= fuse;
+        }
+        Interpreter::new(&lf, &program::build(&lf, style))
+    }
+
+    #[test]
+    fn rows_one_after_the_other_and_looped() {
+        for name in ["tracking_es", "orientation_es"] {
+            let unfused = interpreter(name, RankOneStyle::Unrolled, false);
+            check_vectors(name, &unfused, TOL_F64);
+            let looped = interpreter(name, RankOneStyle::Looped, true);
+            check_vectors(name, &looped, TOL_F64);
+        }
+    }
+}
