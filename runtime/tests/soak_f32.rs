@@ -308,9 +308,10 @@ fn stored_covariance(f: &dyn estimator_core::Filter<Scalar = f64>) -> nalgebra::
 /// initial one are reset to it, so P stays positive definite and below the initial
 /// variances for the whole gap, and after it the filter re-converges (attitude within
 /// 2°, twice the filter's own σ of about 1°, 60 s after the gap). Without the limit the
-/// same gap leaves variances of 1.8e6 (measured: `r`, the acceleration's random walk
-/// integrated twice), four orders of magnitude above the largest initial one (100): the
-/// bound 1e5 says the gap did grow P, which the limit then kept at its initial scale.
+/// same gap ends with variances of order 1e13 (`r`: the acceleration's random walk of
+/// density 1 integrated twice, `t⁵/20` = 5e13 for 1,000 s; measured at the gap's last
+/// prediction), far above the largest initial one (100): the bound 1e5 says the gap did
+/// grow P, which the limit then kept at its initial scale.
 #[test]
 fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
     use estimator_core::safeguard::PredictionLimit;
@@ -329,6 +330,7 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
     let mut unlimited = es::Filter::new();
     let mut limit = PredictionLimit::new(10.0);
     let (mut last, mut resets) = (None::<f64>, 0usize);
+    let mut worst_unlimited = 0.0f64;
     for sample in &sim.log.samples {
         let name = sim.log.sensors[sample.sensor].as_str();
         if name == "gyro" {
@@ -336,6 +338,11 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
                 let dt = sample.t - t0;
                 f.predict(dt, &es::Inputs::default());
                 unlimited.predict(dt, &es::Inputs::default());
+                if sample.t > gap.0 && sample.t < gap.1 {
+                    worst_unlimited = (0..initial.len())
+                        .map(|i| Filter::covariance_entry(&unlimited, i, i))
+                        .fold(worst_unlimited, f64::max);
+                }
                 resets += limit.predicted(&mut f, dt, &initial);
                 let p = stored_covariance(&f);
                 assert!(
@@ -356,9 +363,6 @@ fn a_long_gap_resets_the_uncertain_states_and_the_filter_reconverges() {
         Filter::update_measurement(&mut unlimited, m, &sample.v, &[], &mut ignored);
         limit.fused(out.iter().any(Result::is_ok));
     }
-    let worst_unlimited = (0..initial.len())
-        .map(|i| Filter::covariance_entry(&unlimited, i, i))
-        .fold(0.0f64, f64::max);
     eprintln!("{resets} states reset during the gap; without the limit the largest variance is {worst_unlimited:.1e}");
     assert!(resets > 0, "no reset during a 1,000 s gap");
     assert!(
