@@ -56,6 +56,7 @@ impl ErrorMap {
     pub fn new(f: &dyn DynFilter, truth: &Table) -> Self {
         let names = f.state_names();
         let quats = f.quaternion_blocks().to_vec();
+        let error_state = crate::filter::error_state_blocks(f);
         let mut parts = Vec::new();
         let mut i = 0;
         while i < names.len() {
@@ -65,8 +66,7 @@ impl ErrorMap {
                     parts.push(Part::Attitude {
                         offset: o,
                         truth: [c[0], c[1], c[2], c[3]],
-                        // An error-state quaternion's q_0 has no covariance entry.
-                        error_state: f.covariance_slot(o, o).is_none(),
+                        error_state: error_state.contains(&o),
                     });
                 }
                 i += 4;

@@ -153,6 +153,42 @@ fn the_recorder_agrees_with_the_run_statistics() {
     assert!(sum.nees.is_some() && sum.attitude.is_some());
 }
 
+/// Hand-checked for an error-state quaternion: P's δθ block (indices 1..4, `q_0`'s row
+/// zero) is the attitude error's covariance itself, `σ² I`, so an error of angle `a` about
+/// x (`δθ = (2 sin(a/2), 0, 0)`) has the attitude variance `σ²` and the NEES
+/// `4 sin²(a/2)/σ²`: four times the additive case's, whose `J P Jᵀ` is `4σ² I`.
+#[test]
+fn an_error_state_attitude_is_held_to_its_rotation_error_covariance() {
+    let s2 = 1e-4;
+    let yaw90 = [0.5f64.sqrt(), 0.0, 0.0, 0.5f64.sqrt()];
+    let cases: [([f64; 4], [f64; 4]); 3] = [
+        ([1.0, 0.0, 0.0, 0.0], rot_x(0.02)),
+        ([1.0, 0.0, 0.0, 0.0], rot_x(0.02).map(|v| -v)),
+        (yaw90, crate::math::quat_mul(yaw90, rot_x(0.02))),
+    ];
+    let mut map = layout();
+    map.parts[0] = Part::Attitude {
+        offset: 0,
+        truth: [0, 1, 2, 3],
+        error_state: true,
+    };
+    let want = 4.0 * (0.01f64).sin().powi(2) / s2;
+    for (qt, qe) in cases {
+        let x: Vec<f64> = qe.iter().chain(&[0.0; 6]).copied().collect();
+        let truth: Vec<f64> = qt.iter().chain(&[0.0; 6]).copied().collect();
+        let p = |i: usize, j: usize| if i == j && i > 0 { s2 } else { 0.0 };
+        let (e, c) = map.error(&x, &p, &|k| truth[k]);
+        for k in 0..3 {
+            assert_eq!(c[(k, k)], s2, "{qt:?} {qe:?}: attitude variance {k}");
+        }
+        let got = mahalanobis(&e, c);
+        assert!(
+            (got - want).abs() < 1e-9 * want,
+            "{qt:?} {qe:?}: {got} against {want}"
+        );
+    }
+}
+
 /// The error-state twin's NEES maps its δθ block as it is (no 4×4 quaternion block to
 /// map): on the same run it must agree with the additive filter's, which estimates the
 /// same attitude as accurately (RMS 0.861° against 0.866° on the demo) — a mean attitude
