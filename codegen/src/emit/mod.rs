@@ -16,9 +16,43 @@ pub use stale::{check_file, diff_summary};
 use std::fmt;
 use std::path::Path;
 
+use crate::ir::ParamRef;
 use crate::lower::program::{self, RankOneStyle};
 use crate::lower::{LowerOptions, LoweredFilter};
-use estimator_spec::model::{Estimator, Precision};
+use estimator_spec::model::{Estimator, Precision, Type};
+
+/// A runtime parameter's field in the generated `Params` struct, element included
+/// (`S_g[3]`, `g0`, `q_w[1]`, `r_gyro[2]`, `gate_mag`, `floor_v[0]`, `prediction_limit`):
+/// the names every printer gives the parameters, written once.
+pub(crate) fn param_field(spec: &Estimator, p: ParamRef) -> String {
+    let per_state = |prefix: &str, state: usize| {
+        let (name, k) = spec
+            .block_of(state)
+            .map_or(("", 0), |(b, k)| (b.name.as_str(), k));
+        format!("{prefix}_{name}[{k}]")
+    };
+    match p {
+        ParamRef::Model { param, element } => {
+            let p = &spec.params[param];
+            if p.ty == Type::Scalar {
+                p.name.clone()
+            } else {
+                format!("{}[{element}]", p.name)
+            }
+        }
+        ParamRef::Noise { state } => per_state("q", state),
+        ParamRef::Variance { measurement, row } => {
+            format!("r_{}[{row}]", spec.measurements[measurement].name)
+        }
+        ParamRef::Gate { measurement } => format!("gate_{}", spec.measurements[measurement].name),
+        ParamRef::Bound { measurement } => {
+            format!("bound_{}", spec.measurements[measurement].name)
+        }
+        ParamRef::Floor { state } => per_state("floor", state),
+        ParamRef::Ceiling { state } => per_state("ceiling", state),
+        ParamRef::PredictionLimit => "prediction_limit".to_owned(),
+    }
+}
 
 /// The whole pipeline with default lowering options: a checked spec's Rust module in
 /// `precision`, rows corrected as `rank_one` says (what `generated/build.rs` writes).

@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use super::names::CNames;
 use super::Precision;
 use crate::ir::{
-    BinOp, Cond, Exit, FilterIr, Function, FunctionKind, Local, Operand, ParamRef, Place, Rhs, Stmt,
+    BinOp, Cond, Exit, FilterIr, Function, FunctionKind, Local, Operand, Place, Rhs, Stmt,
 };
 use crate::lower::LoweredFilter;
 use crate::sym::Func;
@@ -580,47 +580,21 @@ impl<'a> BodyPrinter<'a> {
     }
 
     fn place(&self, p: &Place) -> String {
-        let spec = &self.lf.spec;
         match *p {
             Place::State(i) => format!("f->x[{i}]"),
             Place::Cov(k) => format!("f->p[{k}]"),
-            Place::Param(ParamRef::Model { param, element }) => {
-                let p = &spec.params[param];
-                if p.ty == estimator_spec::model::Type::Scalar {
-                    format!("f->params.{}", p.name)
-                } else {
-                    format!("f->params.{}[{element}]", p.name)
-                }
-            }
-            Place::Param(ParamRef::Noise { state }) => self.per_state("q", state),
-            Place::Param(ParamRef::Variance { measurement, row }) => {
-                format!("f->params.r_{}[{row}]", spec.measurements[measurement].name)
-            }
-            Place::Param(ParamRef::Gate { measurement }) => {
-                format!("f->params.gate_{}", spec.measurements[measurement].name)
-            }
-            Place::Param(ParamRef::Bound { measurement }) => {
-                format!("f->params.bound_{}", spec.measurements[measurement].name)
+            Place::Param(param) => {
+                format!(
+                    "f->params.{}",
+                    crate::emit::param_field(&self.lf.spec, param)
+                )
             }
             Place::Input(k) => self.input(k),
             Place::Measured(k) => self.measured(k),
             Place::Dt => "dt".to_owned(),
             Place::Since => "f->since_accepted".to_owned(),
             Place::Resets => "f->prediction_resets".to_owned(),
-            Place::Param(ParamRef::Floor { state }) => self.per_state("floor", state),
-            Place::Param(ParamRef::Ceiling { state }) => self.per_state("ceiling", state),
-            Place::Param(ParamRef::PredictionLimit) => "f->params.prediction_limit".to_owned(),
         }
-    }
-
-    /// A per-state parameter field element: `f->params.<prefix>_<block>[k]`.
-    fn per_state(&self, prefix: &str, state: usize) -> String {
-        let (name, k) = self
-            .lf
-            .spec
-            .block_of(state)
-            .map_or(("", 0), |(b, k)| (b.name.as_str(), k));
-        format!("f->params.{prefix}_{name}[{k}]")
     }
 
     fn input(&self, k: usize) -> String {

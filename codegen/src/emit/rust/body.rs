@@ -15,10 +15,10 @@ use quote::quote;
 
 use super::names::Namer;
 use super::Precision;
+use crate::ir::Reject;
 use crate::ir::{
     BinOp, Cond, Exit, FilterIr, Function, FunctionKind, Local, Operand, Place, Rhs, Stmt,
 };
-use crate::ir::{ParamRef, Reject};
 use crate::lower::LoweredFilter;
 use crate::sym::Func;
 
@@ -507,50 +507,21 @@ impl<'a> BodyPrinter<'a> {
     }
 
     fn place(&self, p: &Place) -> String {
-        let spec = &self.lf.spec;
         match *p {
             Place::State(i) => format!("self.state.x[{i}]"),
             Place::Cov(k) => format!("self.cov.p[{k}]"),
-            Place::Param(ParamRef::Model { param, element }) => {
-                let p = &spec.params[param];
-                if p.ty == estimator_spec::model::Type::Scalar {
-                    format!("self.params.{}", p.name)
-                } else {
-                    format!("self.params.{}[{element}]", p.name)
-                }
-            }
-            Place::Param(ParamRef::Noise { state }) => self.per_state("q", state),
-            Place::Param(ParamRef::Variance { measurement, row }) => {
+            Place::Param(param) => {
                 format!(
-                    "self.params.r_{}[{row}]",
-                    spec.measurements[measurement].name
+                    "self.params.{}",
+                    crate::emit::param_field(&self.lf.spec, param)
                 )
-            }
-            Place::Param(ParamRef::Gate { measurement }) => {
-                format!("self.params.gate_{}", spec.measurements[measurement].name)
-            }
-            Place::Param(ParamRef::Bound { measurement }) => {
-                format!("self.params.bound_{}", spec.measurements[measurement].name)
             }
             Place::Input(k) => self.input(k),
             Place::Measured(k) => self.measured(k),
             Place::Dt => "dt".to_owned(),
             Place::Since => "self.since_accepted".to_owned(),
             Place::Resets => "self.prediction_resets".to_owned(),
-            Place::Param(ParamRef::Floor { state }) => self.per_state("floor", state),
-            Place::Param(ParamRef::Ceiling { state }) => self.per_state("ceiling", state),
-            Place::Param(ParamRef::PredictionLimit) => "self.params.prediction_limit".to_owned(),
         }
-    }
-
-    /// A per-state parameter field element: `self.params.<prefix>_<block>[k]`.
-    fn per_state(&self, prefix: &str, state: usize) -> String {
-        let (name, k) = self
-            .lf
-            .spec
-            .block_of(state)
-            .map_or(("", 0), |(b, k)| (b.name.as_str(), k));
-        format!("self.params.{prefix}_{name}[{k}]")
     }
 
     fn input(&self, k: usize) -> String {
