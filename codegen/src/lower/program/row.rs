@@ -91,13 +91,14 @@ pub(super) fn gain(
     let acc = checks(fb, y, h, s, gate, reject_values);
     let u: Vec<Operand> = row.u.iter().map(|&(_, sym)| fb.symbol(sym)).collect();
     if fb.lf.spec.measurements[row.measurement].health {
-        health(fb, row, &u, acc.inv_s, reject_values, &mut stored_variance);
+        let mut stored = |fb: &mut FnBuilder<'_>, _: usize, a: usize| stored_variance(fb, a);
+        health(fb, row, &u, acc.inv_s, reject_values, &mut stored);
     }
     (acc, u)
 }
 
-/// `P_aa` as stored (`None`: not stored); `pos` is `a`'s position in the row's `u`.
-pub(super) fn stored_variance(fb: &mut FnBuilder<'_>, _pos: usize, a: usize) -> Option<Operand> {
+/// `P_aa` as stored (`None`: not stored).
+pub(super) fn stored_variance(fb: &mut FnBuilder<'_>, a: usize) -> Option<Operand> {
     let slot = fb.lf.covariance.slot(a, a)?;
     let p = fb.lf.model.graph.symbol_id(fb.lf.cov_symbols[slot])?;
     Some(fb.symbol(p))
@@ -106,7 +107,8 @@ pub(super) fn stored_variance(fb: &mut FnBuilder<'_>, _pos: usize, a: usize) -> 
 /// The health check: exits with [`Reject::NegativeVariance`] (and `reject_values`) when
 /// `u_a²·(1/s) > P_aa` for some state `a` of the row's `u` (the correction would make that
 /// variance negative), `P_aa` as `variance` gives it (the stored one, or in a fused vector
-/// update the one the earlier rows' pending corrections leave).
+/// update the one the earlier rows' pending corrections leave; `variance(fb, pos, a)`, `pos`
+/// the position of `a` in the row's `u`).
 pub(super) fn health(
     fb: &mut FnBuilder<'_>,
     row: &RowFn,

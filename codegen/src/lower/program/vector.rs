@@ -235,7 +235,7 @@ fn pending_variance(
     a: usize,
     earlier: &[Gains],
 ) -> Option<Operand> {
-    let mut v = stored_variance(fb, pos, a)?;
+    let mut v = stored_variance(fb, a)?;
     for (p, g) in earlier.iter().enumerate() {
         let (u, k) = (Operand::Local(g.u[pos]), Operand::Local(g.k[pos]));
         let term = fb.binary(
