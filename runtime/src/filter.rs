@@ -1,6 +1,7 @@
 //! The filters the runtime runs, in `f64`, behind [`DynFilter`]: any
-//! [`estimator_core::Filter`] — a compiled `generated::f64::<name>::Filter` ([`by_name`])
-//! or the IR interpreter of any checked spec ([`interpreted`]) — plus the by-name
+//! [`estimator_core::Filter`] — a compiled `generated::f64::<name>::Filter` ([`compiled`],
+//! with the `compiled` feature) or the IR interpreter of any checked spec
+//! ([`interpreted`]); [`by_name`] gives a built-in filter either way — plus the by-name
 //! look-ups the run config needs.
 
 use codegen::interp::Interpreter;
@@ -143,8 +144,21 @@ pub fn builtin_source(name: &str) -> Option<&'static str> {
     estimator_spec::shipped::find(name).map(|s| s.source)
 }
 
-/// A fresh built-in filter (spec defaults) by spec name: the compiled code.
+/// A fresh built-in filter (spec defaults) by spec name: its compiled module when this
+/// build has them ([`compiled`]), else the interpreter of its shipped spec (the same
+/// operations, bit for bit).
 pub fn by_name(name: &str) -> Option<Box<dyn DynFilter + Send>> {
+    compiled(name).or_else(|| {
+        let spec = estimator_spec::shipped::find(name)?;
+        let model = estimator_spec::parse_str(&format!("{name}.est"), spec.source).ok()?;
+        Some(interpreted(&model))
+    })
+}
+
+/// A fresh built-in filter's compiled module (`generated::f64::<name>`), when this build
+/// has the compiled filters (the `compiled` feature).
+#[cfg(feature = "compiled")]
+pub fn compiled(name: &str) -> Option<Box<dyn DynFilter + Send>> {
     macro_rules! arm {
         ($n:ident) => {
             if name == stringify!($n) {
@@ -153,6 +167,13 @@ pub fn by_name(name: &str) -> Option<Box<dyn DynFilter + Send>> {
         };
     }
     generated::for_each_filter!(arm);
+    None
+}
+
+/// Without the `compiled` feature there are no compiled modules: every filter is
+/// interpreted.
+#[cfg(not(feature = "compiled"))]
+pub fn compiled(_name: &str) -> Option<Box<dyn DynFilter + Send>> {
     None
 }
 

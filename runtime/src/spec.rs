@@ -7,7 +7,7 @@ use std::path::Path;
 pub use estimator_spec::model::Compass;
 use estimator_spec::model::Estimator;
 
-use crate::filter::{builtin_source, by_name, interpreted, DynFilter};
+use crate::filter::{builtin_source, compiled, interpreted, DynFilter};
 
 /// What the run loop reads of a spec besides its filter: the nominal `period` (the IMU
 /// is averaged to it, [`crate::average`]) and per measurement its `delay` and `compass`
@@ -150,7 +150,7 @@ pub fn load(file: &Path, prefer: Engine) -> Result<Loaded, SpecError> {
     let spec = estimator_spec::load_file(file).map_err(|d| SpecError(d.render(false)))?;
     let info = SpecInfo::of(&spec);
     if prefer == Engine::Compiled && is_builtin(&spec) {
-        if let Some(filter) = by_name(&spec.name) {
+        if let Some(filter) = compiled(&spec.name) {
             return Ok(Loaded {
                 filter,
                 engine: Engine::Compiled,
@@ -185,10 +185,16 @@ mod tests {
 
     #[test]
     fn shipped_specs_run_compiled_and_edited_ones_interpreted() {
+        // Without the compiled modules, every spec runs interpreted.
+        let builtin = if cfg!(feature = "compiled") {
+            Engine::Compiled
+        } else {
+            Engine::Interpreted
+        };
         for n in names() {
             let (f, engine) =
                 filter_for_file(&specs().join(format!("{n}.est")), Engine::Compiled).expect(n);
-            assert_eq!((f.name(), engine), (n, Engine::Compiled));
+            assert_eq!((f.name(), engine), (n, builtin));
         }
         let dir = std::env::temp_dir().join(format!("runtime_spec_{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("dir");
@@ -201,7 +207,7 @@ mod tests {
                     "// a comment\n\n{}",
                     src.replace("/// Gyro bias", "/// The gyro bias")
                 ),
-                Engine::Compiled,
+                builtin,
             ),
             (
                 "changed",
