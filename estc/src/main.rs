@@ -172,7 +172,7 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// Run the built-in filter of SPEC on a sensor log; writes the estimate CSV.
+    /// Run SPEC's filter on a sensor log (interpreted; a shipped spec compiled in a build with the `compiled` feature); writes the estimate CSV.
     Run {
         spec: PathBuf,
         #[arg(long)]
@@ -188,8 +188,8 @@ enum Command {
         /// Skip (and count) malformed log rows instead of stopping at the first.
         #[arg(long)]
         skip_bad_rows: bool,
-        /// Run the spec through the IR interpreter even when it is a built-in one (any
-        /// other spec always is; the results are the same bits).
+        /// Run the spec through the IR interpreter even when it is a built-in one compiled
+        /// into this build (any other spec always is; the results are the same bits).
         #[arg(long)]
         interpret: bool,
         /// Write every N-th estimate row (the first tick's, then one in N): an hour at
