@@ -59,7 +59,7 @@ pub(super) struct Model<S> {
     pub cov_col: Vec<usize>,
     pub row_end: Option<Vec<usize>>,
     pub renormalize: Vec<(usize, usize)>,
-    slots: HashMap<(usize, usize), usize>,
+    slots: Vec<Option<usize>>,
     initial: Memory<S>,
 }
 
@@ -120,13 +120,7 @@ impl<S: Scalar> Model<S> {
             cov_col: lf.covariance.entries.iter().map(|&(_, j)| j).collect(),
             row_end: ir.row_end.clone(),
             renormalize: ir.renormalize.clone(),
-            slots: lf
-                .covariance
-                .entries
-                .iter()
-                .enumerate()
-                .map(|(k, &e)| (e, k))
-                .collect(),
+            slots: slot_table(lf),
             initial,
         }
     }
@@ -140,8 +134,24 @@ impl<S: Scalar> Model<S> {
     }
 
     pub(super) fn slot(&self, i: usize, j: usize) -> Option<usize> {
-        self.slots.get(&(i.min(j), i.max(j))).copied()
+        let n = self.state_names.len();
+        let (i, j) = (i.min(j), i.max(j));
+        if j >= n {
+            return None;
+        }
+        self.slots[i * n + j]
     }
+}
+
+/// The stored slot of each `(i, j)`, `i ≤ j`, at `i·n + j` (a dense table: a run reads
+/// every variance at every tick).
+fn slot_table(lf: &LoweredFilter) -> Vec<Option<usize>> {
+    let n = lf.spec.state_len();
+    let mut slots = vec![None; n * n];
+    for (k, &(i, j)) in lf.covariance.entries.iter().enumerate() {
+        slots[i.min(j) * n + i.max(j)] = Some(k);
+    }
+    slots
 }
 
 /// The parameter fields in the generated `Params::FIELDS` order — spec parameters (not
