@@ -33,6 +33,10 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 
 echo "== host tests"
 cargo test --workspace
+# The runtime as `estc` builds it by default: without the compiled modules, every
+# built-in spec interpreted (the workspace run above has them, the runtime's default).
+cargo test --quiet -p estimator-runtime --no-default-features --lib
+cargo clippy --quiet -p estimator-runtime --no-default-features --lib -- -D warnings
 
 echo "== packaging and docs of the public crates"
 bash scripts/package-check.sh
