@@ -39,10 +39,16 @@ pub struct Outcome {
     pub score: Score,
 }
 
-/// Simulates, runs and scores `s` with its built-in filter.
-pub fn run_scenario(s: &Scenario) -> Result<Outcome, String> {
+/// `s`'s built-in filter (spec defaults) and its spec's info.
+pub fn builtin_filter(s: &Scenario) -> Result<(Box<dyn DynFilter + Send>, SpecInfo), String> {
     let f = by_name(s.filter).ok_or_else(|| format!("no built-in filter `{}`", s.filter))?;
     let info = SpecInfo::for_filter(&*f);
+    Ok((f, info))
+}
+
+/// Simulates, runs and scores `s` with its built-in filter.
+pub fn run_scenario(s: &Scenario) -> Result<Outcome, String> {
+    let (f, info) = builtin_filter(s)?;
     run_scenario_with(s, f, &info)
 }
 
@@ -76,8 +82,7 @@ pub fn run_scenario_checked(
 
 /// [`run_scenario_checked`] with the scenario's built-in filter.
 pub fn run_builtin_checked(s: &Scenario) -> Result<(Outcome, Consistency), String> {
-    let f = by_name(s.filter).ok_or_else(|| format!("no built-in filter `{}`", s.filter))?;
-    let info = SpecInfo::for_filter(&*f);
+    let (f, info) = builtin_filter(s)?;
     run_scenario_checked(s, f, &info)
 }
 

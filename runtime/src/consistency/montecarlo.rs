@@ -8,7 +8,7 @@
 use rayon::prelude::*;
 
 use super::{band_stat, chi2, Consistency, Stat};
-use crate::experiments::{run_builtin_checked, run_scenario_checked, Scenario};
+use crate::experiments::{builtin_filter, run_scenario_checked, Scenario};
 use crate::filter::interpreted;
 use crate::spec::SpecInfo;
 use estimator_spec::model::Estimator;
@@ -45,15 +45,20 @@ pub fn montecarlo(
     if seeds.is_empty() {
         return Err("a Monte Carlo run needs at least one seed".into());
     }
-    let runs: Vec<Consistency> = seeds
-        .par_iter()
-        .map(|&seed| {
+    // The filter is built (for an interpreter: lowered) once; each run gets a fresh copy.
+    let (filter, info) = match user {
+        Some(spec) => (interpreted(spec), SpecInfo::of(spec)),
+        None => builtin_filter(s)?,
+    };
+    let copies: Vec<_> = seeds
+        .iter()
+        .map(|&seed| (seed, filter.boxed_clone()))
+        .collect();
+    let runs: Vec<Consistency> = copies
+        .into_par_iter()
+        .map(|(seed, f)| {
             let one = Scenario { seed, ..s.clone() };
-            let checked = match user {
-                Some(spec) => run_scenario_checked(&one, interpreted(spec), &SpecInfo::of(spec)),
-                None => run_builtin_checked(&one),
-            };
-            checked.map(|(_, c)| c)
+            run_scenario_checked(&one, f, &info).map(|(_, c)| c)
         })
         .collect::<Result<_, String>>()?;
     average(&runs, s.score_from)
